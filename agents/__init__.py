@@ -1,0 +1,5 @@
+"""Assistance: the Pinocchio assist policy, arbitration, learned assists and the effort study.
+
+Top of the package's dependency graph (``agents -> intent``, ``agents -> glovebox_env``), so
+the ``glovebox`` command line lives here too (:mod:`agents.cli`).
+"""

@@ -1,0 +1,128 @@
+"""Glovebox-v0 step throughput against raw ``mujoco.mj_step`` on the same model.
+
+The env (``gym.make("Glovebox-v0")``, wrappers included) runs a human-like action sequence:
+smooth handle motion and rotation, a clutch press every second, gripper motion. Two raw
+baselines step the env's own MjModel with ``mj_step(model, data, nstep=substeps)`` per env
+step, no Python in between:
+
+* replay: from the env's start state, setting the TCP target and servo commands the env
+  reached at the end of each env step, so the physics does the same work (a moving arm);
+* static: from the ``home`` keyframe with the arm holding still.
+
+All three are timed in alternating rounds in the same process; the figures are median ratios
+of env steps per second to raw physics "env steps" per second (raw mj_step rate divided by
+the substeps).
+
+Usage: python benchmarks/env_step_throughput.py [--steps 2000] [--rounds 5]
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+
+import glovebox_env  # noqa: F401  (registers Glovebox-v0)
+
+
+def scripted_actions(steps: int, seed: int = 0) -> np.ndarray:
+    """Smooth, bounded operator input with a clutch press of 0.2 s every second."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(steps) / 100.0
+    phases = rng.uniform(0, 2 * np.pi, size=6)
+    actions = np.zeros((steps, 9))
+    for axis in range(6):
+        actions[:, axis] = 0.6 * np.sin(2 * np.pi * 0.3 * t + phases[axis])
+    actions[:, 3:6] *= 0.5
+    actions[:, 6] = np.where((t % 1.0) > 0.8, 1.0, -1.0)
+    actions[:, 7] = np.sin(2 * np.pi * 0.2 * t)
+    actions[:, 8] = 1.0
+    return actions
+
+
+def time_env(env: gym.Env, actions: np.ndarray) -> float:
+    env.reset(seed=0)
+    start = time.perf_counter()
+    for action in actions:
+        env.step(action)
+    return time.perf_counter() - start
+
+
+def record_commands(env: gym.Env, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Start state, and per env step the mocap pose and ctrl the env had set at its end."""
+    env.reset(seed=0)
+    data = env.unwrapped.physics.data
+    start_state = np.concatenate((data.qpos, data.qvel, data.ctrl, data.mocap_pos.ravel(), data.mocap_quat.ravel()))
+    mocap, ctrl = [], []
+    for action in actions:
+        env.step(action)
+        mocap.append(np.concatenate((data.mocap_pos[0], data.mocap_quat[0])))
+        ctrl.append(data.ctrl.copy())
+    return start_state, np.array(mocap), np.array(ctrl), np.array([data.time])
+
+
+def time_replay(model: mujoco.MjModel, start_state: np.ndarray, mocap: np.ndarray, ctrl: np.ndarray, substeps: int) -> float:
+    data = mujoco.MjData(model)
+    nq, nv, nu = model.nq, model.nv, model.nu
+    data.qpos[:] = start_state[:nq]
+    data.qvel[:] = start_state[nq : nq + nv]
+    data.ctrl[:] = start_state[nq + nv : nq + nv + nu]
+    data.mocap_pos[0] = start_state[nq + nv + nu : nq + nv + nu + 3]
+    data.mocap_quat[0] = start_state[nq + nv + nu + 3 : nq + nv + nu + 7]
+    mujoco.mj_forward(model, data)
+    start = time.perf_counter()
+    for pose, command in zip(mocap, ctrl):
+        data.mocap_pos[0] = pose[:3]
+        data.mocap_quat[0] = pose[3:]
+        data.ctrl[:] = command
+        mujoco.mj_step(model, data, substeps)
+    return time.perf_counter() - start
+
+
+def time_static(model: mujoco.MjModel, steps: int, substeps: int) -> float:
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, model.key("home").id)
+    mujoco.mj_forward(model, data)
+    start = time.perf_counter()
+    for _ in range(steps):
+        mujoco.mj_step(model, data, substeps)
+    return time.perf_counter() - start
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--steps", type=int, default=2000, help="env steps per round (default 2000)")
+    parser.add_argument("--rounds", type=int, default=5, help="alternating timing rounds (default 5)")
+    args = parser.parse_args()
+
+    env = gym.make("Glovebox-v0")
+    core = env.unwrapped
+    model = core.physics.model
+    substeps = core.clocks.physics_steps_per_control_step
+    actions = scripted_actions(args.steps)
+    start_state, mocap, ctrl, _ = record_commands(env, actions)
+    env_rate, replay_ratio, static_ratio = [], [], []
+    for _ in range(args.rounds):
+        env_seconds = time_env(env, actions)
+        replay_seconds = time_replay(model, start_state, mocap, ctrl, substeps)
+        static_seconds = time_static(model, args.steps, substeps)
+        env_rate.append(args.steps / env_seconds)
+        replay_ratio.append(replay_seconds / env_seconds)
+        static_ratio.append(static_seconds / env_seconds)
+    env.close()
+    median = statistics.median
+    print(
+        f"clocks: physics {core.clocks.physics_timestep_s * 1e3:g} ms, haptic {core.clocks.haptic_rate_hz:g} Hz, "
+        f"control {core.clocks.control_rate_hz:g} Hz -> {substeps} substeps per env step"
+    )
+    print(f"env steps/s (median of {args.rounds} rounds of {args.steps}): {median(env_rate):.0f}")
+    print(f"ratio env / raw replay: median {median(replay_ratio):.3f} (min {min(replay_ratio):.3f}, max {max(replay_ratio):.3f})")
+    print(f"ratio env / raw static: median {median(static_ratio):.3f} (min {min(static_ratio):.3f}, max {max(static_ratio):.3f})")
+    print("target: env / raw >= 0.7")
+
+if __name__ == "__main__":
+    main()

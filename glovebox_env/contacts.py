@@ -1,0 +1,80 @@
+"""Safety contacts: the arm, gripper or a payload touching the glovebox's unsafe surfaces.
+
+In a real glovebox a knock against a wall, the panel, a glove port or the posting port risks a
+breach of containment, so these contacts are reported every env step.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import mujoco
+import numpy as np
+
+#: Geom-name prefixes of the unsafe surfaces (walls, ceiling, front panel, glove ports and
+#: gloves, posting-port flange and sleeve). Floor, tray and holder are work surfaces.
+UNSAFE_SURFACE_PREFIXES: tuple[str, ...] = ("wall_", "ceiling", "panel", "glove_", "port_flange", "port_sleeve")
+#: Bodies that carry payloads: the canister and the radiation probe.
+PAYLOAD_BODIES: tuple[str, ...] = ("canister", "probe")
+ROBOT_ROOT_BODY = "base_link"
+
+
+class ContactReport(NamedTuple):
+    """Unsafe contacts of one instant.
+
+    Attributes:
+        pairs: (moving geom, unsafe surface geom) names, one per contact point.
+        max_normal_force_n: largest normal force among them [N] (0 when none).
+    """
+
+    pairs: tuple[tuple[str, str], ...]
+    max_normal_force_n: float
+
+    @property
+    def count(self) -> int:
+        """Number of unsafe contact points."""
+        return len(self.pairs)
+
+
+class ContactMonitor:
+    """Classifies the model's geoms once, then reports unsafe contacts cheaply."""
+
+    def __init__(self, model: mujoco.MjModel) -> None:
+        self.model = model
+        names = [model.geom(i).name for i in range(model.ngeom)]
+        self.geom_names = names
+        self.unsafe = np.array([name.startswith(UNSAFE_SURFACE_PREFIXES) for name in names])
+        root = int(mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, ROBOT_ROOT_BODY))
+        payload = {int(mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, b)) for b in PAYLOAD_BODIES}
+
+        def in_robot(body: int) -> bool:
+            while body > 0:
+                if body == root:
+                    return True
+                body = int(model.body_parentid[body])
+            return False
+
+        bodies = model.geom_bodyid
+        self.moving = np.array([in_robot(int(b)) or int(b) in payload for b in bodies])
+        # unsafe_pair[g1, g2]: a contact between g1 and g2 is a safety contact.
+        self.unsafe_pair = np.outer(self.unsafe, self.moving) | np.outer(self.moving, self.unsafe)
+        self._force = np.zeros(6)
+
+    def report(self, data: mujoco.MjData) -> ContactReport:
+        """Unsafe contacts in ``data`` (as of its last forward pass)."""
+        ncon = data.ncon
+        if ncon == 0:
+            return ContactReport(pairs=(), max_normal_force_n=0.0)
+        geoms = data.contact.geom[:ncon]
+        flags = self.unsafe_pair[geoms[:, 0], geoms[:, 1]]
+        if not np.count_nonzero(flags):
+            return ContactReport(pairs=(), max_normal_force_n=0.0)
+        pairs = []
+        max_force = 0.0
+        for index in np.flatnonzero(flags):
+            g1, g2 = (int(g) for g in geoms[index])
+            mover, surface = (g2, g1) if self.unsafe[g1] else (g1, g2)
+            pairs.append((self.geom_names[mover], self.geom_names[surface]))
+            mujoco.mj_contactForce(self.model, data, int(index), self._force)
+            max_force = max(max_force, abs(float(self._force[0])))
+        return ContactReport(pairs=tuple(pairs), max_normal_force_n=max_force)

@@ -1,0 +1,295 @@
+"""``Glovebox-v0``: haptic teleoperation of a Kinova Gen3 in a nuclear glovebox."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+from gymnasium import spaces
+
+from glovebox_env.assist import AssistCommand
+from glovebox_env.clocks import Clocks
+from glovebox_env.contacts import ContactMonitor
+from glovebox_env.errors import ConfigurationError, InvalidActionError
+from glovebox_env.force_rendering import FeedbackGains
+from glovebox_env.master_device import MasterState
+from glovebox_env.master_handle import HandParams
+from glovebox_env.master_params import MasterParams
+from glovebox_env.physics import GloveboxPhysics
+from glovebox_env.rendering import SceneRenderer
+from glovebox_env.slave_controller import SlaveControllerParams
+from glovebox_env.tasks import FreeTeleopTask, Task
+from glovebox_env.teleop import OperatorInput, TeleopLoop
+from glovebox_env.workspace import SlaveWorkspace
+
+ACTION_SIZE = 9
+#: Reach sphere radius about joint 2 for commanded TCP targets [m]: J2-to-flange 0.9026 plus
+#: flange-to-TCP 0.13, less a margin that keeps the arm out of its straight, singular pose.
+DEFAULT_REACH_RADIUS_M = 0.95
+NEAR_JOINT_LIMIT_RAD = 0.1
+
+
+def _pose_box(size: int) -> spaces.Box:
+    return spaces.Box(-np.inf, np.inf, shape=(size,), dtype=np.float64)
+
+
+class GloveboxEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
+    """Haptic teleoperation of a Kinova Gen3 7-DoF arm in a nuclear glovebox.
+
+    An operator moves the handle of a Virtuose-6D-like master, presses its clutch to re-index
+    the master's small workspace, holds its dead-man switch and works the gripper trigger; the
+    arm follows through position-position coupling and the operator feels the wrist contact
+    wrench and the arm's limits. An assist policy may act on the slave side through
+    :meth:`set_assist`. Frames: world origin at the centre of the glovebox floor, +x right,
+    +y into the box (away from the operator), +z up; the master frame has the world's axes.
+
+    **Action** ``Box(-1, 1, (9,), float64)``, the operator's input, held for one env step:
+
+    | index | name | unit | meaning |
+    |---|---|---|---|
+    | 0-2 | handle velocity x, y, z | x max_handle_speed_m_s [m/s] | hand motion, master frame |
+    | 3-5 | handle angular velocity x, y, z | x max_handle_rate_rad_s [rad/s] | hand rotation, master frame |
+    | 6 | clutch | > 0 pressed | indexing button (re-index per ``MasterParams.indexing_mode``) |
+    | 7 | gripper | -1 open .. +1 closed | gripper closure (a + 1) / 2 |
+    | 8 | dead-man | >= 0 engaged | hand on the handle; released: the slave holds, no force |
+
+    **Observation** ``Dict``:
+
+    | key | shape | unit | content |
+    |---|---|---|---|
+    | joint_state | (24,) | rad, rad/s, N m (gripper m, m/s, N) | positions, velocities, efforts of joint_1..joint_7 and the gripper (:data:`~glovebox_env.physics.JOINT_STATE_CHANNELS`) |
+    | ee_pose | (7,) | m, quaternion | TCP position and orientation (w, x, y, z), world frame |
+    | ee_target_pose | (7,) | m, quaternion | commanded TCP target after rate limiting, world frame |
+    | master_pose | (7,) | m, quaternion | handle pose in the master workspace (centre = origin) |
+    | clutch | (1,) MultiBinary | - | 1 while the clutch is held and re-indexing |
+    | deadman | (1,) MultiBinary | - | 1 while the dead-man switch is engaged |
+    | wrist_wrench | (6,) | N, N m | external wrench on the gripper and payload at the wrist force-torque site, site frame, gripper weight tared |
+    | feedback_wrench | (6,) | N, N m | wrench rendered on the handle, master frame, after saturation |
+
+    **Reward**: the sum of the task's named terms, each also in ``info`` as ``reward_*``. The
+    default task ``"free"`` gives ``reward_unsafe_contact`` = -1 on every step with an unsafe
+    contact.
+
+    **Start state**: the task's (``"free"``: the ``home`` keyframe with joint noise of
+    0.02 rad), the handle at the centre of its workspace coupled to the TCP, no assist.
+
+    **Episode end**: the task may terminate; the time limit (3000 steps = 30 s) comes from
+    registration and ``truncated`` is never set by the env itself.
+
+    **Info**: ``reward_*`` terms; ``task``; ``time_s``; ``unsafe_contacts`` (tuple of
+    (moving geom, surface geom) names), ``unsafe_contact_count``,
+    ``max_unsafe_contact_force_n``; ``joint_limit_margin_rad`` (7,) (inf for continuous
+    joints) and ``near_joint_limit`` (any margin below 0.1 rad); ``clutch_engaged``,
+    ``master_state`` ("coupled", "indexing", "released"), ``clutch_count``;
+    ``feedback_saturated``; ``assist_weight``; ``workspace_clamped``.
+
+    **Arguments** (keyword-only):
+
+    | argument | default | meaning |
+    |---|---|---|
+    | task | "free" | task name or a :class:`~glovebox_env.tasks.Task` instance |
+    | render_mode | None | None, "rgb_array" (headless) or "human" (MuJoCo viewer) |
+    | clocks | None | :class:`~glovebox_env.clocks.Clocks`; None: 1 ms physics, 500 Hz haptic, 100 Hz control |
+    | master_params | None | :class:`~glovebox_env.master_params.MasterParams`; None: its defaults |
+    | hand_params | None | :class:`~glovebox_env.master_handle.HandParams`; None: its defaults |
+    | feedback_gains | None | :class:`~glovebox_env.force_rendering.FeedbackGains`; None: its defaults |
+    | controller_params | None | :class:`~glovebox_env.slave_controller.SlaveControllerParams`; None: its defaults |
+    | reach_radius_m | 0.95 | reach sphere about joint 2 that bounds commanded targets [m] |
+    | camera | "front_camera" | camera for rgb_array: front_camera, top_camera or wrist_camera |
+    | width | 640 | rendered frame width [px] |
+    | height | 480 | rendered frame height [px] |
+    """
+
+    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 100}
+
+    def __init__(
+        self,
+        *,
+        task: str | Task = "free",
+        render_mode: str | None = None,
+        clocks: Clocks | None = None,
+        master_params: MasterParams | None = None,
+        hand_params: HandParams | None = None,
+        feedback_gains: FeedbackGains | None = None,
+        controller_params: SlaveControllerParams | None = None,
+        reach_radius_m: float = DEFAULT_REACH_RADIUS_M,
+        camera: str = "front_camera",
+        width: int = 640,
+        height: int = 480,
+    ) -> None:
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ConfigurationError(
+                f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}"
+            )
+        self.clocks = Clocks() if clocks is None else clocks
+        self.master_params = MasterParams() if master_params is None else master_params
+        self.task = self._make_task(task)
+        self.physics = GloveboxPhysics(timestep_s=self.clocks.physics_timestep_s)
+        self.workspace = self._make_workspace(reach_radius_m)
+        self.teleop = TeleopLoop(
+            physics=self.physics,
+            clocks=self.clocks,
+            workspace=self.workspace,
+            master_params=self.master_params,
+            hand_params=HandParams() if hand_params is None else hand_params,
+            feedback_gains=FeedbackGains() if feedback_gains is None else feedback_gains,
+            controller_params=SlaveControllerParams() if controller_params is None else controller_params,
+        )
+        self.contacts = ContactMonitor(self.physics.model)
+        self.render_mode = render_mode
+        self.metadata = {**self.metadata, "render_fps": self.clocks.render_fps}
+        self._renderer = SceneRenderer(
+            model=self.physics.model, data=self.physics.data, camera=camera, width=width, height=height
+        )
+
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(ACTION_SIZE,), dtype=np.float64)
+        self.observation_space = spaces.Dict(
+            {
+                "joint_state": _pose_box(24),
+                "ee_pose": _pose_box(7),
+                "ee_target_pose": _pose_box(7),
+                "master_pose": _pose_box(7),
+                "clutch": spaces.MultiBinary(1),
+                "deadman": spaces.MultiBinary(1),
+                "wrist_wrench": _pose_box(6),
+                "feedback_wrench": _pose_box(6),
+            }
+        )
+
+    @property
+    def dt(self) -> float:
+        """Env step duration [s]."""
+        return self.clocks.dt
+
+    @staticmethod
+    def _make_task(task: str | Task) -> Task:
+        if isinstance(task, Task):
+            return task
+        tasks: dict[str, type[Task]] = {"free": FreeTeleopTask}
+        if task not in tasks:
+            raise ConfigurationError(f"unknown task {task!r}; valid tasks: {sorted(tasks)}")
+        return tasks[task]()
+
+    def _make_workspace(self, reach_radius_m: float) -> SlaveWorkspace:
+        model = self.physics.model
+        site = model.site("slave_workspace")
+        data = mujoco.MjData(model)
+        mujoco.mj_resetDataKeyframe(model, data, self.physics.home_key)
+        mujoco.mj_kinematics(model, data)
+        return SlaveWorkspace(
+            box_center_world_m=data.site("slave_workspace").xpos.copy(),
+            box_half_extent_m=site.size.copy(),
+            reach_center_world_m=data.body("half_arm_1_link").xpos.copy(),
+            reach_radius_m=reach_radius_m,
+        )
+
+    # ------------------------------------------------------------------ Gymnasium API
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        super().reset(seed=seed)
+        self.task.initialize_episode(self.physics, self.np_random)
+        self.physics.forward()
+        self.teleop.reset()
+        observation = self._observation()
+        info = self._info(self.task.evaluate(self.physics, self.contacts.report(self.physics.data)).reward_terms)
+        if self.render_mode == "human":
+            self.render()
+        return observation, info
+
+    def step(self, action: np.ndarray) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
+        self.teleop.run(self._operator_input(action))
+        contacts = self.contacts.report(self.physics.data)
+        outcome = self.task.evaluate(self.physics, contacts)
+        reward = float(sum(outcome.reward_terms.values()))
+        info = self._info(outcome.reward_terms)
+        info.update(outcome.info)
+        info["unsafe_contacts"] = contacts.pairs
+        info["unsafe_contact_count"] = contacts.count
+        info["max_unsafe_contact_force_n"] = contacts.max_normal_force_n
+        if self.render_mode == "human":
+            self.render()
+        return self._observation(), reward, bool(outcome.terminated), False, info
+
+    def set_assist(self, command: AssistCommand | None) -> None:
+        """Set the slave-side assist command (None: no assist); it holds until changed.
+
+        When the assist lets go (None, or ``blend_weight`` 0) the master re-anchors so the
+        operator resumes from the current target with no jump.
+        """
+        self.teleop.set_assist(command)
+
+    def render(self) -> np.ndarray | None:
+        if self.render_mode == "rgb_array":
+            return self._renderer.render_rgb()
+        if self.render_mode == "human":
+            self._renderer.sync_viewer()
+        return None
+
+    def close(self) -> None:
+        self._renderer.close()
+
+    # ------------------------------------------------------------------ plumbing
+    def _operator_input(self, action: np.ndarray) -> OperatorInput:
+        array = np.asarray(action, dtype=np.float64)
+        if array.shape != (ACTION_SIZE,):
+            raise InvalidActionError(f"action must have shape ({ACTION_SIZE},), got {array.shape}")
+        values = array.tolist()
+        # A sum of finite values is finite unless it overflows; check element-wise only then.
+        if not math.isfinite(math.fsum(values)) and not all(math.isfinite(v) for v in values):
+            bad = [i for i, v in enumerate(values) if not math.isfinite(v)]
+            raise InvalidActionError(f"action contains NaN or inf at indices {bad}: {values}")
+        clipped = [-1.0 if v < -1.0 else 1.0 if v > 1.0 else v for v in values]
+        params = self.master_params
+        return OperatorInput(
+            velocity_m_s=np.array(clipped[0:3]) * params.max_handle_speed_m_s,
+            rate_rad_s=np.array(clipped[3:6]) * params.max_handle_rate_rad_s,
+            clutch_pressed=clipped[6] > 0.0,
+            gripper_closure=0.5 * (clipped[7] + 1.0),
+            deadman_engaged=clipped[8] >= 0.0,
+        )
+
+    def _observation(self) -> dict[str, np.ndarray]:
+        teleop = self.teleop
+        controller = teleop.controller
+        handle = teleop.handle
+        master = teleop.master
+        target_pose = np.empty(7)
+        target_pose[:3] = controller.commanded_position_world_m
+        target_pose[3:] = controller.commanded_quat_world
+        master_pose = np.empty(7)
+        master_pose[:3] = handle.handle_position_m
+        master_pose[3:] = handle.handle_quat
+        return {
+            "joint_state": self.physics.joint_state(),
+            "ee_pose": self.physics.ee_pose(),
+            "ee_target_pose": target_pose,
+            "master_pose": master_pose,
+            "clutch": np.array([master.indexing], dtype=np.int8),
+            "deadman": np.array([master.state is not MasterState.RELEASED], dtype=np.int8),
+            "wrist_wrench": self.physics.wrist_wrench(),
+            "feedback_wrench": teleop.renderer.wrench_master.copy(),
+        }
+
+    def _info(self, reward_terms: dict[str, float]) -> dict[str, Any]:
+        teleop = self.teleop
+        margin = self.physics.joint_limit_margin_rad()
+        return {
+            **reward_terms,
+            "task": self.task.name,
+            "time_s": self.physics.time_s,
+            "unsafe_contacts": (),
+            "unsafe_contact_count": 0,
+            "max_unsafe_contact_force_n": 0.0,
+            "joint_limit_margin_rad": margin,
+            "near_joint_limit": min(margin.tolist()) < NEAR_JOINT_LIMIT_RAD,
+            "clutch_engaged": teleop.master.indexing,
+            "master_state": teleop.master.state.value,
+            "clutch_count": teleop.master.clutch_count,
+            "feedback_saturated": teleop.renderer.saturated,
+            "assist_weight": teleop.assist_weight,
+            "workspace_clamped": teleop.master.workspace_clamped,
+        }

@@ -1,0 +1,216 @@
+"""The MuJoCo model of the glovebox with named read-outs (the dm_control "Physics" role)."""
+
+from __future__ import annotations
+
+from importlib import resources
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from glovebox_env.spatial import FloatArray
+
+ARM_JOINT_NAMES: tuple[str, ...] = tuple(f"joint_{i}" for i in range(1, 8))
+GRIPPER_JOINT_NAME = "finger_left"
+#: The eight recorded joints: the arm's seven and the gripper.
+RECORDED_JOINT_NAMES: tuple[str, ...] = (*ARM_JOINT_NAMES, "gripper")
+#: The 24 recorded channels, in observation order: 8 positions, 8 velocities, 8 efforts.
+JOINT_STATE_CHANNELS: tuple[str, ...] = tuple(
+    f"{joint}_{quantity}"
+    for quantity in ("position", "velocity", "effort")
+    for joint in RECORDED_JOINT_NAMES
+)
+#: Per-finger opening of the gripper at full stroke [m] (85 mm between the pads).
+GRIPPER_OPENING_MAX_M = 0.0425
+GEN3_HOME_QPOS_RAD = np.array([0.0, 0.2618, np.pi, -2.2689, 0.0, 0.9599, np.pi / 2])
+#: Joint speed limits [rad/s] (Kinova Gen3 user guide).
+GEN3_JOINT_SPEED_LIMIT_RAD_S = np.array([1.3963] * 4 + [1.2218] * 3)
+
+_ASSETS = resources.files("glovebox_env") / "assets"
+
+
+def glovebox_model_path() -> Path:
+    """Path of the glovebox MJCF inside the installed package."""
+    return Path(str(_ASSETS / "glovebox.xml"))
+
+
+class GloveboxPhysics:
+    """Owns ``MjModel`` / ``MjData`` and reads them out under names with units.
+
+    Read-outs reflect the last call to :meth:`step` or :meth:`forward`.
+    """
+
+    def __init__(self, *, timestep_s: float | None = None, model_path: Path | None = None) -> None:
+        path = glovebox_model_path() if model_path is None else model_path
+        self.model = mujoco.MjModel.from_xml_path(str(path))
+        if timestep_s is not None:
+            self.model.opt.timestep = timestep_s
+        self.data = mujoco.MjData(self.model)
+        model = self.model
+
+        def joint(name: str) -> int:
+            return int(mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, name))
+
+        arm_joints = [joint(name) for name in ARM_JOINT_NAMES]
+        self.arm_qpos_index = np.array([model.jnt_qposadr[j] for j in arm_joints])
+        self.arm_dof_index = np.array([model.jnt_dofadr[j] for j in arm_joints])
+        if not np.array_equal(self.arm_dof_index, np.arange(7)):
+            raise RuntimeError("the arm's dofs must come first in the model")
+        gripper_joint = joint(GRIPPER_JOINT_NAME)
+        self.gripper_qpos_index = int(model.jnt_qposadr[gripper_joint])
+        self.gripper_dof_index = int(model.jnt_dofadr[gripper_joint])
+        self.posture_actuator_index = np.array(
+            [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, f"posture_{i}") for i in range(1, 8)]
+        )
+        self.gripper_actuator_index = int(
+            mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, "actuator_gripper")
+        )
+        self.arm_joint_limited = np.array([bool(model.jnt_limited[j]) for j in arm_joints])
+        ranges = np.array([model.jnt_range[j] for j in arm_joints])
+        self.arm_lower_rad = np.where(self.arm_joint_limited, ranges[:, 0], -np.inf)
+        self.arm_upper_rad = np.where(self.arm_joint_limited, ranges[:, 1], np.inf)
+
+        self.tcp_site = int(mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, "tcp"))
+        self.ft_site = int(mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, "ft_site"))
+        self.gripper_body = int(mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "gripper_base"))
+        self.gripper_subtree_mass_kg = float(model.body_subtreemass[self.gripper_body])
+        self.tcp_target_mocap = int(model.body("tcp_target").mocapid[0])
+        force_sensor = int(mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, "ft_force"))
+        torque_sensor = int(mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, "ft_torque"))
+        self._force_adr = int(model.sensor_adr[force_sensor])
+        self._torque_adr = int(model.sensor_adr[torque_sensor])
+        self.home_key = int(mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_KEY, "home"))
+        # Row views into MjData (its buffers live as long as it does) keep the haptic loop lean.
+        data = self.data
+        self.qpos_view = data.qpos
+        self.tcp_position_view = data.site_xpos[self.tcp_site]
+        self.tcp_quat_view = data.xquat[self.gripper_body]
+        self._ft_rotation_view = data.site_xmat[self.ft_site].reshape(3, 3)
+        self._ft_position_view = data.site_xpos[self.ft_site]
+        self._gripper_com_view = data.subtree_com[self.gripper_body]
+        if self._torque_adr != self._force_adr + 3:
+            raise RuntimeError("the ft_force and ft_torque sensors must be adjacent")
+        self._ft_view = data.sensordata[self._force_adr : self._force_adr + 6]
+        self._mocap_position_view = data.mocap_pos[self.tcp_target_mocap]
+        self._mocap_quat_view = data.mocap_quat[self.tcp_target_mocap]
+        self._jacp = np.zeros((3, model.nv))
+        self._jacr = np.zeros((3, model.nv))
+        self._jacobian = np.zeros((6, 7))
+        if np.any(model.opt.gravity[:2] != 0.0):
+            raise RuntimeError("the wrist tare assumes vertical gravity")
+        self._support_z_n = -self.gripper_subtree_mass_kg * float(model.opt.gravity[2])
+        self._support_wrench_world = np.array([0.0, 0.0, self._support_z_n, 0.0, 0.0, 0.0])
+
+    # ------------------------------------------------------------------ state changes
+    def reset_to_home(self) -> None:
+        """Load the ``home`` keyframe (no forward pass)."""
+        mujoco.mj_resetDataKeyframe(self.model, self.data, self.home_key)
+
+    def set_arm_qpos(self, joint_position_rad: FloatArray) -> None:
+        """Place the arm at rest at ``joint_position_rad`` (7,), holding that posture.
+
+        Sets the posture servos there; the TCP target is set by the slave controller's reset.
+        """
+        self.data.qpos[self.arm_qpos_index] = joint_position_rad
+        self.data.qvel[self.arm_dof_index] = 0.0
+        self.data.ctrl[self.posture_actuator_index] = joint_position_rad
+
+    def forward(self) -> None:
+        """Recompute all derived quantities for the current state."""
+        mujoco.mj_forward(self.model, self.data)
+
+    def step(self, nstep: int = 1) -> None:
+        """Advance the physics by ``nstep`` timesteps."""
+        mujoco.mj_step(self.model, self.data, nstep)
+
+    def set_tcp_target(self, position_world_m: FloatArray, quat_world: FloatArray) -> None:
+        """Move the Cartesian impedance's target (the ``tcp_target`` mocap body)."""
+        self._mocap_position_view[:] = position_world_m
+        self._mocap_quat_view[:] = quat_world
+
+    def set_gripper_opening(self, opening_m: float) -> None:
+        """Command the per-finger opening [m], 0 (closed) to :data:`GRIPPER_OPENING_MAX_M`."""
+        self.data.ctrl[self.gripper_actuator_index] = opening_m
+
+    # ------------------------------------------------------------------ read-outs
+    @property
+    def time_s(self) -> float:
+        """Simulated time [s]."""
+        return float(self.data.time)
+
+    def arm_qpos(self) -> FloatArray:
+        """Arm joint positions [rad], shape (7,)."""
+        return self.data.qpos[:7].copy()
+
+    def joint_state(self) -> FloatArray:
+        """The 24 recorded channels (see :data:`JOINT_STATE_CHANNELS`), shape (24,).
+
+        Positions [rad] (gripper: left-finger opening [m]), velocities [rad/s] (gripper [m/s]),
+        efforts: the arm's joint actuator torques, gravity compensation included [N m], and
+        the gripper actuator's force [N].
+        """
+        data = self.data
+        state = np.empty(24)
+        qpos = data.qpos
+        qvel = data.qvel
+        state[:7] = qpos[:7]
+        state[7] = qpos[self.gripper_qpos_index]
+        state[8:15] = qvel[:7]
+        state[15] = qvel[self.gripper_dof_index]
+        state[16:23] = data.qfrc_actuator[:7]
+        state[23] = data.actuator_force[self.gripper_actuator_index]
+        return state
+
+    def tcp_position_world_m(self) -> FloatArray:
+        """TCP (between the finger pads) position, world frame [m], shape (3,)."""
+        return self.tcp_position_view.copy()
+
+    def tcp_quat_world(self) -> FloatArray:
+        """TCP orientation (TCP-to-world), unit quaternion (w, x, y, z).
+
+        The TCP site has the gripper body's orientation, so this is that body's quaternion.
+        """
+        return self.tcp_quat_view.copy()
+
+    def ee_pose(self) -> FloatArray:
+        """TCP pose, world frame: position [m] then quaternion (w, x, y, z), shape (7,)."""
+        pose = np.empty(7)
+        pose[:3] = self.tcp_position_view
+        pose[3:] = self.tcp_quat_view
+        return pose
+
+    def tcp_jacobian(self) -> FloatArray:
+        """TCP Jacobian over the arm joints, world frame, rows (linear [m/rad], angular), (6, 7)."""
+        mujoco.mj_jacSite(self.model, self.data, self._jacp, self._jacr, self.tcp_site)
+        self._jacobian[:3] = self._jacp[:, :7]
+        self._jacobian[3:] = self._jacr[:, :7]
+        return self._jacobian
+
+    def wrist_wrench_world(self) -> FloatArray:
+        """External wrench on gripper and payload at the force-torque site, world axes, (6,).
+
+        Force [N] then torque [N m] about the site, the gripper's own weight removed
+        (quasi-static tare: its inertial forces during fast motion remain as a small residual).
+        A held object's weight appears as a downward force.
+        """
+        # The sensor reads what the wrist applies to the gripper; at rest that is the gripper's
+        # weight, upwards, and its moment about the site (the support is vertical: z only).
+        # (2, 3) @ R^T rotates the force row and the torque row into world axes at once.
+        measured_world = (self._ft_view.reshape(2, 3) @ self._ft_rotation_view.T).reshape(6)
+        wrench = self._support_wrench_world - measured_world
+        lever_x, lever_y, _ = (self._gripper_com_view - self._ft_position_view).tolist()
+        support_z = self._support_z_n
+        wrench[3] += lever_y * support_z
+        wrench[4] -= lever_x * support_z
+        return wrench
+
+    def wrist_wrench(self) -> FloatArray:
+        """:meth:`wrist_wrench_world` in the force-torque site's frame, shape (6,)."""
+        wrench_world = self.wrist_wrench_world()
+        # Rotating both halves at once: (2, 3) @ R gives each row as R^T v.
+        return (wrench_world.reshape(2, 3) @ self._ft_rotation_view).reshape(6)
+
+    def joint_limit_margin_rad(self) -> FloatArray:
+        """Distance of each arm joint to its nearer limit [rad], shape (7,); inf if continuous."""
+        q = self.data.qpos[:7]
+        return np.minimum(q - self.arm_lower_rad, self.arm_upper_rad - q)

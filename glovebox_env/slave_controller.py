@@ -1,0 +1,97 @@
+"""The slave's Cartesian controller, as the Gen3 runs in torque mode.
+
+The arm is driven by a Cartesian impedance at the TCP: six site-transmission servos in
+``assets/gen3.xml`` pull the TCP towards the mocap body ``tcp_target`` (1500 N/m, 40 N m/rad,
+capped at 80 N and 10 N m so a blocked arm presses gently), weak joint servos hold the start
+posture in the redundant direction, and gravity compensation goes through the actuators.
+MuJoCo evaluates all of it every physics step, so the joint effort reflects gravity load,
+payload and contact at the physics rate.
+
+Each haptic tick this controller moves the commanded target (the mocap pose) towards the
+desired pose at no more than the Gen3's Cartesian limits (0.5 m/s, 100 deg/s), so no input can
+make the reference jump, and sets the gripper servo.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from glovebox_env.errors import ConfigurationError
+from glovebox_env.physics import GRIPPER_OPENING_MAX_M, GloveboxPhysics
+from glovebox_env.spatial import FloatArray, clamp_norm, norm_sq, quat_dot, quat_error_world, rotate_world
+
+
+@dataclass(frozen=True)
+class SlaveControllerParams:
+    """Limits of the commanded TCP target.
+
+    Attributes:
+        max_linear_speed_m_s: Cartesian speed limit of the target [m/s] (Gen3: 0.5).
+        max_angular_speed_rad_s: Cartesian rate limit of the target [rad/s] (Gen3: 100 deg/s).
+    """
+
+    max_linear_speed_m_s: float = 0.5
+    max_angular_speed_rad_s: float = math.radians(100.0)
+
+    def __post_init__(self) -> None:
+        for name, value in self.__dict__.items():
+            if not (math.isfinite(value) and value > 0.0):
+                raise ConfigurationError(f"SlaveControllerParams.{name} must be positive, got {value!r}")
+
+
+class SlaveController:
+    """Rate-limits the desired TCP pose into the commanded one, one haptic tick at a time."""
+
+    def __init__(self, *, physics: GloveboxPhysics, params: SlaveControllerParams, haptic_dt_s: float) -> None:
+        self.physics = physics
+        self.params = params
+        self._max_step_m = params.max_linear_speed_m_s * haptic_dt_s
+        self._max_step_sq = self._max_step_m**2
+        self._max_turn_rad = params.max_angular_speed_rad_s * haptic_dt_s
+        self._max_turn_cos = math.cos(0.5 * self._max_turn_rad)
+        self.commanded_position_world_m = np.zeros(3)
+        self.commanded_quat_world = np.array([1.0, 0.0, 0.0, 0.0])
+        self._gripper_closure = math.nan
+
+    def reset(self, *, position_world_m: FloatArray, quat_world: FloatArray) -> None:
+        """Set the commanded target (normally the TCP's current pose)."""
+        self.commanded_position_world_m = np.array(position_world_m, float)
+        self.commanded_quat_world = np.array(quat_world, float)
+        self._gripper_closure = math.nan
+        self.physics.set_tcp_target(self.commanded_position_world_m, self.commanded_quat_world)
+
+    def tracking_error_world_m(self) -> FloatArray:
+        """Commanded minus actual TCP position [m], (3,)."""
+        return self.commanded_position_world_m - self.physics.tcp_position_view
+
+    def tracking_error_world_rad(self) -> FloatArray:
+        """Rotation vector from the actual to the commanded TCP orientation [rad], (3,)."""
+        return quat_error_world(self.commanded_quat_world, self.physics.tcp_quat_view)
+
+    def command(self, *, desired_position_world_m: FloatArray, desired_quat_world: FloatArray, gripper_closure: float) -> None:
+        """One tick: move the commanded target towards the desired pose; set the gripper.
+
+        Args:
+            desired_position_world_m: where the TCP should go [m], (3,).
+            desired_quat_world: its orientation, unit quaternion (w, x, y, z), (4,).
+            gripper_closure: 0 fully open to 1 fully closed.
+        """
+        step = desired_position_world_m - self.commanded_position_world_m
+        if norm_sq(step) <= self._max_step_sq:
+            self.commanded_position_world_m = desired_position_world_m
+        else:
+            self.commanded_position_world_m = self.commanded_position_world_m + clamp_norm(step, self._max_step_m)
+        # |q_a . q_b| = cos(angle / 2): within one tick's turn the desired orientation is taken.
+        if abs(quat_dot(desired_quat_world, self.commanded_quat_world)) >= self._max_turn_cos:
+            self.commanded_quat_world = desired_quat_world
+        else:
+            turn = quat_error_world(desired_quat_world, self.commanded_quat_world)
+            self.commanded_quat_world = rotate_world(self.commanded_quat_world, clamp_norm(turn, self._max_turn_rad))
+        self.physics.set_tcp_target(self.commanded_position_world_m, self.commanded_quat_world)
+        if gripper_closure != self._gripper_closure:
+            self._gripper_closure = gripper_closure
+            closure = min(1.0, max(0.0, gripper_closure))
+            self.physics.set_gripper_opening((1.0 - closure) * GRIPPER_OPENING_MAX_M)

@@ -1,0 +1,219 @@
+"""The haptic loop: operator hand -> master -> (delay) -> blend with assist -> slave -> physics.
+
+One :meth:`TeleopLoop.run` call is one env step: ``clocks.haptic_ticks_per_control_step``
+haptic ticks, each rendering feedback from the current state, moving the handle, updating the
+master's state machine, commanding the slave and stepping the physics
+``clocks.physics_steps_per_haptic_tick`` times.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from glovebox_env.assist import AssistCommand
+from glovebox_env.clocks import Clocks
+from glovebox_env.delay_line import DelayLine
+from glovebox_env.errors import ConfigurationError
+from glovebox_env.force_rendering import FeedbackGains, FeedbackRenderer, joint_limit_torque
+from glovebox_env.master_device import MasterDevice, MasterState
+from glovebox_env.master_handle import HandParams, MasterHandle
+from glovebox_env.master_params import MasterParams
+from glovebox_env.physics import GRIPPER_OPENING_MAX_M, GloveboxPhysics
+from glovebox_env.slave_controller import SlaveController, SlaveControllerParams
+from glovebox_env.spatial import FloatArray, quat_slerp, rotate_world
+from glovebox_env.workspace import SlaveWorkspace
+
+
+class OperatorInput(NamedTuple):
+    """The operator's input for one env step, in physical units.
+
+    Attributes:
+        velocity_m_s: hand velocity, master frame [m/s], (3,).
+        rate_rad_s: hand angular velocity, master frame [rad/s], (3,).
+        clutch_pressed: the indexing button is held.
+        gripper_closure: gripper trigger, 0 open to 1 closed.
+        deadman_engaged: the hand is on the handle (dead-man switch closed).
+    """
+
+    velocity_m_s: FloatArray
+    rate_rad_s: FloatArray
+    clutch_pressed: bool
+    gripper_closure: float
+    deadman_engaged: bool
+
+
+class TeleopLoop:
+    """Master device, operator hand, force renderer and slave controller around one physics."""
+
+    def __init__(
+        self,
+        *,
+        physics: GloveboxPhysics,
+        clocks: Clocks,
+        workspace: SlaveWorkspace,
+        master_params: MasterParams,
+        hand_params: HandParams,
+        feedback_gains: FeedbackGains,
+        controller_params: SlaveControllerParams,
+    ) -> None:
+        self.physics = physics
+        self.clocks = clocks
+        self.haptic_dt_s = clocks.haptic_dt_s
+        delay_ticks = master_params.command_delay_s / self.haptic_dt_s
+        if abs(delay_ticks - round(delay_ticks)) > 1e-6:
+            raise ConfigurationError(
+                f"command_delay_s={master_params.command_delay_s} is not a whole number of haptic "
+                f"periods ({self.haptic_dt_s} s)"
+            )
+        self.handle = MasterHandle(master_params=master_params, hand_params=hand_params, tick_s=self.haptic_dt_s)
+        self.master = MasterDevice(params=master_params, workspace=workspace)
+        self.renderer = FeedbackRenderer(params=master_params, gains=feedback_gains, haptic_dt_s=self.haptic_dt_s)
+        self.controller = SlaveController(physics=physics, params=controller_params, haptic_dt_s=self.haptic_dt_s)
+        self._delay: DelayLine[tuple[FloatArray, FloatArray]] = DelayLine(
+            delay_ticks=round(delay_ticks), initial=(np.zeros(3), np.array([1.0, 0, 0, 0]))
+        )
+        self.feedback_gains = feedback_gains
+        margin = feedback_gains.joint_limit_margin_rad
+        self._joint_margins = [
+            (int(index), float(physics.arm_lower_rad[index] + margin), float(physics.arm_upper_rad[index] - margin))
+            for index in np.flatnonzero(physics.arm_joint_limited)
+        ]
+        self.assist: AssistCommand | None = None
+        self.assist_weight = 0.0
+        self._assist_position = np.zeros(3)
+        self._assist_quat = np.array([1.0, 0.0, 0.0, 0.0])
+        self._gripper_closure = 0.0
+        self.desired_position_world_m = np.zeros(3)
+        self.desired_quat_world = np.array([1.0, 0.0, 0.0, 0.0])
+
+    def reset(self) -> None:
+        """Couple the centred handle to the TCP's current pose; call after a forward pass."""
+        physics = self.physics
+        tcp_position = physics.tcp_position_world_m()
+        tcp_quat = physics.tcp_quat_world()
+        self.handle.reset()
+        self.master.reset(
+            handle_position_m=self.handle.handle_position_m,
+            handle_quat=self.handle.handle_quat,
+            target_position_world_m=tcp_position,
+            target_quat_world=tcp_quat,
+        )
+        target = (self.master.target_position_world_m, self.master.target_quat_world)
+        self.controller.reset(position_world_m=target[0], quat_world=target[1])
+        self._delay.reset(target)
+        self.renderer.reset()
+        self.assist = None
+        self.assist_weight = 0.0
+        opening = float(physics.data.ctrl[physics.gripper_actuator_index])
+        self._gripper_closure = 1.0 - opening / GRIPPER_OPENING_MAX_M
+        self.desired_position_world_m, self.desired_quat_world = target
+
+    def set_assist(self, command: AssistCommand | None) -> None:
+        """Set (or clear, with None) the assist command; it holds until changed."""
+        if command is not None and not isinstance(command, AssistCommand):
+            raise TypeError(f"expected an AssistCommand or None, got {type(command).__name__}")
+        self.assist = command
+
+    def run(self, operator: OperatorInput) -> None:
+        """One env step of haptic ticks; the buttons hold their state for the whole step."""
+        master = self.master
+        master.set_buttons(clutch_pressed=operator.clutch_pressed, deadman_engaged=operator.deadman_engaged)
+        if master.state is not MasterState.RELEASED:
+            # With the hand off the handle the gripper keeps its last command.
+            self._gripper_closure = operator.gripper_closure
+        self.handle.begin_step(velocity_m_s=operator.velocity_m_s, rate_rad_s=operator.rate_rad_s)
+        physics = self.physics
+        n_physics = self.clocks.physics_steps_per_haptic_tick
+        for _ in range(self.clocks.haptic_ticks_per_control_step):
+            self._tick()
+            physics.step(n_physics)
+
+    def _joint_limit_force_world(self) -> FloatArray | None:
+        """TCP force [N] of the joint-limit resistance; None when no joint is in its margin."""
+        physics = self.physics
+        q = physics.qpos_view[:7]
+        joints = q.tolist()
+        for index, lower, upper in self._joint_margins:
+            if not lower <= joints[index] <= upper:
+                break
+        else:
+            return None
+        torque = joint_limit_torque(
+            joint_position_rad=q,
+            lower_rad=physics.arm_lower_rad,
+            upper_rad=physics.arm_upper_rad,
+            limited=physics.arm_joint_limited,
+            gains=self.feedback_gains,
+        )
+        # Static duality tau = J^T F: the TCP force that the resisting torques amount to.
+        linear = physics.tcp_jacobian()[:3]
+        return np.linalg.solve(linear @ linear.T + 1e-4 * np.eye(3), linear @ torque)
+
+    def _tick(self) -> None:
+        physics = self.physics
+        master = self.master
+        controller = self.controller
+        feedback = self.renderer.render(
+            contact_wrench_world=physics.wrist_wrench_world(),
+            workspace_excess_world_m=master.workspace_excess_world_m if master.workspace_clamped else None,
+            commanded_position_world_m=controller.commanded_position_world_m,
+            commanded_quat_world=controller.commanded_quat_world,
+            tcp_position_world_m=physics.tcp_position_view,
+            tcp_quat_world=physics.tcp_quat_view,
+            joint_limit_force_world_n=self._joint_limit_force_world(),
+            inhibited=master.feedback_inhibited,
+        )
+        handle = self.handle
+        handle.tick(feedback)
+        master.follow(handle_position_m=handle.handle_position_m, handle_quat=handle.handle_quat)
+        target = (master.target_position_world_m, master.target_quat_world)
+        if self._delay.delay_ticks:
+            target = self._delay.push(target)
+        if self.assist is None and self.assist_weight == 0.0:
+            self.desired_position_world_m, self.desired_quat_world = target
+            gripper = self._gripper_closure
+        else:
+            gripper = self._blend(target[0], target[1], self._gripper_closure)
+        controller.command(
+            desired_position_world_m=self.desired_position_world_m,
+            desired_quat_world=self.desired_quat_world,
+            gripper_closure=gripper,
+        )
+
+    def _blend(self, operator_position: FloatArray, operator_quat: FloatArray, operator_gripper: float) -> float:
+        """Set the desired target from operator and assist; returns the gripper closure."""
+        command = self.assist
+        weight = 0.0 if command is None else command.blend_weight
+        if weight == 0.0:
+            if self.assist_weight > 0.0:
+                # The assist let go: re-anchor the operator's mapping where the target is now.
+                self.master.reanchor(
+                    target_position_world_m=self.desired_position_world_m, target_quat_world=self.desired_quat_world
+                )
+                anchored = (self.master.target_position_world_m, self.master.target_quat_world)
+                self._delay.reset(anchored)
+                operator_position, operator_quat = anchored
+            self.assist_weight = 0.0
+            self.desired_position_world_m = operator_position
+            self.desired_quat_world = operator_quat
+            return operator_gripper
+        assert command is not None
+        if self.assist_weight == 0.0:
+            self._assist_position = self.controller.commanded_position_world_m.copy()
+            self._assist_quat = self.controller.commanded_quat_world.copy()
+        self.assist_weight = weight
+        if command.twist_world is not None:
+            self._assist_position = self._assist_position + command.twist_world[:3] * self.haptic_dt_s
+            self._assist_quat = rotate_world(self._assist_quat, command.twist_world[3:] * self.haptic_dt_s)
+        if command.target_position_world_m is not None:
+            self._assist_position = command.target_position_world_m
+        if command.target_quat_world is not None:
+            self._assist_quat = command.target_quat_world
+        self._assist_position = self.master.workspace.clamp(self._assist_position)
+        self.desired_position_world_m = operator_position + weight * (self._assist_position - operator_position)
+        self.desired_quat_world = quat_slerp(operator_quat, self._assist_quat, weight)
+        if command.gripper_closure is None:
+            return operator_gripper
+        return operator_gripper + weight * (command.gripper_closure - operator_gripper)
