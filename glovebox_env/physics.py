@@ -83,6 +83,7 @@ class GloveboxPhysics:
         # Row views into MjData (its buffers live as long as it does) keep the haptic loop lean.
         data = self.data
         self.qpos_view = data.qpos
+        self.qvel_view = data.qvel
         self.tcp_position_view = data.site_xpos[self.tcp_site]
         self.tcp_quat_view = data.xquat[self.gripper_body]
         self._ft_rotation_view = data.site_xmat[self.ft_site].reshape(3, 3)
@@ -95,7 +96,6 @@ class GloveboxPhysics:
         self._mocap_quat_view = data.mocap_quat[self.tcp_target_mocap]
         self._jacp = np.zeros((3, model.nv))
         self._jacr = np.zeros((3, model.nv))
-        self._jacobian = np.zeros((6, 7))
         if np.any(model.opt.gravity[:2] != 0.0):
             raise RuntimeError("the wrist tare assumes vertical gravity")
         self._support_z_n = -self.gripper_subtree_mass_kg * float(model.opt.gravity[2])
@@ -107,13 +107,17 @@ class GloveboxPhysics:
         mujoco.mj_resetDataKeyframe(self.model, self.data, self.home_key)
 
     def set_arm_qpos(self, joint_position_rad: FloatArray) -> None:
-        """Place the arm at rest at ``joint_position_rad`` (7,), holding that posture.
+        """Place the arm at rest at ``joint_position_rad`` [rad], (7,).
 
-        Sets the posture servos there; the TCP target is set by the slave controller's reset.
+        The slave controller's reset then holds the TCP and this posture there.
         """
         self.data.qpos[self.arm_qpos_index] = joint_position_rad
         self.data.qvel[self.arm_dof_index] = 0.0
-        self.data.ctrl[self.posture_actuator_index] = joint_position_rad
+        self.data.ctrl[self.posture_actuator_index] = 0.0
+
+    def set_posture_torque(self, torque_nm: FloatArray) -> None:
+        """Set the arm's extra joint torques [N m], (7,) (clamped to +-10 N m by the model)."""
+        self.data.ctrl[self.posture_actuator_index] = torque_nm
 
     def forward(self) -> None:
         """Recompute all derived quantities for the current state."""
@@ -182,9 +186,10 @@ class GloveboxPhysics:
     def tcp_jacobian(self) -> FloatArray:
         """TCP Jacobian over the arm joints, world frame, rows (linear [m/rad], angular), (6, 7)."""
         mujoco.mj_jacSite(self.model, self.data, self._jacp, self._jacr, self.tcp_site)
-        self._jacobian[:3] = self._jacp[:, :7]
-        self._jacobian[3:] = self._jacr[:, :7]
-        return self._jacobian
+        jacobian = np.empty((6, 7))
+        jacobian[:3] = self._jacp[:, :7]
+        jacobian[3:] = self._jacr[:, :7]
+        return jacobian
 
     def wrist_wrench_world(self) -> FloatArray:
         """External wrench on gripper and payload at the force-torque site, world axes, (6,).

@@ -1,9 +1,10 @@
 """The slave's Cartesian controller, as the Gen3 runs in torque mode.
 
 The arm is driven by a Cartesian impedance at the TCP: six site-transmission servos in
-``assets/gen3.xml`` pull the TCP towards the mocap body ``tcp_target`` (1500 N/m, 40 N m/rad,
-capped at 80 N and 10 N m so a blocked arm presses gently), weak joint servos hold the start
-posture in the redundant direction, and gravity compensation goes through the actuators.
+``assets/gen3.xml`` pull the TCP towards the mocap body ``tcp_target`` (2000 N/m, 60 N m/rad,
+capped at 80 N and 10 N m so a blocked arm presses gently), a joint-space pull towards the
+start posture projected into the task's null space resolves the redundancy (updated once per
+env step), and gravity compensation goes through the actuators.
 MuJoCo evaluates all of it every physics step, so the joint effort reflects gravity load,
 payload and contact at the physics rate.
 
@@ -21,7 +22,7 @@ import numpy as np
 
 from glovebox_env.errors import ConfigurationError
 from glovebox_env.physics import GRIPPER_OPENING_MAX_M, GloveboxPhysics
-from glovebox_env.spatial import FloatArray, clamp_norm, norm_sq, quat_dot, quat_error_world, rotate_world
+from glovebox_env.spatial import FloatArray, clamp_norm, norm_sq, quat_dot, quat_error_world, rotate_world, solve_spd
 
 
 @dataclass(frozen=True)
@@ -31,10 +32,18 @@ class SlaveControllerParams:
     Attributes:
         max_linear_speed_m_s: Cartesian speed limit of the target [m/s] (Gen3: 0.5).
         max_angular_speed_rad_s: Cartesian rate limit of the target [rad/s] (Gen3: 100 deg/s).
+        posture_stiffness_nm_per_rad: joint spring towards the start posture [N m/rad], applied
+            in the task's null space only.
+        posture_damping_nms_per_rad: joint damping of that posture pull [N m s/rad].
+        posture_projection_damping: damped-least-squares regularisation of the null-space
+            projector [m] (robust near singularities).
     """
 
     max_linear_speed_m_s: float = 0.5
     max_angular_speed_rad_s: float = math.radians(100.0)
+    posture_stiffness_nm_per_rad: float = 5.0
+    posture_damping_nms_per_rad: float = 1.0
+    posture_projection_damping: float = 0.02
 
     def __post_init__(self) -> None:
         for name, value in self.__dict__.items():
@@ -55,12 +64,16 @@ class SlaveController:
         self.commanded_position_world_m = np.zeros(3)
         self.commanded_quat_world = np.array([1.0, 0.0, 0.0, 0.0])
         self._gripper_closure = math.nan
+        self.posture_rad = np.zeros(7)
+        self._projection_damping_sq = np.eye(6) * params.posture_projection_damping**2
 
     def reset(self, *, position_world_m: FloatArray, quat_world: FloatArray) -> None:
         """Set the commanded target (normally the TCP's current pose)."""
         self.commanded_position_world_m = np.array(position_world_m, float)
         self.commanded_quat_world = np.array(quat_world, float)
         self._gripper_closure = math.nan
+        self.posture_rad = self.physics.arm_qpos()
+        self.physics.set_posture_torque(np.zeros(7))
         self.physics.set_tcp_target(self.commanded_position_world_m, self.commanded_quat_world)
 
     def tracking_error_world_m(self) -> FloatArray:
@@ -70,6 +83,21 @@ class SlaveController:
     def tracking_error_world_rad(self) -> FloatArray:
         """Rotation vector from the actual to the commanded TCP orientation [rad], (3,)."""
         return quat_error_world(self.commanded_quat_world, self.physics.tcp_quat_view)
+
+    def update_posture_torque(self) -> None:
+        """Set the null-space posture torque for the current state (once per env step).
+
+        tau = (I - J^T (J J^T + d^2 I)^-1 J) tau_0 with tau_0 = K (q_0 - q) - D dq: the part of
+        the posture pull that does not disturb the TCP.
+        """
+        physics = self.physics
+        params = self.params
+        q = physics.qpos_view[:7]
+        torque = params.posture_stiffness_nm_per_rad * (self.posture_rad - q)
+        torque -= params.posture_damping_nms_per_rad * physics.qvel_view[:7]
+        jacobian = physics.tcp_jacobian()
+        solved = solve_spd(jacobian @ jacobian.T + self._projection_damping_sq, jacobian @ torque)
+        physics.set_posture_torque(torque - jacobian.T @ solved)
 
     def command(self, *, desired_position_world_m: FloatArray, desired_quat_world: FloatArray, gripper_closure: float) -> None:
         """One tick: move the commanded target towards the desired pose; set the gripper.

@@ -110,3 +110,16 @@ def quat_dot(quat_a: FloatArray, quat_b: FloatArray) -> float:
     a0, a1, a2, a3 = quat_a.tolist()
     b0, b1, b2, b3 = quat_b.tolist()
     return a0 * b0 + a1 * b1 + a2 * b2 + a3 * b3
+
+
+def solve_spd(matrix: FloatArray, rhs: FloatArray) -> FloatArray:
+    """Solve ``matrix @ x = rhs`` for a small symmetric positive-definite ``matrix`` (n, n).
+
+    Cholesky through MuJoCo's ``mju_cholFactor`` / ``mju_cholSolve``: several times faster than
+    ``numpy.linalg.solve`` at these sizes. ``matrix`` is left untouched.
+    """
+    factor = np.array(matrix, dtype=np.float64)
+    mujoco.mju_cholFactor(factor, 0.0)
+    out = np.empty(rhs.shape[0])
+    mujoco.mju_cholSolve(out, factor, np.ascontiguousarray(rhs, dtype=np.float64))
+    return out

@@ -22,7 +22,7 @@ from glovebox_env.master_handle import HandParams, MasterHandle
 from glovebox_env.master_params import MasterParams
 from glovebox_env.physics import GRIPPER_OPENING_MAX_M, GloveboxPhysics
 from glovebox_env.slave_controller import SlaveController, SlaveControllerParams
-from glovebox_env.spatial import FloatArray, quat_slerp, rotate_world
+from glovebox_env.spatial import FloatArray, quat_slerp, rotate_world, solve_spd
 from glovebox_env.workspace import SlaveWorkspace
 
 
@@ -75,6 +75,7 @@ class TeleopLoop:
             delay_ticks=round(delay_ticks), initial=(np.zeros(3), np.array([1.0, 0, 0, 0]))
         )
         self.feedback_gains = feedback_gains
+        self._jl_damping_sq = 1e-4 * np.eye(3)
         margin = feedback_gains.joint_limit_margin_rad
         self._joint_margins = [
             (int(index), float(physics.arm_lower_rad[index] + margin), float(physics.arm_upper_rad[index] - margin))
@@ -124,6 +125,7 @@ class TeleopLoop:
             # With the hand off the handle the gripper keeps its last command.
             self._gripper_closure = operator.gripper_closure
         self.handle.begin_step(velocity_m_s=operator.velocity_m_s, rate_rad_s=operator.rate_rad_s)
+        self.controller.update_posture_torque()
         physics = self.physics
         n_physics = self.clocks.physics_steps_per_haptic_tick
         for _ in range(self.clocks.haptic_ticks_per_control_step):
@@ -149,7 +151,7 @@ class TeleopLoop:
         )
         # Static duality tau = J^T F: the TCP force that the resisting torques amount to.
         linear = physics.tcp_jacobian()[:3]
-        return np.linalg.solve(linear @ linear.T + 1e-4 * np.eye(3), linear @ torque)
+        return solve_spd(linear @ linear.T + self._jl_damping_sq, linear @ torque)
 
     def _tick(self) -> None:
         physics = self.physics

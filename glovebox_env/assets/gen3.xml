@@ -8,7 +8,8 @@
 
   Low-level control, as the Gen3 runs in torque mode (see glovebox_env/slave_controller.py): a
   Cartesian impedance at the TCP towards the mocap body tcp_target (site-transmission servos,
-  evaluated by MuJoCo every physics step), weak joint servos towards the home posture, and
+  evaluated by MuJoCo every physics step), a posture torque projected into the task's null space
+  (set by the controller each env step), and
   gravity compensation routed through the actuators (actuatorgravcomp). The joint effort
   qfrc_actuator (J^T F + posture + gravity) therefore carries the gravity load, the payload
   and any contact, clamped at the Gen3 torque trip thresholds (actuatorfrcrange).
@@ -28,13 +29,13 @@
         <joint armature="0.05" actuatorfrcrange="-52 52"/>
       </default>
       <default class="tcp_translation">
-        <position kp="1500" kv="90" forcerange="-80 80"/>
+        <position kp="2000" kv="110" forcerange="-80 80"/>
       </default>
       <default class="tcp_rotation">
-        <position kp="40" kv="1.5" forcerange="-10 10"/>
+        <position kp="60" kv="2" forcerange="-10 10"/>
       </default>
       <default class="posture">
-        <position kp="3" kv="1"/>
+        <motor ctrlrange="-10 10"/>
       </default>
       <default class="gripper">
         <joint type="slide" axis="0 1 0" range="0 0.0425" armature="0.01" damping="2"
@@ -46,11 +47,11 @@
 
   <worldbody>
     <!-- The commanded TCP pose (set by the slave controller each haptic tick). -->
-    <body name="tcp_target" mocap="true" pos="0 -0.287 0.434" quat="0.7071068 0.7071068 0 0">
+    <body name="tcp_target" mocap="true" pos="0.0013501 -0.3366725 0.4337281" quat="0.7071068 0.7071068 0 0">
       <site name="tcp_target_site" size="0.012" rgba="0.1 0.9 0.1 0.5" group="4"/>
     </body>
-    <!-- Mounted on the glovebox floor at (0, 0.30, 0), base +x facing the operator (-y). -->
-    <body name="base_link" childclass="gen3" gravcomp="1" pos="0 0.3 0" euler="0 0 -1.5707963267949">
+    <!-- Mounted on the glovebox floor at (0, 0.25, 0), base +x facing the operator (-y). -->
+    <body name="base_link" childclass="gen3" gravcomp="1" pos="0 0.25 0" euler="0 0 -1.5707963267949">
       <geom name="base_link_geom" type="cylinder" fromto="0 0 0 0 0 0.15" size="0.05" mass="1.697"/>
       <body name="shoulder_link" pos="0 0 0.15643" euler="3.14159265358979 0 0" gravcomp="1">
         <joint name="joint_1" class="gen3_large"/>
@@ -120,14 +121,15 @@
     <position name="tcp_rx" site="tcp" refsite="tcp_target_site" class="tcp_rotation" gear="0 0 0 1 0 0"/>
     <position name="tcp_ry" site="tcp" refsite="tcp_target_site" class="tcp_rotation" gear="0 0 0 0 1 0"/>
     <position name="tcp_rz" site="tcp" refsite="tcp_target_site" class="tcp_rotation" gear="0 0 0 0 0 1"/>
-    <!-- Weak joint servos towards the home posture resolve the arm's redundancy. -->
-    <position name="posture_1" joint="joint_1" class="posture" ctrlrange="-6.3 6.3"/>
-    <position name="posture_2" joint="joint_2" class="posture" ctrlrange="-2.2497 2.2497"/>
-    <position name="posture_3" joint="joint_3" class="posture" ctrlrange="-6.3 6.3"/>
-    <position name="posture_4" joint="joint_4" class="posture" ctrlrange="-2.5796 2.5796"/>
-    <position name="posture_5" joint="joint_5" class="posture" ctrlrange="-6.3 6.3"/>
-    <position name="posture_6" joint="joint_6" class="posture" ctrlrange="-2.0996 2.0996"/>
-    <position name="posture_7" joint="joint_7" class="posture" ctrlrange="-6.3 6.3"/>
+    <!-- Joint torques [N m] set by the slave controller: a posture pull projected into the
+         task's null space, which resolves the arm's redundancy. -->
+    <motor name="posture_1" joint="joint_1" class="posture"/>
+    <motor name="posture_2" joint="joint_2" class="posture"/>
+    <motor name="posture_3" joint="joint_3" class="posture"/>
+    <motor name="posture_4" joint="joint_4" class="posture"/>
+    <motor name="posture_5" joint="joint_5" class="posture"/>
+    <motor name="posture_6" joint="joint_6" class="posture"/>
+    <motor name="posture_7" joint="joint_7" class="posture"/>
     <position name="actuator_gripper" joint="finger_left" kp="2500" kv="40" ctrlrange="0 0.0425"
               forcerange="-100 100"/>
   </actuator>
