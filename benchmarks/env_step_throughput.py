@@ -65,7 +65,9 @@ def record_commands(env: gym.Env, actions: np.ndarray) -> tuple[np.ndarray, np.n
     return start_state, np.array(mocap), np.array(ctrl), np.array([data.time])
 
 
-def time_replay(model: mujoco.MjModel, start_state: np.ndarray, mocap: np.ndarray, ctrl: np.ndarray, substeps: int) -> float:
+def time_replay(
+    model: mujoco.MjModel, start_state: np.ndarray, mocap: np.ndarray, ctrl: np.ndarray, substeps: int
+) -> float:
     data = mujoco.MjData(model)
     nq, nv, nu = model.nq, model.nv, model.nu
     data.qpos[:] = start_state[:nq]
@@ -75,7 +77,7 @@ def time_replay(model: mujoco.MjModel, start_state: np.ndarray, mocap: np.ndarra
     data.mocap_quat[0] = start_state[nq + nv + nu + 3 : nq + nv + nu + 7]
     mujoco.mj_forward(model, data)
     start = time.perf_counter()
-    for pose, command in zip(mocap, ctrl):
+    for pose, command in zip(mocap, ctrl, strict=False):
         data.mocap_pos[0] = pose[:3]
         data.mocap_quat[0] = pose[3:]
         data.ctrl[:] = command
@@ -120,9 +122,14 @@ def main() -> None:
         f"control {core.clocks.control_rate_hz:g} Hz -> {substeps} substeps per env step"
     )
     print(f"env steps/s (median of {args.rounds} rounds of {args.steps}): {median(env_rate):.0f}")
-    print(f"ratio env / raw replay: median {median(replay_ratio):.3f} (min {min(replay_ratio):.3f}, max {max(replay_ratio):.3f})")
-    print(f"ratio env / raw static: median {median(static_ratio):.3f} (min {min(static_ratio):.3f}, max {max(static_ratio):.3f})")
+    print(
+        f"ratio env / raw replay: median {median(replay_ratio):.3f} (min {min(replay_ratio):.3f}, max {max(replay_ratio):.3f})"
+    )
+    print(
+        f"ratio env / raw static: median {median(static_ratio):.3f} (min {min(static_ratio):.3f}, max {max(static_ratio):.3f})"
+    )
     print("target: env / raw >= 0.7")
+
 
 if __name__ == "__main__":
     main()

@@ -35,6 +35,7 @@ class AssistCommand:
             target when the command starts.
         gripper_closure: gripper command 0 (open) to 1 (closed), blended by ``blend_weight``;
             None leaves the gripper to the operator.
+
     """
 
     blend_weight: float
@@ -51,7 +52,9 @@ class AssistCommand:
             raise InvalidActionError("AssistCommand takes a pose target or a twist, not both")
         if self.target_position_world_m is not None:
             object.__setattr__(
-                self, "target_position_world_m", _finite_vector(self.target_position_world_m, 3, "target_position_world_m")
+                self,
+                "target_position_world_m",
+                _finite_vector(self.target_position_world_m, 3, "target_position_world_m"),
             )
         if self.target_quat_world is not None:
             quat = _finite_vector(self.target_quat_world, 4, "target_quat_world")

@@ -30,6 +30,7 @@ class Clocks:
         physics_timestep_s: MuJoCo integration step [s].
         haptic_rate_hz: master-device / force-rendering / slave-controller rate [Hz], >= 500.
         control_rate_hz: env step rate [Hz] (the recorded data rate).
+
     """
 
     physics_timestep_s: float = 0.0005
@@ -43,11 +44,9 @@ class Clocks:
                 raise ConfigurationError(f"{name} must be positive, got {value!r}")
         if self.haptic_rate_hz < 500.0:
             raise ConfigurationError(
-                f"haptic_rate_hz must be at least 500 Hz for stable force rendering, "
-                f"got {self.haptic_rate_hz}"
+                f"haptic_rate_hz must be at least 500 Hz for stable force rendering, got {self.haptic_rate_hz}"
             )
-        _whole_ratio(1.0 / self.haptic_rate_hz, self.physics_timestep_s,
-                     "haptic period / physics timestep")
+        _whole_ratio(1.0 / self.haptic_rate_hz, self.physics_timestep_s, "haptic period / physics timestep")
         _whole_ratio(self.haptic_rate_hz, self.control_rate_hz, "haptic rate / control rate")
 
     @property

@@ -6,7 +6,7 @@ breach of containment, so these contacts are reported every env step.
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from dataclasses import dataclass
 
 import mujoco
 import numpy as np
@@ -19,12 +19,14 @@ PAYLOAD_BODIES: tuple[str, ...] = ("canister", "probe")
 ROBOT_ROOT_BODY = "base_link"
 
 
-class ContactReport(NamedTuple):
+@dataclass(frozen=True)
+class ContactReport:
     """Unsafe contacts of one instant.
 
     Attributes:
         pairs: (moving geom, unsafe surface geom) names, one per contact point.
         max_normal_force_n: largest normal force among them [N] (0 when none).
+
     """
 
     pairs: tuple[tuple[str, str], ...]

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, cast
 
 import gymnasium as gym
 import mujoco
@@ -36,6 +36,17 @@ def _pose_box(size: int) -> spaces.Box:
     return spaces.Box(-np.inf, np.inf, shape=(size,), dtype=np.float64)
 
 
+def _master_pose_box(params: MasterParams) -> spaces.Box:
+    half = params.workspace_half_extent_m
+    return spaces.Box(np.array([-half] * 3 + [-1.0] * 4), np.array([half] * 3 + [1.0] * 4), dtype=np.float64)
+
+
+def _feedback_box(params: MasterParams) -> spaces.Box:
+    force = params.peak_force_n
+    torque = params.peak_torque_nm
+    return spaces.Box(np.array([-force] * 3 + [-torque] * 3), np.array([force] * 3 + [torque] * 3), dtype=np.float64)
+
+
 class GloveboxEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
     """Haptic teleoperation of a Kinova Gen3 7-DoF arm in a nuclear glovebox.
 
@@ -46,7 +57,8 @@ class GloveboxEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
     :meth:`set_assist`. Frames: world origin at the centre of the glovebox floor, +x right,
     +y into the box (away from the operator), +z up; the master frame has the world's axes.
 
-    **Action** ``Box(-1, 1, (9,), float64)``, the operator's input, held for one env step:
+    **Action** ``Box(-1, 1, (9,), float32)``, the operator's input, held for one env step
+    (float64 input is accepted as it is):
 
     | index | name | unit | meaning |
     |---|---|---|---|
@@ -103,7 +115,7 @@ class GloveboxEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
     | height | 480 | rendered frame height [px] |
     """
 
-    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 100}
+    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 100}  # noqa: RUF012 (Gymnasium's convention)
 
     def __init__(
         self,
@@ -145,18 +157,21 @@ class GloveboxEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
             model=self.physics.model, data=self.physics.data, camera=camera, width=width, height=height
         )
 
-        self.action_space = spaces.Box(-1.0, 1.0, shape=(ACTION_SIZE,), dtype=np.float64)
-        self.observation_space = spaces.Dict(
-            {
-                "joint_state": _pose_box(24),
-                "ee_pose": _pose_box(7),
-                "ee_target_pose": _pose_box(7),
-                "master_pose": _pose_box(7),
-                "clutch": spaces.MultiBinary(1),
-                "deadman": spaces.MultiBinary(1),
-                "wrist_wrench": _pose_box(6),
-                "feedback_wrench": _pose_box(6),
-            }
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(ACTION_SIZE,), dtype=np.float32)
+        self.observation_space = cast(
+            spaces.Space[dict[str, np.ndarray]],
+            spaces.Dict(
+                {
+                    "joint_state": _pose_box(24),
+                    "ee_pose": _pose_box(7),
+                    "ee_target_pose": _pose_box(7),
+                    "master_pose": _master_pose_box(self.master_params),
+                    "clutch": spaces.MultiBinary(1),
+                    "deadman": spaces.MultiBinary(1),
+                    "wrist_wrench": _pose_box(6),
+                    "feedback_wrench": _feedback_box(self.master_params),
+                }
+            ),
         )
 
     @property
@@ -194,6 +209,8 @@ class GloveboxEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         self.task.initialize_episode(self.physics, self.np_random)
         self.physics.forward()
         self.teleop.reset()
+        # Again, so forces and sensors reflect the TCP target the reset just set.
+        self.physics.forward()
         observation = self._observation()
         info = self._info(self.task.evaluate(self.physics, self.contacts.report(self.physics.data)).reward_terms)
         if self.render_mode == "human":

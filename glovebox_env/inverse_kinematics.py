@@ -25,6 +25,7 @@ class IkResult(NamedTuple):
         position_error_m: remaining TCP position error [m].
         rotation_error_rad: remaining TCP orientation error [rad].
         success: both errors within tolerance.
+
     """
 
     joint_position_rad: FloatArray
@@ -69,9 +70,10 @@ def solve_tcp_ik(
             mujoco.mj_comPos(model, data)
             position_error = target_position_world_m - data.site_xpos[physics.tcp_site]
             rotation_error = quat_error_world(target_quat_world, data.xquat[physics.gripper_body])
-            if np.linalg.norm(position_error) < 0.1 * position_tolerance_m and np.linalg.norm(
-                rotation_error
-            ) < 0.1 * rotation_tolerance_rad:
+            if (
+                np.linalg.norm(position_error) < 0.1 * position_tolerance_m
+                and np.linalg.norm(rotation_error) < 0.1 * rotation_tolerance_rad
+            ):
                 break
             mujoco.mj_jacSite(model, data, jacp, jacr, physics.tcp_site)
             jacobian = np.vstack((jacp[:, :7], jacr[:, :7]))

@@ -23,7 +23,6 @@ from glovebox_env.master_params import IndexingMode, MasterParams
 from glovebox_env.spatial import FloatArray, quat_conjugate, quat_multiply
 from glovebox_env.workspace import SlaveWorkspace
 
-
 _NO_EXCESS = np.zeros(3)
 _NO_EXCESS.flags.writeable = False
 

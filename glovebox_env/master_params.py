@@ -58,6 +58,7 @@ class MasterParams:
             haptic periods.
         max_handle_speed_m_s: handle speed at action +-1 [m/s].
         max_handle_rate_rad_s: handle angular rate at action +-1 [rad/s].
+
     """
 
     workspace_half_extent_m: float = 0.225
@@ -78,9 +79,16 @@ class MasterParams:
 
     def __post_init__(self) -> None:
         positive = (
-            "workspace_half_extent_m", "rotation_range_rad", "motion_scale", "peak_force_n",
-            "continuous_force_n", "peak_torque_nm", "continuous_torque_nm",
-            "thermal_time_constant_s", "max_handle_speed_m_s", "max_handle_rate_rad_s",
+            "workspace_half_extent_m",
+            "rotation_range_rad",
+            "motion_scale",
+            "peak_force_n",
+            "continuous_force_n",
+            "peak_torque_nm",
+            "continuous_torque_nm",
+            "thermal_time_constant_s",
+            "max_handle_speed_m_s",
+            "max_handle_rate_rad_s",
         )
         for name in positive:
             value = getattr(self, name)
@@ -97,6 +105,4 @@ class MasterParams:
         if not (math.isfinite(self.command_delay_s) and self.command_delay_s >= 0.0):
             raise ConfigurationError(f"MasterParams.command_delay_s must be >= 0, got {self.command_delay_s!r}")
         if not isinstance(self.indexing_mode, IndexingMode):
-            raise ConfigurationError(
-                f"MasterParams.indexing_mode must be an IndexingMode, got {self.indexing_mode!r}"
-            )
+            raise ConfigurationError(f"MasterParams.indexing_mode must be an IndexingMode, got {self.indexing_mode!r}")

@@ -16,9 +16,7 @@ GRIPPER_JOINT_NAME = "finger_left"
 RECORDED_JOINT_NAMES: tuple[str, ...] = (*ARM_JOINT_NAMES, "gripper")
 #: The 24 recorded channels, in observation order: 8 positions, 8 velocities, 8 efforts.
 JOINT_STATE_CHANNELS: tuple[str, ...] = tuple(
-    f"{joint}_{quantity}"
-    for quantity in ("position", "velocity", "effort")
-    for joint in RECORDED_JOINT_NAMES
+    f"{joint}_{quantity}" for quantity in ("position", "velocity", "effort") for joint in RECORDED_JOINT_NAMES
 )
 #: Per-finger opening of the gripper at full stroke [m] (85 mm between the pads).
 GRIPPER_OPENING_MAX_M = 0.0425
@@ -62,9 +60,7 @@ class GloveboxPhysics:
         self.posture_actuator_index = np.array(
             [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, f"posture_{i}") for i in range(1, 8)]
         )
-        self.gripper_actuator_index = int(
-            mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, "actuator_gripper")
-        )
+        self.gripper_actuator_index = int(mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, "actuator_gripper"))
         self.arm_joint_limited = np.array([bool(model.jnt_limited[j]) for j in arm_joints])
         ranges = np.array([model.jnt_range[j] for j in arm_joints])
         self.arm_lower_rad = np.where(self.arm_joint_limited, ranges[:, 0], -np.inf)

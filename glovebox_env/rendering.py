@@ -2,17 +2,23 @@
 
 from __future__ import annotations
 
+import os
+import sys
 from typing import Any
 
 import mujoco
 import numpy as np
 
+from glovebox_env.errors import GloveboxError
+
 CAMERAS: tuple[str, ...] = ("front_camera", "top_camera", "wrist_camera")
 
 
 class SceneRenderer:
-    """Creates its OpenGL context or viewer on first use, so headless envs that never render
-    need no GL backend."""
+    """Offscreen renderer and viewer for one model.
+
+    Both are created on first use, so headless envs that never render need no GL backend.
+    """
 
     def __init__(self, *, model: mujoco.MjModel, data: mujoco.MjData, camera: str, width: int, height: int) -> None:
         if camera not in CAMERAS:
@@ -40,6 +46,14 @@ class SceneRenderer:
     def sync_viewer(self) -> None:
         """Open the passive MuJoCo viewer on first call, then show the current state."""
         if self._viewer is None:
+            if sys.platform.startswith("linux") and not (
+                os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
+            ):
+                # Without a display MuJoCo's viewer would end the process; say so instead.
+                raise GloveboxError(
+                    'render_mode="human" needs a display (DISPLAY or WAYLAND_DISPLAY is unset); '
+                    'use render_mode="rgb_array" headless'
+                )
             import mujoco.viewer
 
             self._viewer = mujoco.viewer.launch_passive(self.model, self.data)

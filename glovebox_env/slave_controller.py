@@ -37,6 +37,7 @@ class SlaveControllerParams:
         posture_damping_nms_per_rad: joint damping of that posture pull [N m s/rad].
         posture_projection_damping: damped-least-squares regularisation of the null-space
             projector [m] (robust near singularities).
+
     """
 
     max_linear_speed_m_s: float = 0.5
@@ -99,13 +100,16 @@ class SlaveController:
         solved = solve_spd(jacobian @ jacobian.T + self._projection_damping_sq, jacobian @ torque)
         physics.set_posture_torque(torque - jacobian.T @ solved)
 
-    def command(self, *, desired_position_world_m: FloatArray, desired_quat_world: FloatArray, gripper_closure: float) -> None:
+    def command(
+        self, *, desired_position_world_m: FloatArray, desired_quat_world: FloatArray, gripper_closure: float
+    ) -> None:
         """One tick: move the commanded target towards the desired pose; set the gripper.
 
         Args:
             desired_position_world_m: where the TCP should go [m], (3,).
             desired_quat_world: its orientation, unit quaternion (w, x, y, z), (4,).
             gripper_closure: 0 fully open to 1 fully closed.
+
         """
         step = desired_position_world_m - self.commanded_position_world_m
         if norm_sq(step) <= self._max_step_sq:

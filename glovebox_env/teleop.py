@@ -35,6 +35,7 @@ class OperatorInput(NamedTuple):
         clutch_pressed: the indexing button is held.
         gripper_closure: gripper trigger, 0 open to 1 closed.
         deadman_engaged: the hand is on the handle (dead-man switch closed).
+
     """
 
     velocity_m_s: FloatArray

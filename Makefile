@@ -1,0 +1,42 @@
+# The README's commands. `make demo` and `make test` each set up .venv on first use.
+PYTHON ?= python3
+VENV ?= .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed
+# Headless offscreen rendering on Linux (Debian package libosmesa6); elsewhere MuJoCo's default.
+ifeq ($(shell uname -s),Linux)
+export MUJOCO_GL ?= osmesa
+endif
+
+.PHONY: demo test lint typecheck pytest bench slow clean
+
+$(STAMP): pyproject.toml constraints.txt
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	# constraints.txt pins the CPU wheel of torch; the project itself keeps an open range.
+	$(BIN)/python -m pip install --quiet -c constraints.txt -e ".[dev]"
+	touch $(STAMP)
+
+demo: $(STAMP)
+	$(BIN)/glovebox demo
+
+test: lint typecheck pytest
+
+lint: $(STAMP)
+	$(BIN)/ruff check .
+	$(BIN)/ruff format --check .
+
+typecheck: $(STAMP)
+	$(BIN)/mypy
+
+pytest: $(STAMP)
+	$(BIN)/python -m pytest
+
+slow: $(STAMP)
+	$(BIN)/python -m pytest -m slow
+
+bench: $(STAMP)
+	$(BIN)/python benchmarks/env_step_throughput.py
+
+clean:
+	rm -rf $(VENV) glovebox_demo .pytest_cache .mypy_cache .ruff_cache *.egg-info

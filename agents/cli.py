@@ -1,0 +1,80 @@
+"""The ``glovebox`` command line.
+
+``glovebox demo`` runs the main job: for now a teleoperated episode driven by a scripted master
+motion, printing a summary and writing a plot (and a camera snapshot where OpenGL works).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+
+def _demo(args: argparse.Namespace) -> int:
+    from glovebox_env.demo import run_teleop_demo
+    from glovebox_env.plotting import plot_episode
+
+    summary, record = run_teleop_demo(seed=args.seed, progress=not args.quiet)
+    out = Path(args.out)
+    plot = plot_episode(record, out / "teleop_episode.png", title="Scripted teleoperation: canister from tray to floor")
+    print("Glovebox-v0 teleoperation demo")
+    for line in summary.lines():
+        print("  " + line)
+    print(f"  plot                   {plot}")
+    snapshot = _snapshot(out / "front_camera.png", seed=args.seed)
+    print(f"  snapshot               {snapshot}")
+    return 0 if summary.success else 1
+
+
+def _snapshot(path: Path, *, seed: int) -> str:
+    """A front-camera frame of the start state, or why none could be rendered."""
+    import gymnasium as gym
+
+    try:
+        env = gym.make("Glovebox-v0", render_mode="rgb_array")
+        env.reset(seed=seed)
+        frame = env.render()
+        env.close()
+    except Exception as error:  # no OpenGL backend on this machine
+        return f"skipped: no OpenGL rendering here ({type(error).__name__}: {error}); set MUJOCO_GL=osmesa or egl"
+    import matplotlib
+    import numpy as np
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    if not isinstance(frame, np.ndarray):
+        return f"skipped: the renderer returned {type(frame).__name__}, not a frame"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    plt.imsave(path, frame)
+    return str(path)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The ``glovebox`` argument parser."""
+    parser = argparse.ArgumentParser(prog="glovebox", description="Robot-assisted nuclear glovebox teleoperation.")
+    commands = parser.add_subparsers(dest="command", required=True)
+    demo = commands.add_parser(
+        "demo",
+        help="run a scripted teleoperated episode and write its plot",
+        description="Drive Glovebox-v0 through the haptic master (with clutching) to move the canister from "
+        "the port tray to the floor; print a summary, write OUT/teleop_episode.png and, where OpenGL "
+        "works, OUT/front_camera.png. Exit status 1 if the episode failed.",
+    )
+    demo.add_argument("--out", default="glovebox_demo", help="output folder (default: glovebox_demo)")
+    demo.add_argument("--seed", type=int, default=0, help="episode seed (default: 0)")
+    demo.add_argument("--quiet", action="store_true", help="no progress bar")
+    demo.set_defaults(handler=_demo)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``glovebox`` command."""
+    args = build_parser().parse_args(argv)
+    return int(args.handler(args))
+
+
+if __name__ == "__main__":
+    sys.exit(main())

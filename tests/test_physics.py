@@ -1,0 +1,69 @@
+"""Physics read-outs: the 24 channels, wrist wrench tare, efforts against external loads."""
+
+import mujoco
+import numpy as np
+import pytest
+
+from glovebox_env.physics import JOINT_STATE_CHANNELS, RECORDED_JOINT_NAMES, GloveboxPhysics
+
+
+@pytest.fixture
+def physics():
+    physics = GloveboxPhysics()
+    physics.reset_to_home()
+    physics.forward()
+    return physics
+
+
+def _settle(physics, seconds=0.5):
+    physics.step(int(seconds / physics.model.opt.timestep))
+
+
+def test_channel_layout_is_eight_joints_times_three_quantities():
+    assert len(JOINT_STATE_CHANNELS) == 24
+    assert RECORDED_JOINT_NAMES[-1] == "gripper"
+    assert JOINT_STATE_CHANNELS[0] == "joint_1_position"
+    assert JOINT_STATE_CHANNELS[8] == "joint_1_velocity"
+    assert JOINT_STATE_CHANNELS[23] == "gripper_effort"
+
+
+def test_arm_at_rest_reads_zero_wrist_wrench_and_carries_its_gravity_load(physics):
+    _settle(physics)
+    np.testing.assert_allclose(physics.wrist_wrench(), np.zeros(6), atol=1e-3)
+    state = physics.joint_state()
+    np.testing.assert_allclose(state[8:16], 0.0, atol=1e-3)
+    # Joint 2 holds the outstretched arm against gravity (a sizeable torque).
+    assert abs(state[17]) > 5.0
+
+
+def test_external_force_on_the_gripper_appears_at_the_wrist_and_in_the_efforts(physics):
+    _settle(physics)
+    before = physics.joint_state()[16:23]
+    force = np.array([3.0, -2.0, -6.0])
+    body = physics.gripper_body
+    physics.data.xfrc_applied[body, :3] = force
+    _settle(physics, 1.0)
+    physics.forward()
+    np.testing.assert_allclose(physics.wrist_wrench_world()[:3], force, atol=0.1)
+    # At rest the joint efforts balance gravity and the load: effort = gravity - J^T F.
+    jacp = np.zeros((3, physics.model.nv))
+    mujoco.mj_jacBodyCom(physics.model, physics.data, jacp, None, body)
+    effort = physics.joint_state()[16:23]
+    expected = physics.data.qfrc_bias[:7] - jacp[:, :7].T @ force
+    np.testing.assert_allclose(effort, expected, atol=0.15)
+    assert np.max(np.abs(effort - before)) > 1.0
+
+
+def test_tcp_pose_and_jacobian_agree_with_finite_differences(physics):
+    q = physics.arm_qpos()
+    jacobian = physics.tcp_jacobian()
+    epsilon = 1e-6
+    for joint in range(7):
+        physics.data.qpos[:7] = q
+        physics.data.qpos[joint] += epsilon
+        mujoco.mj_kinematics(physics.model, physics.data)
+        plus = physics.tcp_position_world_m()
+        physics.data.qpos[joint] -= 2 * epsilon
+        mujoco.mj_kinematics(physics.model, physics.data)
+        minus = physics.tcp_position_world_m()
+        np.testing.assert_allclose((plus - minus) / (2 * epsilon), jacobian[:3, joint], atol=1e-6)
