@@ -7,6 +7,7 @@ motion, printing a summary and writing a plot (and a camera snapshot where OpenG
 from __future__ import annotations
 
 import argparse
+import subprocess
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -29,27 +30,13 @@ def _demo(args: argparse.Namespace) -> int:
 
 
 def _snapshot(path: Path, *, seed: int) -> str:
-    """A front-camera frame of the start state, or why none could be rendered."""
-    import gymnasium as gym
-
-    try:
-        env = gym.make("Glovebox-v0", render_mode="rgb_array")
-        env.reset(seed=seed)
-        frame = env.render()
-        env.close()
-    except Exception as error:  # no OpenGL backend on this machine
-        return f"skipped: no OpenGL rendering here ({type(error).__name__}: {error}); set MUJOCO_GL=osmesa or egl"
-    import matplotlib
-    import numpy as np
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    if not isinstance(frame, np.ndarray):
-        return f"skipped: the renderer returned {type(frame).__name__}, not a frame"
-    path.parent.mkdir(parents=True, exist_ok=True)
-    plt.imsave(path, frame)
-    return str(path)
+    """Render the start state's front-camera frame in a child process; its path, or why not."""
+    command = [sys.executable, "-m", "glovebox_env.snapshot", str(path), "--seed", str(seed)]
+    result = subprocess.run(command, capture_output=True, text=True, timeout=300)
+    if result.returncode == 0:
+        return str(path)
+    reason = (result.stderr.strip().splitlines() or [f"exit status {result.returncode}"])[-1]
+    return f"skipped: no OpenGL rendering here ({reason}); on Linux install libosmesa6 and set MUJOCO_GL=osmesa"
 
 
 def build_parser() -> argparse.ArgumentParser:

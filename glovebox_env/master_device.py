@@ -53,6 +53,8 @@ class MasterDevice:
         self._handle_quat = np.array([1.0, 0.0, 0.0, 0.0])
         self._follow_translation = True
         self._follow_rotation = True
+        self._mapped_handle_quat: FloatArray | None = None
+        self._offset_changed = True
 
     def reset(
         self,
@@ -85,6 +87,7 @@ class MasterDevice:
 
     def _anchor_rotation(self, target_quat_world: FloatArray) -> None:
         self._offset_quat = quat_multiply(quat_conjugate(self._handle_quat), target_quat_world)
+        self._offset_changed = True
 
     @property
     def indexing(self) -> bool:
@@ -158,5 +161,8 @@ class MasterDevice:
             self.workspace_clamped = clamped is not raw
             self.workspace_excess_world_m = raw - clamped if self.workspace_clamped else _NO_EXCESS
             self.target_position_world_m = clamped
-        if self._follow_rotation:
+        if self._follow_rotation and (handle_quat is not self._mapped_handle_quat or self._offset_changed):
+            # The handle hands over the same array while it does not turn: nothing to redo.
             self.target_quat_world = quat_multiply(handle_quat, self._offset_quat)
+            self._mapped_handle_quat = handle_quat
+            self._offset_changed = False

@@ -76,10 +76,12 @@ class MasterHandle:
         self.master_params = master_params
         self.hand_params = hand_params
         self.tick_s = tick_s
-        self._alpha = min(1.0, tick_s / hand_params.time_constant_s)
-        self._compliance = np.array(
+        alpha = min(1.0, tick_s / hand_params.time_constant_s)
+        compliance = np.array(
             [1.0 / hand_params.stiffness_n_per_m] * 3 + [1.0 / hand_params.rot_stiffness_nm_per_rad] * 3
         )
+        self._keep = 1.0 - alpha
+        self._gain = alpha * compliance
         self._half = master_params.workspace_half_extent_m
         self._rotation_limit = master_params.rotation_range_rad
         self._displacement_m = np.zeros(3)
@@ -106,31 +108,35 @@ class MasterHandle:
         half = self._half
         position = self.hand_position_m + self._displacement_m
         x, y, z = position.tolist()
-        if max(abs(x), abs(y), abs(z)) > half:
+        if x > half or x < -half or y > half or y < -half or z > half or z < -half:
             position = np.minimum(np.maximum(position, -half), half)
         self.hand_position_m = position
+        hand_quat = self.hand_quat
         if self._turn_quat is not None:
-            self.hand_quat = _clamp_rotation(quat_multiply(self._turn_quat, self.hand_quat), self._rotation_limit)
+            hand_quat = _clamp_rotation(quat_multiply(self._turn_quat, hand_quat), self._rotation_limit)
+            self.hand_quat = hand_quat
 
         deflection = self.deflection
-        if deflection is not _ZERO6 or norm6_sq(feedback_wrench_master) > 0.0:
-            deflection = deflection + self._alpha * (feedback_wrench_master * self._compliance - deflection)
-            # A deflection that has died away is dropped, so free motion skips this work.
-            if norm6_sq(deflection) < _NEGLIGIBLE_SQ:
-                deflection = _ZERO6
-            self.deflection = deflection
-
-        if deflection is _ZERO6:
+        if deflection is _ZERO6 and norm6_sq(feedback_wrench_master) == 0.0:
             self.handle_position_m = position
-            self.handle_quat = self.hand_quat
+            self.handle_quat = hand_quat
             return
+        # First-order approach to wrench / stiffness: d <- (1 - a) d + a C w.
+        deflection = deflection * self._keep + self._gain * feedback_wrench_master
+        if norm6_sq(deflection) < _NEGLIGIBLE_SQ:
+            # A deflection that has died away is dropped, so free motion skips this work.
+            self.deflection = _ZERO6
+            self.handle_position_m = position
+            self.handle_quat = hand_quat
+            return
+        self.deflection = deflection
         handle = position + deflection[:3]
         x, y, z = handle.tolist()
-        if max(abs(x), abs(y), abs(z)) > half:
+        if x > half or x < -half or y > half or y < -half or z > half or z < -half:
             handle = np.minimum(np.maximum(handle, -half), half)
         self.handle_position_m = handle
         rotation = deflection[3:]
         if norm_sq(rotation) < _NEGLIGIBLE_SQ:
-            self.handle_quat = self.hand_quat
+            self.handle_quat = hand_quat
         else:
-            self.handle_quat = _clamp_rotation(rotate_world(self.hand_quat, rotation), self._rotation_limit)
+            self.handle_quat = _clamp_rotation(rotate_world(hand_quat, rotation), self._rotation_limit)

@@ -66,6 +66,8 @@ class SlaveController:
         self.commanded_quat_world = np.array([1.0, 0.0, 0.0, 0.0])
         self._gripper_closure = math.nan
         self.posture_rad = np.zeros(7)
+        #: TCP Jacobian (6, 7) as of the last posture update (once per env step).
+        self.jacobian = np.zeros((6, 7))
         self._projection_damping_sq = np.eye(6) * params.posture_projection_damping**2
 
     def reset(self, *, position_world_m: FloatArray, quat_world: FloatArray) -> None:
@@ -97,6 +99,7 @@ class SlaveController:
         torque = params.posture_stiffness_nm_per_rad * (self.posture_rad - q)
         torque -= params.posture_damping_nms_per_rad * physics.qvel_view[:7]
         jacobian = physics.tcp_jacobian()
+        self.jacobian = jacobian
         solved = solve_spd(jacobian @ jacobian.T + self._projection_damping_sq, jacobian @ torque)
         physics.set_posture_torque(torque - jacobian.T @ solved)
 

@@ -150,8 +150,9 @@ class TeleopLoop:
             limited=physics.arm_joint_limited,
             gains=self.feedback_gains,
         )
-        # Static duality tau = J^T F: the TCP force that the resisting torques amount to.
-        linear = physics.tcp_jacobian()[:3]
+        # Static duality tau = J^T F: the TCP force that the resisting torques amount to. The
+        # Jacobian is the controller's of this env step: joints move little within 10 ms.
+        linear = self.controller.jacobian[:3]
         return solve_spd(linear @ linear.T + self._jl_damping_sq, linear @ torque)
 
     def _tick(self) -> None:

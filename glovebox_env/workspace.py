@@ -31,6 +31,8 @@ class SlaveWorkspace:
         self.reach_center = np.asarray(reach_center_world_m, float).copy()
         self.reach_radius_m = float(reach_radius_m)
         self._reach_radius_sq = self.reach_radius_m**2
+        self._box_bounds = (tuple(self.box_low.tolist()), tuple(self.box_high.tolist()))
+        self._reach_center_floats = tuple(self.reach_center.tolist())
         if not (np.all(self.box_low < self.reach_center) and np.all(self.reach_center < self.box_high)):
             raise ValueError("the reach sphere's centre must lie inside the workspace box")
         if not self.reach_radius_m > 0.0:
@@ -41,9 +43,15 @@ class SlaveWorkspace:
 
         Returns the argument itself (the same object) when it already lies inside.
         """
-        clamped = np.minimum(np.maximum(position_world_m, self.box_low), self.box_high)
-        if norm_sq(clamped - position_world_m) == 0.0:
-            clamped = position_world_m
+        x, y, z = position_world_m.tolist()
+        (x_low, y_low, z_low), (x_high, y_high, z_high) = self._box_bounds
+        cx, cy, cz = self._reach_center_floats
+        inside_box = x_low <= x <= x_high and y_low <= y <= y_high and z_low <= z <= z_high
+        if inside_box and (x - cx) ** 2 + (y - cy) ** 2 + (z - cz) ** 2 <= self._reach_radius_sq:
+            return position_world_m
+        clamped = position_world_m
+        if not inside_box:
+            clamped = np.minimum(np.maximum(position_world_m, self.box_low), self.box_high)
         offset = clamped - self.reach_center
         distance_sq = norm_sq(offset)
         if distance_sq > self._reach_radius_sq:

@@ -122,7 +122,7 @@ def test_deadman_can_be_disabled():
         deadman_engaged=False,
     )
     assert device.state is MasterState.COUPLED
-    np.testing.assert_allclose(device.target_position_world_m, [*START, 0.05, 0, 0])
+    np.testing.assert_allclose(device.target_position_world_m, START + np.array([0.05, 0.0, 0.0]))
 
 
 @pytest.mark.parametrize("inhibit", [True, False])
