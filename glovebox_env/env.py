@@ -261,9 +261,11 @@ class GloveboxEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
             raise InvalidActionError(f"action contains NaN or inf at indices {bad}: {values}")
         clipped = [-1.0 if v < -1.0 else 1.0 if v > 1.0 else v for v in values]
         params = self.master_params
+        speed = params.max_handle_speed_m_s
+        rate = params.max_handle_rate_rad_s
         return OperatorInput(
-            velocity_m_s=np.array(clipped[0:3]) * params.max_handle_speed_m_s,
-            rate_rad_s=np.array(clipped[3:6]) * params.max_handle_rate_rad_s,
+            velocity_m_s=(clipped[0] * speed, clipped[1] * speed, clipped[2] * speed),
+            rate_rad_s=(clipped[3] * rate, clipped[4] * rate, clipped[5] * rate),
             clutch_pressed=clipped[6] > 0.0,
             gripper_closure=0.5 * (clipped[7] + 1.0),
             deadman_engaged=clipped[8] >= 0.0,
@@ -274,21 +276,15 @@ class GloveboxEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         controller = teleop.controller
         handle = teleop.handle
         master = teleop.master
-        target_pose = np.empty(7)
-        target_pose[:3] = controller.commanded_position_world_m
-        target_pose[3:] = controller.commanded_quat_world
-        master_pose = np.empty(7)
-        master_pose[:3] = handle.handle_position_m
-        master_pose[3:] = handle.handle_quat
         return {
             "joint_state": self.physics.joint_state(),
             "ee_pose": self.physics.ee_pose(),
-            "ee_target_pose": target_pose,
-            "master_pose": master_pose,
+            "ee_target_pose": np.array((*controller.commanded_position_world_m, *controller.commanded_quat_world)),
+            "master_pose": np.array((*handle.handle_position_m, *handle.handle_quat)),
             "clutch": np.array([master.indexing], dtype=np.int8),
             "deadman": np.array([master.state is not MasterState.RELEASED], dtype=np.int8),
             "wrist_wrench": self.physics.wrist_wrench(),
-            "feedback_wrench": teleop.renderer.wrench_master.copy(),
+            "feedback_wrench": np.array(teleop.renderer.wrench_master),
         }
 
     def _info(self, reward_terms: dict[str, float]) -> dict[str, Any]:

@@ -26,7 +26,7 @@ import numpy as np
 
 from glovebox_env.errors import ConfigurationError
 from glovebox_env.master_params import MasterParams
-from glovebox_env.spatial import FloatArray, norm_sq, quat_dot, quat_error_world
+from glovebox_env.spatial import FloatArray, Vec3, VectorLike, quat_dot, quat_error_world
 
 
 @dataclass(frozen=True)
@@ -83,25 +83,19 @@ class MagnitudeLimiter:
         """One step with zero output."""
         self.mean_square -= self._alpha * self.mean_square
 
-    def apply(self, vector: FloatArray) -> tuple[FloatArray, bool]:
-        """The vector with its magnitude capped; and whether it was capped."""
-        capped = np.array(vector, dtype=float)
-        saturated = self.limit_in_place(capped)
-        return capped, saturated
-
-    def limit_in_place(self, vector: FloatArray) -> bool:
-        """Cap the magnitude of ``vector`` in place; returns whether it was capped."""
-        magnitude_sq = norm_sq(vector)
+    def apply(self, vector: VectorLike) -> tuple[Vec3, bool]:
+        """The vector with its magnitude capped, and whether it was capped; one time step."""
+        x, y, z = vector
+        magnitude_sq = x * x + y * y + z * z
         mean_square = self.mean_square
-        limit = self.peak
-        if mean_square > self._heat_onset:
-            limit = self.limit
+        limit = self.peak if mean_square <= self._heat_onset else self.limit
         saturated = magnitude_sq > limit * limit
         if saturated:
-            vector *= limit / math.sqrt(magnitude_sq)
+            factor = limit / math.sqrt(magnitude_sq)
+            x, y, z = x * factor, y * factor, z * factor
             magnitude_sq = limit * limit
         self.mean_square = mean_square + self._alpha * (magnitude_sq - mean_square)
-        return saturated
+        return (x, y, z), saturated
 
 
 def joint_limit_torque(
@@ -119,8 +113,15 @@ def joint_limit_torque(
     return gains.joint_limit_stiffness_nm_per_rad * (into_lower - into_upper) * limited
 
 
+_NO_WRENCH = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+
+
 class FeedbackRenderer:
-    """Sums the feedback terms and saturates them at the master's limits."""
+    """Sums the feedback terms and saturates them at the master's limits.
+
+    Vectors are float tuples (see :mod:`glovebox_env.spatial`); the output ``wrench_master``
+    is a 6-tuple, force [N] then torque [N m].
+    """
 
     def __init__(self, *, params: MasterParams, gains: FeedbackGains, haptic_dt_s: float) -> None:
         self.params = params
@@ -140,29 +141,29 @@ class FeedbackRenderer:
         self._deadband_sq = gains.tracking_deadband_m**2
         self._rot_deadband_cos = math.cos(0.5 * gains.tracking_rot_deadband_rad)
         self._workspace_gain = gains.workspace_stiffness_n_per_m / params.motion_scale
-        self.wrench_master = np.zeros(6)
+        self.wrench_master: tuple[float, ...] = _NO_WRENCH
         self.saturated = False
 
     def reset(self) -> None:
         """Zero the output and cool the limiters."""
         self._force_limiter.reset()
         self._torque_limiter.reset()
-        self.wrench_master = np.zeros(6)
+        self.wrench_master = _NO_WRENCH
         self.saturated = False
 
     def render(
         self,
         *,
-        contact_wrench_world: FloatArray,
-        workspace_excess_world_m: FloatArray | None,
-        commanded_position_world_m: FloatArray,
-        commanded_quat_world: FloatArray,
-        tcp_position_world_m: FloatArray,
-        tcp_quat_world: FloatArray,
-        joint_limit_force_world_n: FloatArray | None,
+        contact_wrench_world: VectorLike,
+        workspace_excess_world_m: VectorLike | None,
+        commanded_position_world_m: VectorLike,
+        commanded_quat_world: VectorLike,
+        tcp_position_world_m: VectorLike,
+        tcp_quat_world: VectorLike,
+        joint_limit_force_world_n: VectorLike | None,
         inhibited: bool,
-    ) -> FloatArray:
-        """The wrench [N, N m] applied to the handle, master frame, shape (6,).
+    ) -> tuple[float, ...]:
+        """The wrench [N, N m] applied to the handle, master frame, 6-tuple.
 
         Args:
             contact_wrench_world: external force [N] and torque [N m] on the gripper, (6,).
@@ -178,33 +179,40 @@ class FeedbackRenderer:
 
         """
         if inhibited:
-            self.wrench_master = np.zeros(6)
+            self.wrench_master = _NO_WRENCH
             self.saturated = False
             # The motors idle and cool.
             self._force_limiter.cool()
             self._torque_limiter.cool()
-            return self.wrench_master
+            return _NO_WRENCH
         gains = self.gains
-        wrench = contact_wrench_world * self.params.force_scale
-        force = wrench[:3]  # views: the terms below add into ``wrench``
-        torque = wrench[3:]
+        scale = self.params.force_scale
+        fx, fy, fz, tx, ty, tz = contact_wrench_world
+        fx, fy, fz, tx, ty, tz = fx * scale, fy * scale, fz * scale, tx * scale, ty * scale, tz * scale
         if workspace_excess_world_m is not None:
-            force -= self._workspace_gain * workspace_excess_world_m
+            k = self._workspace_gain
+            ex, ey, ez = workspace_excess_world_m
+            fx, fy, fz = fx - k * ex, fy - k * ey, fz - k * ez
         # Tracking springs pull the handle back towards where the TCP actually is.
-        position_error = commanded_position_world_m - tcp_position_world_m
-        error_sq = norm_sq(position_error)
+        cx, cy, cz = commanded_position_world_m
+        ax, ay, az = tcp_position_world_m
+        ex, ey, ez = cx - ax, cy - ay, cz - az
+        error_sq = ex * ex + ey * ey + ez * ez
         if error_sq > self._deadband_sq:
             error = math.sqrt(error_sq)
-            force -= (gains.tracking_stiffness_n_per_m * (error - gains.tracking_deadband_m) / error) * position_error
+            k = gains.tracking_stiffness_n_per_m * (error - gains.tracking_deadband_m) / error
+            fx, fy, fz = fx - k * ex, fy - k * ey, fz - k * ez
         if abs(quat_dot(commanded_quat_world, tcp_quat_world)) < self._rot_deadband_cos:
-            rotation_error = quat_error_world(commanded_quat_world, tcp_quat_world)
-            angle = math.sqrt(norm_sq(rotation_error))
-            excess = angle - gains.tracking_rot_deadband_rad
-            torque -= (gains.tracking_rot_stiffness_nm_per_rad * excess / angle) * rotation_error
+            rx, ry, rz = quat_error_world(commanded_quat_world, tcp_quat_world)
+            angle = math.sqrt(rx * rx + ry * ry + rz * rz)
+            k = gains.tracking_rot_stiffness_nm_per_rad * (angle - gains.tracking_rot_deadband_rad) / angle
+            tx, ty, tz = tx - k * rx, ty - k * ry, tz - k * rz
         if joint_limit_force_world_n is not None:
-            force += joint_limit_force_world_n
-        force_saturated = self._force_limiter.limit_in_place(force)
-        torque_saturated = self._torque_limiter.limit_in_place(torque)
+            jx, jy, jz = joint_limit_force_world_n
+            fx, fy, fz = fx + jx, fy + jy, fz + jz
+        force, force_saturated = self._force_limiter.apply((fx, fy, fz))
+        torque, torque_saturated = self._torque_limiter.apply((tx, ty, tz))
         self.saturated = force_saturated or torque_saturated
+        wrench = (*force, *torque)
         self.wrench_master = wrench
         return wrench

@@ -17,14 +17,19 @@ from __future__ import annotations
 
 import enum
 
-import numpy as np
-
 from glovebox_env.master_params import IndexingMode, MasterParams
-from glovebox_env.spatial import FloatArray, quat_conjugate, quat_multiply
+from glovebox_env.spatial import (
+    IDENTITY_QUAT,
+    ZERO3,
+    Quat,
+    Vec3,
+    VectorLike,
+    quat,
+    quat_conjugate,
+    quat_multiply,
+    vec3,
+)
 from glovebox_env.workspace import SlaveWorkspace
-
-_NO_EXCESS = np.zeros(3)
-_NO_EXCESS.flags.writeable = False
 
 
 class MasterState(enum.Enum):
@@ -36,58 +41,63 @@ class MasterState(enum.Enum):
 
 
 class MasterDevice:
-    """Maps the master handle to the slave's commanded TCP target."""
+    """Maps the master handle to the slave's commanded TCP target.
+
+    Positions are ``Vec3`` [m] and orientations ``Quat`` tuples (see :mod:`glovebox_env.spatial`).
+    """
 
     def __init__(self, *, params: MasterParams, workspace: SlaveWorkspace) -> None:
         self.params = params
         self.workspace = workspace
         self.state = MasterState.COUPLED
         self.clutch_count = 0
-        self._offset_position = np.zeros(3)
-        self._offset_quat = np.array([1.0, 0.0, 0.0, 0.0])
-        self.target_position_world_m = np.zeros(3)
-        self.target_quat_world = np.array([1.0, 0.0, 0.0, 0.0])
-        self.workspace_excess_world_m = _NO_EXCESS
+        self._offset_position: Vec3 = ZERO3
+        self._offset_quat: Quat = IDENTITY_QUAT
+        self.target_position_world_m: Vec3 = ZERO3
+        self.target_quat_world: Quat = IDENTITY_QUAT
+        #: Commanded target minus its clamped value [m]; ZERO3 while not clamped.
+        self.workspace_excess_world_m: Vec3 = ZERO3
         self.workspace_clamped = False
-        self._handle_position_m = np.zeros(3)
-        self._handle_quat = np.array([1.0, 0.0, 0.0, 0.0])
+        self._handle_position_m: Vec3 = ZERO3
+        self._handle_quat: Quat = IDENTITY_QUAT
         self._follow_translation = True
         self._follow_rotation = True
-        self._mapped_handle_quat: FloatArray | None = None
-        self._offset_changed = True
 
     def reset(
         self,
         *,
-        handle_position_m: FloatArray,
-        handle_quat: FloatArray,
-        target_position_world_m: FloatArray,
-        target_quat_world: FloatArray,
+        handle_position_m: VectorLike,
+        handle_quat: VectorLike,
+        target_position_world_m: VectorLike,
+        target_quat_world: VectorLike,
     ) -> None:
         """Couple the handle pose to the given slave target; clears the clutch count."""
         self.state = MasterState.COUPLED
         self._follow_translation = True
         self._follow_rotation = True
         self.clutch_count = 0
-        self._handle_position_m = np.array(handle_position_m, dtype=float)
-        self._handle_quat = np.array(handle_quat, dtype=float)
+        self._handle_position_m = vec3(handle_position_m)
+        self._handle_quat = quat(handle_quat)
         self.reanchor(target_position_world_m=target_position_world_m, target_quat_world=target_quat_world)
 
-    def reanchor(self, *, target_position_world_m: FloatArray, target_quat_world: FloatArray) -> None:
+    def reanchor(self, *, target_position_world_m: VectorLike, target_quat_world: VectorLike) -> None:
         """Recompute both offsets so the current handle pose maps onto the given target."""
-        self._anchor_translation(self.workspace.clamp(np.asarray(target_position_world_m, float)))
-        self._anchor_rotation(np.asarray(target_quat_world, float))
-        self.target_position_world_m = self._offset_position + self.params.motion_scale * self._handle_position_m
+        target = self.workspace.clamp(vec3(target_position_world_m))
+        self._anchor_translation(target)
+        self._anchor_rotation(quat(target_quat_world))
+        self.target_position_world_m = target
         self.target_quat_world = quat_multiply(self._handle_quat, self._offset_quat)
-        self.workspace_excess_world_m = _NO_EXCESS
+        self.workspace_excess_world_m = ZERO3
         self.workspace_clamped = False
 
-    def _anchor_translation(self, target_position_world_m: FloatArray) -> None:
-        self._offset_position = target_position_world_m - self.params.motion_scale * self._handle_position_m
+    def _anchor_translation(self, target_position_world_m: Vec3) -> None:
+        scale = self.params.motion_scale
+        hx, hy, hz = self._handle_position_m
+        tx, ty, tz = target_position_world_m
+        self._offset_position = (tx - scale * hx, ty - scale * hy, tz - scale * hz)
 
-    def _anchor_rotation(self, target_quat_world: FloatArray) -> None:
+    def _anchor_rotation(self, target_quat_world: Quat) -> None:
         self._offset_quat = quat_multiply(quat_conjugate(self._handle_quat), target_quat_world)
-        self._offset_changed = True
 
     @property
     def indexing(self) -> bool:
@@ -99,19 +109,19 @@ class MasterDevice:
         """Whether the device renders no force now (dead-man released or inhibited indexing)."""
         if self.state is MasterState.RELEASED:
             return True
-        return self.indexing and self.params.inhibit_feedback_while_indexing
+        return self.state is MasterState.INDEXING and self.params.inhibit_feedback_while_indexing
 
     def update(
         self,
         *,
-        handle_position_m: FloatArray,
-        handle_quat: FloatArray,
+        handle_position_m: VectorLike,
+        handle_quat: VectorLike,
         clutch_pressed: bool,
         deadman_engaged: bool,
     ) -> None:
         """Read the buttons, then follow the handle: one haptic tick."""
         self.set_buttons(clutch_pressed=clutch_pressed, deadman_engaged=deadman_engaged)
-        self.follow(handle_position_m=handle_position_m, handle_quat=handle_quat)
+        self.follow(handle_position_m=vec3(handle_position_m), handle_quat=quat(handle_quat))
 
     def set_buttons(self, *, clutch_pressed: bool, deadman_engaged: bool) -> None:
         """Advance the state machine on the clutch and dead-man buttons.
@@ -148,21 +158,25 @@ class MasterDevice:
         self._follow_translation = coupled or (indexing and not mode.indexes_translation)
         self._follow_rotation = coupled or (indexing and not mode.indexes_rotation)
         if not self._follow_translation:
-            self.workspace_excess_world_m = _NO_EXCESS
+            self.workspace_excess_world_m = ZERO3
             self.workspace_clamped = False
 
-    def follow(self, *, handle_position_m: FloatArray, handle_quat: FloatArray) -> None:
+    def follow(self, *, handle_position_m: Vec3, handle_quat: Quat) -> None:
         """Map the handle pose onto the commanded target's non-frozen components."""
         self._handle_position_m = handle_position_m
         self._handle_quat = handle_quat
         if self._follow_translation:
-            raw = self._offset_position + self.params.motion_scale * handle_position_m
+            scale = self.params.motion_scale
+            hx, hy, hz = handle_position_m
+            ox, oy, oz = self._offset_position
+            raw = (ox + scale * hx, oy + scale * hy, oz + scale * hz)
             clamped = self.workspace.clamp(raw)
-            self.workspace_clamped = clamped is not raw
-            self.workspace_excess_world_m = raw - clamped if self.workspace_clamped else _NO_EXCESS
             self.target_position_world_m = clamped
-        if self._follow_rotation and (handle_quat is not self._mapped_handle_quat or self._offset_changed):
-            # The handle hands over the same array while it does not turn: nothing to redo.
+            if clamped == raw:
+                self.workspace_clamped = False
+                self.workspace_excess_world_m = ZERO3
+            else:
+                self.workspace_clamped = True
+                self.workspace_excess_world_m = (raw[0] - clamped[0], raw[1] - clamped[1], raw[2] - clamped[2])
+        if self._follow_rotation:
             self.target_quat_world = quat_multiply(handle_quat, self._offset_quat)
-            self._mapped_handle_quat = handle_quat
-            self._offset_changed = False

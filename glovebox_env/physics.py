@@ -8,7 +8,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from glovebox_env.spatial import FloatArray
+from glovebox_env.spatial import FloatArray, VectorLike
 
 ARM_JOINT_NAMES: tuple[str, ...] = tuple(f"joint_{i}" for i in range(1, 8))
 GRIPPER_JOINT_NAME = "finger_left"
@@ -83,6 +83,7 @@ class GloveboxPhysics:
         self.tcp_position_view = data.site_xpos[self.tcp_site]
         self.tcp_quat_view = data.xquat[self.gripper_body]
         self._ft_rotation_view = data.site_xmat[self.ft_site].reshape(3, 3)
+        self._ft_rotation_flat_view = data.site_xmat[self.ft_site]
         self._ft_position_view = data.site_xpos[self.ft_site]
         self._gripper_com_view = data.subtree_com[self.gripper_body]
         if self._torque_adr != self._force_adr + 3:
@@ -95,7 +96,6 @@ class GloveboxPhysics:
         if np.any(model.opt.gravity[:2] != 0.0):
             raise RuntimeError("the wrist tare assumes vertical gravity")
         self._support_z_n = -self.gripper_subtree_mass_kg * float(model.opt.gravity[2])
-        self._support_wrench_world = np.array([0.0, 0.0, self._support_z_n, 0.0, 0.0, 0.0])
 
     # ------------------------------------------------------------------ state changes
     def reset_to_home(self) -> None:
@@ -123,7 +123,7 @@ class GloveboxPhysics:
         """Advance the physics by ``nstep`` timesteps."""
         mujoco.mj_step(self.model, self.data, nstep)
 
-    def set_tcp_target(self, position_world_m: FloatArray, quat_world: FloatArray) -> None:
+    def set_tcp_target(self, position_world_m: VectorLike, quat_world: VectorLike) -> None:
         """Move the Cartesian impedance's target (the ``tcp_target`` mocap body)."""
         self._mocap_position_view[:] = position_world_m
         self._mocap_quat_view[:] = quat_world
@@ -194,16 +194,25 @@ class GloveboxPhysics:
         (quasi-static tare: its inertial forces during fast motion remain as a small residual).
         A held object's weight appears as a downward force.
         """
-        # The sensor reads what the wrist applies to the gripper; at rest that is the gripper's
-        # weight, upwards, and its moment about the site (the support is vertical: z only).
-        # (2, 3) @ R^T rotates the force row and the torque row into world axes at once.
-        measured_world = (self._ft_view.reshape(2, 3) @ self._ft_rotation_view.T).reshape(6)
-        wrench = self._support_wrench_world - measured_world
-        lever_x, lever_y, _ = (self._gripper_com_view - self._ft_position_view).tolist()
-        support_z = self._support_z_n
-        wrench[3] += lever_y * support_z
-        wrench[4] -= lever_x * support_z
-        return wrench
+        return np.array(self.wrist_wrench_world_tuple())
+
+    def wrist_wrench_world_tuple(self) -> tuple[float, float, float, float, float, float]:
+        """:meth:`wrist_wrench_world` as a 6-tuple of floats (for the haptic loop)."""
+        r00, r01, r02, r10, r11, r12, r20, r21, r22 = self._ft_rotation_flat_view.tolist()
+        fx, fy, fz, tx, ty, tz = self._ft_view.tolist()
+        com_x, com_y, _ = self._gripper_com_view.tolist()
+        site_x, site_y, _ = self._ft_position_view.tolist()
+        support = self._support_z_n
+        # The sensor reads what the wrist applies to the gripper (site frame); at rest that is
+        # the gripper's weight, upwards, and its moment about the site (support is along z).
+        return (
+            -(r00 * fx + r01 * fy + r02 * fz),
+            -(r10 * fx + r11 * fy + r12 * fz),
+            support - (r20 * fx + r21 * fy + r22 * fz),
+            (com_y - site_y) * support - (r00 * tx + r01 * ty + r02 * tz),
+            -(com_x - site_x) * support - (r10 * tx + r11 * ty + r12 * tz),
+            -(r20 * tx + r21 * ty + r22 * tz),
+        )
 
     def wrist_wrench(self) -> FloatArray:
         """:meth:`wrist_wrench_world` in the force-torque site's frame, shape (6,)."""

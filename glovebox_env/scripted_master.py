@@ -96,7 +96,7 @@ class ScriptedMaster:
         waypoint = self.waypoints[self.index]
         action[ACTION_GRIPPER] = 2.0 * waypoint.gripper_closure - 1.0
         handle_position = observation["master_pose"][:3]
-        handle_rotation = rotvec_from_quat(observation["master_pose"][3:])
+        handle_rotation: FloatArray = np.array(rotvec_from_quat(observation["master_pose"][3:]))
         half = self.params.workspace_half_extent_m
         limit = self.params.rotation_range_rad
 
@@ -116,7 +116,7 @@ class ScriptedMaster:
 
         goal = np.asarray(waypoint.position_world_m)
         position_error = goal - observation["ee_pose"][:3]
-        rotation_error = quat_error_world(np.asarray(waypoint.quat_world), observation["ee_pose"][3:])
+        rotation_error: FloatArray = np.array(quat_error_world(waypoint.quat_world, observation["ee_pose"][3:]))
         arrived = (
             np.linalg.norm(position_error) < waypoint.tolerance_m
             and np.linalg.norm(rotation_error) < self.rotation_tolerance_rad
@@ -130,8 +130,8 @@ class ScriptedMaster:
                 self._dwell_left_s = math.nan
             return action
 
-        velocity = clamp_norm(self.gain_per_s * position_error / self.params.motion_scale, 0.25)
-        rate = clamp_norm(self.gain_per_s * rotation_error, 0.8)
+        velocity = np.array(clamp_norm(self.gain_per_s * position_error / self.params.motion_scale, 0.25))
+        rate: FloatArray = np.array(clamp_norm(self.gain_per_s * rotation_error, 0.8))
         heading_out = (np.abs(handle_position) > self.reindex_fraction * half) & (
             np.sign(velocity) == np.sign(handle_position)
         )

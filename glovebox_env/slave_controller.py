@@ -22,7 +22,20 @@ import numpy as np
 
 from glovebox_env.errors import ConfigurationError
 from glovebox_env.physics import GRIPPER_OPENING_MAX_M, GloveboxPhysics
-from glovebox_env.spatial import FloatArray, clamp_norm, norm_sq, quat_dot, quat_error_world, rotate_world, solve_spd
+from glovebox_env.spatial import (
+    IDENTITY_QUAT,
+    ZERO3,
+    Quat,
+    Vec3,
+    VectorLike,
+    clamp_norm,
+    quat,
+    quat_dot,
+    quat_error_world,
+    rotate_world,
+    solve_spd,
+    vec3,
+)
 
 
 @dataclass(frozen=True)
@@ -53,7 +66,10 @@ class SlaveControllerParams:
 
 
 class SlaveController:
-    """Rate-limits the desired TCP pose into the commanded one, one haptic tick at a time."""
+    """Rate-limits the desired TCP pose into the commanded one, one haptic tick at a time.
+
+    Positions are ``Vec3`` [m] and orientations ``Quat`` tuples (see :mod:`glovebox_env.spatial`).
+    """
 
     def __init__(self, *, physics: GloveboxPhysics, params: SlaveControllerParams, haptic_dt_s: float) -> None:
         self.physics = physics
@@ -62,30 +78,33 @@ class SlaveController:
         self._max_step_sq = self._max_step_m**2
         self._max_turn_rad = params.max_angular_speed_rad_s * haptic_dt_s
         self._max_turn_cos = math.cos(0.5 * self._max_turn_rad)
-        self.commanded_position_world_m = np.zeros(3)
-        self.commanded_quat_world = np.array([1.0, 0.0, 0.0, 0.0])
+        self.commanded_position_world_m: Vec3 = ZERO3
+        self.commanded_quat_world: Quat = IDENTITY_QUAT
         self._gripper_closure = math.nan
         self.posture_rad = np.zeros(7)
         #: TCP Jacobian (6, 7) as of the last posture update (once per env step).
         self.jacobian = np.zeros((6, 7))
         self._projection_damping_sq = np.eye(6) * params.posture_projection_damping**2
 
-    def reset(self, *, position_world_m: FloatArray, quat_world: FloatArray) -> None:
-        """Set the commanded target (normally the TCP's current pose)."""
-        self.commanded_position_world_m = np.array(position_world_m, float)
-        self.commanded_quat_world = np.array(quat_world, float)
+    def reset(self, *, position_world_m: VectorLike, quat_world: VectorLike) -> None:
+        """Set the commanded target (normally the TCP's current pose) and hold this posture."""
+        self.commanded_position_world_m = vec3(position_world_m)
+        self.commanded_quat_world = quat(quat_world)
         self._gripper_closure = math.nan
         self.posture_rad = self.physics.arm_qpos()
+        self.jacobian = self.physics.tcp_jacobian()
         self.physics.set_posture_torque(np.zeros(7))
         self.physics.set_tcp_target(self.commanded_position_world_m, self.commanded_quat_world)
 
-    def tracking_error_world_m(self) -> FloatArray:
-        """Commanded minus actual TCP position [m], (3,)."""
-        return self.commanded_position_world_m - self.physics.tcp_position_view
+    def tracking_error_world_m(self) -> Vec3:
+        """Commanded minus actual TCP position [m]."""
+        cx, cy, cz = self.commanded_position_world_m
+        ax, ay, az = self.physics.tcp_position_view.tolist()
+        return (cx - ax, cy - ay, cz - az)
 
-    def tracking_error_world_rad(self) -> FloatArray:
-        """Rotation vector from the actual to the commanded TCP orientation [rad], (3,)."""
-        return quat_error_world(self.commanded_quat_world, self.physics.tcp_quat_view)
+    def tracking_error_world_rad(self) -> Vec3:
+        """Rotation vector from the actual to the commanded TCP orientation [rad]."""
+        return quat_error_world(self.commanded_quat_world, self.physics.tcp_quat_view.tolist())
 
     def update_posture_torque(self) -> None:
         """Set the null-space posture torque for the current state (once per env step).
@@ -103,22 +122,23 @@ class SlaveController:
         solved = solve_spd(jacobian @ jacobian.T + self._projection_damping_sq, jacobian @ torque)
         physics.set_posture_torque(torque - jacobian.T @ solved)
 
-    def command(
-        self, *, desired_position_world_m: FloatArray, desired_quat_world: FloatArray, gripper_closure: float
-    ) -> None:
+    def command(self, *, desired_position_world_m: Vec3, desired_quat_world: Quat, gripper_closure: float) -> None:
         """One tick: move the commanded target towards the desired pose; set the gripper.
 
         Args:
-            desired_position_world_m: where the TCP should go [m], (3,).
-            desired_quat_world: its orientation, unit quaternion (w, x, y, z), (4,).
+            desired_position_world_m: where the TCP should go [m].
+            desired_quat_world: its orientation, unit quaternion (w, x, y, z).
             gripper_closure: 0 fully open to 1 fully closed.
 
         """
-        step = desired_position_world_m - self.commanded_position_world_m
-        if norm_sq(step) <= self._max_step_sq:
+        cx, cy, cz = self.commanded_position_world_m
+        dx, dy, dz = desired_position_world_m
+        sx, sy, sz = dx - cx, dy - cy, dz - cz
+        if sx * sx + sy * sy + sz * sz <= self._max_step_sq:
             self.commanded_position_world_m = desired_position_world_m
         else:
-            self.commanded_position_world_m = self.commanded_position_world_m + clamp_norm(step, self._max_step_m)
+            sx, sy, sz = clamp_norm((sx, sy, sz), self._max_step_m)
+            self.commanded_position_world_m = (cx + sx, cy + sy, cz + sz)
         # |q_a . q_b| = cos(angle / 2): within one tick's turn the desired orientation is taken.
         if abs(quat_dot(desired_quat_world, self.commanded_quat_world)) >= self._max_turn_cos:
             self.commanded_quat_world = desired_quat_world

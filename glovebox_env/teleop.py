@@ -22,7 +22,18 @@ from glovebox_env.master_handle import HandParams, MasterHandle
 from glovebox_env.master_params import MasterParams
 from glovebox_env.physics import GRIPPER_OPENING_MAX_M, GloveboxPhysics
 from glovebox_env.slave_controller import SlaveController, SlaveControllerParams
-from glovebox_env.spatial import FloatArray, quat_slerp, rotate_world, solve_spd
+from glovebox_env.spatial import (
+    IDENTITY_QUAT,
+    ZERO3,
+    FloatArray,
+    Quat,
+    Vec3,
+    quat,
+    quat_slerp,
+    rotate_world,
+    solve_spd,
+    vec3,
+)
 from glovebox_env.workspace import SlaveWorkspace
 
 
@@ -38,8 +49,8 @@ class OperatorInput(NamedTuple):
 
     """
 
-    velocity_m_s: FloatArray
-    rate_rad_s: FloatArray
+    velocity_m_s: Vec3
+    rate_rad_s: Vec3
     clutch_pressed: bool
     gripper_closure: float
     deadman_engaged: bool
@@ -72,8 +83,8 @@ class TeleopLoop:
         self.master = MasterDevice(params=master_params, workspace=workspace)
         self.renderer = FeedbackRenderer(params=master_params, gains=feedback_gains, haptic_dt_s=self.haptic_dt_s)
         self.controller = SlaveController(physics=physics, params=controller_params, haptic_dt_s=self.haptic_dt_s)
-        self._delay: DelayLine[tuple[FloatArray, FloatArray]] = DelayLine(
-            delay_ticks=round(delay_ticks), initial=(np.zeros(3), np.array([1.0, 0, 0, 0]))
+        self._delay: DelayLine[tuple[Vec3, Quat]] = DelayLine(
+            delay_ticks=round(delay_ticks), initial=(ZERO3, IDENTITY_QUAT)
         )
         self.feedback_gains = feedback_gains
         self._jl_damping_sq = 1e-4 * np.eye(3)
@@ -84,17 +95,17 @@ class TeleopLoop:
         ]
         self.assist: AssistCommand | None = None
         self.assist_weight = 0.0
-        self._assist_position = np.zeros(3)
-        self._assist_quat = np.array([1.0, 0.0, 0.0, 0.0])
+        self._assist_position: Vec3 = ZERO3
+        self._assist_quat: Quat = IDENTITY_QUAT
         self._gripper_closure = 0.0
-        self.desired_position_world_m = np.zeros(3)
-        self.desired_quat_world = np.array([1.0, 0.0, 0.0, 0.0])
+        self.desired_position_world_m: Vec3 = ZERO3
+        self.desired_quat_world: Quat = IDENTITY_QUAT
 
     def reset(self) -> None:
         """Couple the centred handle to the TCP's current pose; call after a forward pass."""
         physics = self.physics
-        tcp_position = physics.tcp_position_world_m()
-        tcp_quat = physics.tcp_quat_world()
+        tcp_position = physics.tcp_position_view.tolist()
+        tcp_quat = physics.tcp_quat_view.tolist()
         self.handle.reset()
         self.master.reset(
             handle_position_m=self.handle.handle_position_m,
@@ -134,6 +145,7 @@ class TeleopLoop:
             physics.step(n_physics)
 
     def _joint_limit_force_world(self) -> FloatArray | None:
+        # (the renderer adds the returned (3,) array as a 3-sequence)
         """TCP force [N] of the joint-limit resistance; None when no joint is in its margin."""
         physics = self.physics
         q = physics.qpos_view[:7]
@@ -160,12 +172,12 @@ class TeleopLoop:
         master = self.master
         controller = self.controller
         feedback = self.renderer.render(
-            contact_wrench_world=physics.wrist_wrench_world(),
+            contact_wrench_world=physics.wrist_wrench_world_tuple(),
             workspace_excess_world_m=master.workspace_excess_world_m if master.workspace_clamped else None,
             commanded_position_world_m=controller.commanded_position_world_m,
             commanded_quat_world=controller.commanded_quat_world,
-            tcp_position_world_m=physics.tcp_position_view,
-            tcp_quat_world=physics.tcp_quat_view,
+            tcp_position_world_m=physics.tcp_position_view.tolist(),
+            tcp_quat_world=physics.tcp_quat_view.tolist(),
             joint_limit_force_world_n=self._joint_limit_force_world(),
             inhibited=master.feedback_inhibited,
         )
@@ -186,7 +198,7 @@ class TeleopLoop:
             gripper_closure=gripper,
         )
 
-    def _blend(self, operator_position: FloatArray, operator_quat: FloatArray, operator_gripper: float) -> float:
+    def _blend(self, operator_position: Vec3, operator_quat: Quat, operator_gripper: float) -> float:
         """Set the desired target from operator and assist; returns the gripper closure."""
         command = self.assist
         weight = 0.0 if command is None else command.blend_weight
@@ -205,18 +217,23 @@ class TeleopLoop:
             return operator_gripper
         assert command is not None
         if self.assist_weight == 0.0:
-            self._assist_position = self.controller.commanded_position_world_m.copy()
-            self._assist_quat = self.controller.commanded_quat_world.copy()
+            self._assist_position = self.controller.commanded_position_world_m
+            self._assist_quat = self.controller.commanded_quat_world
         self.assist_weight = weight
         if command.twist_world is not None:
-            self._assist_position = self._assist_position + command.twist_world[:3] * self.haptic_dt_s
-            self._assist_quat = rotate_world(self._assist_quat, command.twist_world[3:] * self.haptic_dt_s)
+            dt = self.haptic_dt_s
+            vx, vy, vz, wx, wy, wz = command.twist_world.tolist()
+            px, py, pz = self._assist_position
+            self._assist_position = (px + vx * dt, py + vy * dt, pz + vz * dt)
+            self._assist_quat = rotate_world(self._assist_quat, (wx * dt, wy * dt, wz * dt))
         if command.target_position_world_m is not None:
-            self._assist_position = command.target_position_world_m
+            self._assist_position = vec3(command.target_position_world_m)
         if command.target_quat_world is not None:
-            self._assist_quat = command.target_quat_world
+            self._assist_quat = quat(command.target_quat_world)
         self._assist_position = self.master.workspace.clamp(self._assist_position)
-        self.desired_position_world_m = operator_position + weight * (self._assist_position - operator_position)
+        ox, oy, oz = operator_position
+        ax, ay, az = self._assist_position
+        self.desired_position_world_m = (ox + weight * (ax - ox), oy + weight * (ay - oy), oz + weight * (az - oz))
         self.desired_quat_world = quat_slerp(operator_quat, self._assist_quat, weight)
         if command.gripper_closure is None:
             return operator_gripper

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from glovebox_env.spatial import FloatArray, norm_sq
+from glovebox_env.spatial import FloatArray, Vec3, VectorLike, vec3
 
 
 class SlaveWorkspace:
@@ -26,43 +26,41 @@ class SlaveWorkspace:
         reach_center_world_m: FloatArray,
         reach_radius_m: float,
     ) -> None:
-        self.box_low = np.asarray(box_center_world_m, float) - np.asarray(box_half_extent_m, float)
-        self.box_high = np.asarray(box_center_world_m, float) + np.asarray(box_half_extent_m, float)
-        self.reach_center = np.asarray(reach_center_world_m, float).copy()
+        center = np.asarray(box_center_world_m, float)
+        half = np.asarray(box_half_extent_m, float)
+        self.box_low = vec3(center - half)
+        self.box_high = vec3(center + half)
+        self.reach_center = vec3(reach_center_world_m)
         self.reach_radius_m = float(reach_radius_m)
         self._reach_radius_sq = self.reach_radius_m**2
-        self._box_bounds = (tuple(self.box_low.tolist()), tuple(self.box_high.tolist()))
-        self._reach_center_floats = tuple(self.reach_center.tolist())
-        if not (np.all(self.box_low < self.reach_center) and np.all(self.reach_center < self.box_high)):
+        if not all(low < c < high for low, c, high in zip(self.box_low, self.reach_center, self.box_high, strict=True)):
             raise ValueError("the reach sphere's centre must lie inside the workspace box")
         if not self.reach_radius_m > 0.0:
             raise ValueError(f"reach_radius_m must be positive, got {reach_radius_m}")
 
-    def clamp(self, position_world_m: FloatArray) -> FloatArray:
-        """The workspace point nearest ``position_world_m`` (exact for the box).
-
-        Returns the argument itself (the same object) when it already lies inside.
-        """
-        x, y, z = position_world_m.tolist()
-        (x_low, y_low, z_low), (x_high, y_high, z_high) = self._box_bounds
-        cx, cy, cz = self._reach_center_floats
-        inside_box = x_low <= x <= x_high and y_low <= y <= y_high and z_low <= z <= z_high
-        if inside_box and (x - cx) ** 2 + (y - cy) ** 2 + (z - cz) ** 2 <= self._reach_radius_sq:
-            return position_world_m
-        clamped = position_world_m
-        if not inside_box:
-            clamped = np.minimum(np.maximum(position_world_m, self.box_low), self.box_high)
-        offset = clamped - self.reach_center
-        distance_sq = norm_sq(offset)
+    def clamp(self, position_world_m: VectorLike) -> Vec3:
+        """The workspace point nearest ``position_world_m`` [m] (exact for the box)."""
+        x, y, z = position_world_m
+        x_low, y_low, z_low = self.box_low
+        x_high, y_high, z_high = self.box_high
+        x = x_low if x < x_low else x_high if x > x_high else x
+        y = y_low if y < y_low else y_high if y > y_high else y
+        z = z_low if z < z_low else z_high if z > z_high else z
+        cx, cy, cz = self.reach_center
+        dx, dy, dz = x - cx, y - cy, z - cz
+        distance_sq = dx * dx + dy * dy + dz * dz
         if distance_sq > self._reach_radius_sq:
-            clamped = self.reach_center + offset * (self.reach_radius_m / math.sqrt(distance_sq))
-        return clamped
+            factor = self.reach_radius_m / math.sqrt(distance_sq)
+            return (cx + dx * factor, cy + dy * factor, cz + dz * factor)
+        return (float(x), float(y), float(z))
 
-    def contains(self, position_world_m: FloatArray, *, tolerance_m: float = 1e-9) -> bool:
+    def contains(self, position_world_m: VectorLike, *, tolerance_m: float = 1e-9) -> bool:
         """Whether ``position_world_m`` lies in the workspace (within ``tolerance_m``)."""
-        in_box = bool(
-            np.all(position_world_m >= self.box_low - tolerance_m)
-            and np.all(position_world_m <= self.box_high + tolerance_m)
+        x, y, z = position_world_m
+        in_box = all(
+            low - tolerance_m <= value <= high + tolerance_m
+            for low, value, high in zip(self.box_low, (x, y, z), self.box_high, strict=True)
         )
-        offset = position_world_m - self.reach_center
-        return in_box and math.sqrt(float(offset @ offset)) <= self.reach_radius_m + tolerance_m
+        cx, cy, cz = self.reach_center
+        distance = math.sqrt((x - cx) ** 2 + (y - cy) ** 2 + (z - cz) ** 2)
+        return in_box and distance <= self.reach_radius_m + tolerance_m

@@ -39,8 +39,8 @@ def test_clutch_freezes_exactly_the_indexed_components_whatever_the_master_does(
     device = _device(mode)
     position, quat = _random_handle(rng)
     device.update(handle_position_m=position, handle_quat=quat, clutch_pressed=False, deadman_engaged=True)
-    frozen_position = device.target_position_world_m.copy()
-    frozen_quat = device.target_quat_world.copy()
+    frozen_position = device.target_position_world_m
+    frozen_quat = device.target_quat_world
     for _ in range(200):
         position, quat = _random_handle(rng)
         device.update(handle_position_m=position, handle_quat=quat, clutch_pressed=True, deadman_engaged=True)
@@ -58,8 +58,8 @@ def test_release_resumes_from_the_frozen_target_with_no_jump(mode):
     for _ in range(50):
         position, quat = _random_handle(rng)
         device.update(handle_position_m=position, handle_quat=quat, clutch_pressed=True, deadman_engaged=True)
-    before_position = device.target_position_world_m.copy()
-    before_quat = device.target_quat_world.copy()
+    before_position = device.target_position_world_m
+    before_quat = device.target_quat_world
     # Release with the handle where it is: the target must not move at all.
     device.update(handle_position_m=position, handle_quat=quat, clutch_pressed=False, deadman_engaged=True)
     np.testing.assert_allclose(device.target_position_world_m, before_position, atol=1e-12)
@@ -68,7 +68,7 @@ def test_release_resumes_from_the_frozen_target_with_no_jump(mode):
     # ...and from there it follows the handle 1:1 (motion scale 1).
     step = np.array([0.01, -0.02, 0.005])
     device.update(handle_position_m=position + step, handle_quat=quat, clutch_pressed=False, deadman_engaged=True)
-    np.testing.assert_allclose(device.target_position_world_m - before_position, step, atol=1e-12)
+    np.testing.assert_allclose(np.subtract(device.target_position_world_m, before_position), step, atol=1e-12)
 
 
 def test_repeated_reindexing_never_ratchets_the_target_out_of_the_workspace():
@@ -102,7 +102,7 @@ def test_repeated_reindexing_never_ratchets_the_target_out_of_the_workspace():
 def test_deadman_release_freezes_the_target_and_inhibits_feedback_until_reengaged():
     rng = np.random.default_rng(2)
     device = _device()
-    frozen = device.target_position_world_m.copy()
+    frozen = device.target_position_world_m
     for _ in range(30):
         position, quat = _random_handle(rng)
         device.update(handle_position_m=position, handle_quat=quat, clutch_pressed=False, deadman_engaged=False)

@@ -15,8 +15,8 @@ def workspace():
 
 
 def test_points_inside_are_returned_unchanged(workspace):
-    point = np.array([0.1, 0.0, 0.4])
-    assert workspace.clamp(point) is point
+    point = (0.1, 0.0, 0.4)
+    assert workspace.clamp(point) == point
 
 
 def test_clamped_points_lie_in_box_and_sphere_and_clamping_is_idempotent(workspace):
