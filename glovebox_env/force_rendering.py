@@ -22,11 +22,12 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import mujoco
 import numpy as np
 
 from glovebox_env.errors import ConfigurationError
 from glovebox_env.master_params import MasterParams
-from glovebox_env.spatial import FloatArray, Vec3, VectorLike, quat_dot, quat_error_world
+from glovebox_env.spatial import FloatArray, Vec3, VectorLike, quat_dot, quat_error_world, vec3
 
 
 @dataclass(frozen=True)
@@ -98,19 +99,58 @@ class MagnitudeLimiter:
         return (x, y, z), saturated
 
 
-def joint_limit_torque(
-    *,
-    joint_position_rad: FloatArray,
-    lower_rad: FloatArray,
-    upper_rad: FloatArray,
-    limited: FloatArray,
-    gains: FeedbackGains,
-) -> FloatArray:
-    """Joint-space resistance torque [N m], shape (7,), pushing joints out of the limit margin."""
-    margin = gains.joint_limit_margin_rad
-    into_lower = np.maximum(0.0, (lower_rad + margin) - joint_position_rad)
-    into_upper = np.maximum(0.0, joint_position_rad - (upper_rad - margin))
-    return gains.joint_limit_stiffness_nm_per_rad * (into_lower - into_upper) * limited
+class JointLimitResistance:
+    """Joint-limit resistance as a TCP force.
+
+    Each limited joint inside its last ``joint_limit_margin_rad`` gets a spring torque
+    ``tau = k * depth`` pushing it out; the TCP force the torques amount to follows from static
+    duality tau = J^T F, F = (J J^T + d^2 I)^-1 J tau with the translational Jacobian. The
+    mapping is refreshed once per env step (joints move little within 10 ms); the force is
+    evaluated every haptic tick.
+    """
+
+    def __init__(
+        self, *, gains: FeedbackGains, lower_rad: FloatArray, upper_rad: FloatArray, limited: FloatArray
+    ) -> None:
+        margin = gains.joint_limit_margin_rad
+        self.stiffness_nm_per_rad = gains.joint_limit_stiffness_nm_per_rad
+        #: (joint index, lower bound of the free range, upper bound) of each limited joint [rad].
+        self.joints = [
+            (int(index), float(lower_rad[index] + margin), float(upper_rad[index] - margin))
+            for index in np.flatnonzero(limited)
+        ]
+        self._columns: list[Vec3] = [(0.0, 0.0, 0.0)] * len(self.joints)
+        self._damping_sq = 1e-4 * np.eye(3)
+
+    def update_mapping(self, jacobian: FloatArray) -> None:
+        """Refresh the torque-to-TCP-force map from the TCP Jacobian (6, 7)."""
+        linear = jacobian[:3]
+        gram = linear @ linear.T + self._damping_sq
+        factor = gram.copy()
+        mujoco.mju_cholFactor(factor, 0.0)
+        column = np.empty(3)
+        columns = []
+        for index, _, _ in self.joints:
+            mujoco.mju_cholSolve(column, factor, np.ascontiguousarray(linear[:, index]))
+            columns.append(vec3(column))
+        self._columns = columns
+
+    def force_world(self, joint_position_rad: VectorLike) -> Vec3 | None:
+        """TCP force [N], world frame; None while no joint is inside its margin."""
+        fx = fy = fz = 0.0
+        active = False
+        stiffness = self.stiffness_nm_per_rad
+        for (index, lower, upper), (mx, my, mz) in zip(self.joints, self._columns, strict=True):
+            position = joint_position_rad[index]
+            if position < lower:
+                torque = stiffness * (lower - position)
+            elif position > upper:
+                torque = stiffness * (upper - position)
+            else:
+                continue
+            active = True
+            fx, fy, fz = fx + mx * torque, fy + my * torque, fz + mz * torque
+        return (fx, fy, fz) if active else None
 
 
 _NO_WRENCH = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)

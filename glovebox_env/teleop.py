@@ -10,13 +10,11 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
-import numpy as np
-
 from glovebox_env.assist import AssistCommand
 from glovebox_env.clocks import Clocks
 from glovebox_env.delay_line import DelayLine
 from glovebox_env.errors import ConfigurationError
-from glovebox_env.force_rendering import FeedbackGains, FeedbackRenderer, joint_limit_torque
+from glovebox_env.force_rendering import FeedbackGains, FeedbackRenderer, JointLimitResistance
 from glovebox_env.master_device import MasterDevice, MasterState
 from glovebox_env.master_handle import HandParams, MasterHandle
 from glovebox_env.master_params import MasterParams
@@ -25,13 +23,11 @@ from glovebox_env.slave_controller import SlaveController, SlaveControllerParams
 from glovebox_env.spatial import (
     IDENTITY_QUAT,
     ZERO3,
-    FloatArray,
     Quat,
     Vec3,
     quat,
     quat_slerp,
     rotate_world,
-    solve_spd,
     vec3,
 )
 from glovebox_env.workspace import SlaveWorkspace
@@ -87,12 +83,12 @@ class TeleopLoop:
             delay_ticks=round(delay_ticks), initial=(ZERO3, IDENTITY_QUAT)
         )
         self.feedback_gains = feedback_gains
-        self._jl_damping_sq = 1e-4 * np.eye(3)
-        margin = feedback_gains.joint_limit_margin_rad
-        self._joint_margins = [
-            (int(index), float(physics.arm_lower_rad[index] + margin), float(physics.arm_upper_rad[index] - margin))
-            for index in np.flatnonzero(physics.arm_joint_limited)
-        ]
+        self.joint_limits = JointLimitResistance(
+            gains=feedback_gains,
+            lower_rad=physics.arm_lower_rad,
+            upper_rad=physics.arm_upper_rad,
+            limited=physics.arm_joint_limited,
+        )
         self.assist: AssistCommand | None = None
         self.assist_weight = 0.0
         self._assist_position: Vec3 = ZERO3
@@ -115,6 +111,7 @@ class TeleopLoop:
         )
         target = (self.master.target_position_world_m, self.master.target_quat_world)
         self.controller.reset(position_world_m=target[0], quat_world=target[1])
+        self.joint_limits.update_mapping(self.controller.jacobian)
         self._delay.reset(target)
         self.renderer.reset()
         self.assist = None
@@ -138,34 +135,12 @@ class TeleopLoop:
             self._gripper_closure = operator.gripper_closure
         self.handle.begin_step(velocity_m_s=operator.velocity_m_s, rate_rad_s=operator.rate_rad_s)
         self.controller.update_posture_torque()
+        self.joint_limits.update_mapping(self.controller.jacobian)
         physics = self.physics
         n_physics = self.clocks.physics_steps_per_haptic_tick
         for _ in range(self.clocks.haptic_ticks_per_control_step):
             self._tick()
             physics.step(n_physics)
-
-    def _joint_limit_force_world(self) -> FloatArray | None:
-        # (the renderer adds the returned (3,) array as a 3-sequence)
-        """TCP force [N] of the joint-limit resistance; None when no joint is in its margin."""
-        physics = self.physics
-        q = physics.qpos_view[:7]
-        joints = q.tolist()
-        for index, lower, upper in self._joint_margins:
-            if not lower <= joints[index] <= upper:
-                break
-        else:
-            return None
-        torque = joint_limit_torque(
-            joint_position_rad=q,
-            lower_rad=physics.arm_lower_rad,
-            upper_rad=physics.arm_upper_rad,
-            limited=physics.arm_joint_limited,
-            gains=self.feedback_gains,
-        )
-        # Static duality tau = J^T F: the TCP force that the resisting torques amount to. The
-        # Jacobian is the controller's of this env step: joints move little within 10 ms.
-        linear = self.controller.jacobian[:3]
-        return solve_spd(linear @ linear.T + self._jl_damping_sq, linear @ torque)
 
     def _tick(self) -> None:
         physics = self.physics
@@ -178,7 +153,7 @@ class TeleopLoop:
             commanded_quat_world=controller.commanded_quat_world,
             tcp_position_world_m=physics.tcp_position_view.tolist(),
             tcp_quat_world=physics.tcp_quat_view.tolist(),
-            joint_limit_force_world_n=self._joint_limit_force_world(),
+            joint_limit_force_world_n=self.joint_limits.force_world(physics.qpos_view[:7].tolist()),
             inhibited=master.feedback_inhibited,
         )
         handle = self.handle

@@ -85,3 +85,28 @@ def test_resistance_terms_push_back_towards_the_reachable():
     # Joint-limit resistance is added as given.
     output = _render(renderer, [0.0] * 6, joint_limit_force_world_n=np.array([0.0, 0.0, 4.0]))
     np.testing.assert_allclose(output, [0, 0, 4.0, 0, 0, 0])
+
+
+def test_joint_limit_resistance_pushes_the_tcp_the_way_that_frees_the_joint():
+    from glovebox_env.force_rendering import JointLimitResistance
+    from glovebox_env.physics import GloveboxPhysics
+
+    physics = GloveboxPhysics()
+    physics.reset_to_home()
+    physics.forward()
+    gains = FeedbackGains()
+    resistance = JointLimitResistance(
+        gains=gains,
+        lower_rad=physics.arm_lower_rad,
+        upper_rad=physics.arm_upper_rad,
+        limited=physics.arm_joint_limited,
+    )
+    jacobian = physics.tcp_jacobian()
+    resistance.update_mapping(jacobian)
+    q = physics.arm_qpos()
+    assert resistance.force_world(q) is None  # home is clear of every margin
+    q[3] = physics.arm_lower_rad[3] + 0.05  # joint 4 deep in its lower margin
+    force = np.array(resistance.force_world(q))
+    torque = gains.joint_limit_stiffness_nm_per_rad * (gains.joint_limit_margin_rad - 0.05)
+    # Static duality: J^T F reproduces the resisting torque on joint 4 (least squares).
+    assert (jacobian[:3].T @ force)[3] == pytest.approx(torque, rel=0.05)
