@@ -35,7 +35,6 @@ class AssistCommand:
             target when the command starts.
         gripper_closure: gripper command 0 (open) to 1 (closed), blended by ``blend_weight``;
             None leaves the gripper to the operator.
-
     """
 
     blend_weight: float

@@ -30,7 +30,6 @@ class Clocks:
         physics_timestep_s: MuJoCo integration step [s].
         haptic_rate_hz: master-device / force-rendering / slave-controller rate [Hz], >= 500.
         control_rate_hz: env step rate [Hz] (the recorded data rate).
-
     """
 
     physics_timestep_s: float = 0.0005

@@ -26,7 +26,6 @@ class ContactReport:
     Attributes:
         pairs: (moving geom, unsafe surface geom) names, one per contact point.
         max_normal_force_n: largest normal force among them [N] (0 when none).
-
     """
 
     pairs: tuple[tuple[str, str], ...]

@@ -78,7 +78,6 @@ class DemoSummary:
         unsafe_contact_steps: env steps with a wall / panel / glove-port / posting-port contact.
         canister_position_world_m: where the canister ended up [m].
         wall_time_s: wall-clock time of the episode [s].
-
     """
 
     success: bool

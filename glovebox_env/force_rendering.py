@@ -42,7 +42,6 @@ class FeedbackGains:
         tracking_rot_deadband_rad: rotational error that is not rendered [rad].
         joint_limit_margin_rad: distance to a joint limit where resistance starts [rad].
         joint_limit_stiffness_nm_per_rad: joint-space spring inside that margin [N m/rad].
-
     """
 
     workspace_stiffness_n_per_m: float = 1500.0
@@ -216,7 +215,6 @@ class FeedbackRenderer:
             joint_limit_force_world_n: TCP force equivalent to the joint-limit torque [N], (3,),
                 or None when no joint is inside its margin.
             inhibited: render nothing (dead-man released, or inhibited indexing).
-
         """
         if inhibited:
             self.wrench_master = _NO_WRENCH

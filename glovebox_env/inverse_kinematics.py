@@ -25,7 +25,6 @@ class IkResult(NamedTuple):
         position_error_m: remaining TCP position error [m].
         rotation_error_rad: remaining TCP orientation error [rad].
         success: both errors within tolerance.
-
     """
 
     joint_position_rad: FloatArray

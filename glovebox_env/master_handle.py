@@ -40,7 +40,6 @@ class HandParams:
         stiffness_n_per_m: translational hand stiffness [N/m] (relaxed grip: a few hundred).
         rot_stiffness_nm_per_rad: rotational hand stiffness [N m/rad].
         time_constant_s: lag of the handle's deflection behind the force [s].
-
     """
 
     stiffness_n_per_m: float = 300.0

@@ -58,7 +58,6 @@ class MasterParams:
             haptic periods.
         max_handle_speed_m_s: handle speed at action +-1 [m/s].
         max_handle_rate_rad_s: handle angular rate at action +-1 [rad/s].
-
     """
 
     workspace_half_extent_m: float = 0.225

@@ -31,7 +31,6 @@ class Waypoint:
         gripper_closure: 0 open to 1 closed, commanded from the start of this waypoint.
         dwell_s: time to hold after arriving [s].
         tolerance_m: arrival tolerance on position [m].
-
     """
 
     position_world_m: tuple[float, float, float]
@@ -53,7 +52,6 @@ class ScriptedMaster:
             rotation range), at which the clutch is pressed.
         recentre_fraction: the clutch is released once the hand is back within this fraction.
         rotation_tolerance_rad: arrival tolerance on orientation [rad].
-
     """
 
     def __init__(

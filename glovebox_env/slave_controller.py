@@ -50,7 +50,6 @@ class SlaveControllerParams:
         posture_damping_nms_per_rad: joint damping of that posture pull [N m s/rad].
         posture_projection_damping: damped-least-squares regularisation of the null-space
             projector [m] (robust near singularities).
-
     """
 
     max_linear_speed_m_s: float = 0.5
@@ -129,7 +128,6 @@ class SlaveController:
             desired_position_world_m: where the TCP should go [m].
             desired_quat_world: its orientation, unit quaternion (w, x, y, z).
             gripper_closure: 0 fully open to 1 fully closed.
-
         """
         cx, cy, cz = self.commanded_position_world_m
         dx, dy, dz = desired_position_world_m

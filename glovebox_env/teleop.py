@@ -42,7 +42,6 @@ class OperatorInput(NamedTuple):
         clutch_pressed: the indexing button is held.
         gripper_closure: gripper trigger, 0 open to 1 closed.
         deadman_engaged: the hand is on the handle (dead-man switch closed).
-
     """
 
     velocity_m_s: Vec3
@@ -82,7 +81,6 @@ class TeleopLoop:
         self._delay: DelayLine[tuple[Vec3, Quat]] = DelayLine(
             delay_ticks=round(delay_ticks), initial=(ZERO3, IDENTITY_QUAT)
         )
-        self.feedback_gains = feedback_gains
         self.joint_limits = JointLimitResistance(
             gains=feedback_gains,
             lower_rad=physics.arm_lower_rad,

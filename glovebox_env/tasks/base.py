@@ -18,7 +18,6 @@ class TaskStep(NamedTuple):
         reward_terms: named reward terms; the env's reward is their sum.
         terminated: the episode ended (success or failure).
         info: task-specific entries merged into the env's ``info``.
-
     """
 
     reward_terms: dict[str, float]
