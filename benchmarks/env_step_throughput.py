@@ -1,9 +1,15 @@
 """Glovebox-v0 step throughput against raw ``mujoco.mj_step`` on the same model.
 
-The env (``gym.make("Glovebox-v0")``, wrappers included) runs a human-like action sequence:
-smooth handle motion and rotation, a clutch press every second, gripper motion. Two raw
-baselines step the env's own MjModel with ``mj_step(model, data, nstep=substeps)`` per env
-step, no Python in between:
+The env (``gym.make("Glovebox-v0")``, wrappers included) runs two workloads:
+
+* task: the demo's teleoperated episode (canister from the port tray to the floor, with
+  clutching and a grasp), its operator actions recorded once and replayed open-loop, which
+  reproduces the episode exactly;
+* stress: continuous sinusoidal handle translation and rotation on all axes at once with a
+  clutch press every second, which keeps the joint-speed limiter and re-indexing busy.
+
+Two raw baselines step the env's own MjModel with ``mj_step(model, data, nstep=substeps)`` per
+env step, no Python in between:
 
 * replay: from the env's start state, setting the TCP target and servo commands the env
   reached at the end of each env step, so the physics does the same work (a moving arm);
@@ -14,6 +20,7 @@ of env steps per second to raw physics "env steps" per second (raw mj_step rate 
 the substeps).
 
 Usage: python benchmarks/env_step_throughput.py [--steps 2000] [--rounds 5]
+(--steps sets the stress workload's length; the task workload is one demo episode.)
 """
 
 from __future__ import annotations
@@ -29,8 +36,26 @@ import numpy as np
 import glovebox_env  # noqa: F401  (registers Glovebox-v0)
 
 
-def scripted_actions(steps: int, seed: int = 0) -> np.ndarray:
-    """Smooth, bounded operator input with a clutch press of 0.2 s every second."""
+def task_actions(seed: int = 0) -> np.ndarray:
+    """The demo's scripted operator actions, recorded from one closed-loop episode."""
+    from glovebox_env.demo import demo_waypoints
+    from glovebox_env.scripted_master import ScriptedMaster
+
+    env = gym.make("Glovebox-v0")
+    observation, _ = env.reset(seed=seed)
+    core = env.unwrapped
+    script = ScriptedMaster(waypoints=demo_waypoints(), master_params=core.master_params, dt_s=core.dt)
+    actions = []
+    while not script.done and len(actions) < 3000:
+        action = script.act(observation)
+        actions.append(action)
+        observation, *_ = env.step(action)
+    env.close()
+    return np.array(actions)
+
+
+def stress_actions(steps: int, seed: int = 0) -> np.ndarray:
+    """Smooth, bounded operator input on all six axes with a clutch press of 0.2 s every second."""
     rng = np.random.default_rng(seed)
     t = np.arange(steps) / 100.0
     phases = rng.uniform(0, 2 * np.pi, size=6)
@@ -105,29 +130,31 @@ def main() -> None:
     core = env.unwrapped
     model = core.physics.model
     substeps = core.clocks.physics_steps_per_control_step
-    actions = scripted_actions(args.steps)
-    start_state, mocap, ctrl, _ = record_commands(env, actions)
-    env_rate, replay_ratio, static_ratio = [], [], []
-    for _ in range(args.rounds):
-        env_seconds = time_env(env, actions)
-        replay_seconds = time_replay(model, start_state, mocap, ctrl, substeps)
-        static_seconds = time_static(model, args.steps, substeps)
-        env_rate.append(args.steps / env_seconds)
-        replay_ratio.append(replay_seconds / env_seconds)
-        static_ratio.append(static_seconds / env_seconds)
-    env.close()
-    median = statistics.median
     print(
         f"clocks: physics {core.clocks.physics_timestep_s * 1e3:g} ms, haptic {core.clocks.haptic_rate_hz:g} Hz, "
         f"control {core.clocks.control_rate_hz:g} Hz -> {substeps} substeps per env step"
     )
-    print(f"env steps/s (median of {args.rounds} rounds of {args.steps}): {median(env_rate):.0f}")
-    print(
-        f"ratio env / raw replay: median {median(replay_ratio):.3f} (min {min(replay_ratio):.3f}, max {max(replay_ratio):.3f})"
-    )
-    print(
-        f"ratio env / raw static: median {median(static_ratio):.3f} (min {min(static_ratio):.3f}, max {max(static_ratio):.3f})"
-    )
+    median = statistics.median
+    for name, actions in (("task", task_actions()), ("stress", stress_actions(args.steps))):
+        start_state, mocap, ctrl, _ = record_commands(env, actions)
+        env_rate, replay_ratio, static_ratio = [], [], []
+        for _ in range(args.rounds):
+            env_seconds = time_env(env, actions)
+            replay_seconds = time_replay(model, start_state, mocap, ctrl, substeps)
+            static_seconds = time_static(model, len(actions), substeps)
+            env_rate.append(len(actions) / env_seconds)
+            replay_ratio.append(replay_seconds / env_seconds)
+            static_ratio.append(static_seconds / env_seconds)
+        print(
+            f"{name} workload ({len(actions)} steps, median of {args.rounds} rounds): {median(env_rate):.0f} env steps/s"
+        )
+        print(
+            f"  env / raw replay: median {median(replay_ratio):.3f} (min {min(replay_ratio):.3f}, max {max(replay_ratio):.3f})"
+        )
+        print(
+            f"  env / raw static: median {median(static_ratio):.3f} (min {min(static_ratio):.3f}, max {max(static_ratio):.3f})"
+        )
+    env.close()
     print("target: env / raw >= 0.7")
 
 

@@ -26,7 +26,7 @@ def demo_waypoints() -> list[Waypoint]:
     down = TOOL_DOWN_QUAT
     place_x, place_y = PLACE_XY_M
     return [
-        Waypoint((0.0, -0.20, 0.45), down, 0.0, dwell_s=0.2, tolerance_m=0.02),
+        Waypoint((0.15, -0.15, 0.40), down, 0.0, dwell_s=0.2, tolerance_m=0.02),
         Waypoint((0.45, 0.0, 0.40), down, 0.0, dwell_s=0.2),
         Waypoint((0.50, 0.0, 0.32), down, 0.0, dwell_s=0.3, tolerance_m=0.005),
         Waypoint((0.50, 0.0, 0.32), down, 1.0, dwell_s=0.8),

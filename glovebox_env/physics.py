@@ -91,6 +91,9 @@ class GloveboxPhysics:
         self._ft_view = data.sensordata[self._force_adr : self._force_adr + 6]
         self._mocap_position_view = data.mocap_pos[self.tcp_target_mocap]
         self._mocap_quat_view = data.mocap_quat[self.tcp_target_mocap]
+        self._unit_dofs = np.eye(7, model.nv)
+        self._unit_solution = np.zeros((7, model.nv))
+        self._arm_diagonal = (np.arange(7), np.arange(7))
         self._jacp = np.zeros((3, model.nv))
         self._jacr = np.zeros((3, model.nv))
         if np.any(model.opt.gravity[:2] != 0.0):
@@ -219,6 +222,14 @@ class GloveboxPhysics:
         wrench_world = self.wrist_wrench_world()
         # Rotating both halves at once: (2, 3) @ R gives each row as R^T v.
         return (wrench_world.reshape(2, 3) @ self._ft_rotation_view).reshape(6)
+
+    def arm_joint_inertia(self) -> FloatArray:
+        """Inertia each arm joint feels with the others free [kg m^2], (7,): 1 / (M^-1)_ii.
+
+        Armature included; as of the last forward pass.
+        """
+        mujoco.mj_solveM(self.model, self.data, self._unit_solution, self._unit_dofs)
+        return 1.0 / self._unit_solution[self._arm_diagonal]
 
     def joint_limit_margin_rad(self) -> FloatArray:
         """Distance of each arm joint to its nearer limit [rad], shape (7,); inf if continuous."""

@@ -10,7 +10,9 @@ payload and contact at the physics rate.
 
 Each haptic tick this controller moves the commanded target (the mocap pose) towards the
 desired pose at no more than the Gen3's Cartesian limits (0.5 m/s, 100 deg/s), so no input can
-make the reference jump, and sets the gripper servo.
+make the reference jump, slowed further where the motion would ask a joint for more than its
+speed limit (1.3963 rad/s for J1-J4, 1.2218 rad/s for J5-J7, through the damped
+pseudo-inverse of the Jacobian), and sets the gripper servo.
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from glovebox_env.errors import ConfigurationError
-from glovebox_env.physics import GRIPPER_OPENING_MAX_M, GloveboxPhysics
+from glovebox_env.physics import GEN3_JOINT_SPEED_LIMIT_RAD_S, GRIPPER_OPENING_MAX_M, GloveboxPhysics
 from glovebox_env.spatial import (
     IDENTITY_QUAT,
     ZERO3,
@@ -29,11 +31,11 @@ from glovebox_env.spatial import (
     Vec3,
     VectorLike,
     clamp_norm,
+    norm_sq,
     quat,
     quat_dot,
     quat_error_world,
     rotate_world,
-    solve_spd,
     vec3,
 )
 
@@ -50,6 +52,8 @@ class SlaveControllerParams:
         posture_damping_nms_per_rad: joint damping of that posture pull [N m s/rad].
         posture_projection_damping: damped-least-squares regularisation of the null-space
             projector [m] (robust near singularities).
+        overspeed_brake_fraction: share of a joint's speed beyond its limit that the brake
+            removes per haptic tick (its gain follows the joint's inertia; < 1 keeps it stable).
     """
 
     max_linear_speed_m_s: float = 0.5
@@ -57,6 +61,7 @@ class SlaveControllerParams:
     posture_stiffness_nm_per_rad: float = 5.0
     posture_damping_nms_per_rad: float = 1.0
     posture_projection_damping: float = 0.02
+    overspeed_brake_fraction: float = 0.9
 
     def __post_init__(self) -> None:
         for name, value in self.__dict__.items():
@@ -77,6 +82,14 @@ class SlaveController:
         self._max_step_sq = self._max_step_m**2
         self._max_turn_rad = params.max_angular_speed_rad_s * haptic_dt_s
         self._max_turn_cos = math.cos(0.5 * self._max_turn_rad)
+        self._dt = haptic_dt_s
+        self._rate_map = np.zeros((7, 6))
+        self._speed_limits = GEN3_JOINT_SPEED_LIMIT_RAD_S.tolist()
+        self._lowest_speed_limit = min(self._speed_limits)
+        self._brake_gain = [0.0] * 7
+        self._posture_torque = np.zeros(7)
+        self._braking = False
+        self._safe_step_sq = math.inf
         self.commanded_position_world_m: Vec3 = ZERO3
         self.commanded_quat_world: Quat = IDENTITY_QUAT
         self._gripper_closure = math.nan
@@ -91,8 +104,8 @@ class SlaveController:
         self.commanded_quat_world = quat(quat_world)
         self._gripper_closure = math.nan
         self.posture_rad = self.physics.arm_qpos()
-        self.jacobian = self.physics.tcp_jacobian()
         self.physics.set_posture_torque(np.zeros(7))
+        self.begin_step()
         self.physics.set_tcp_target(self.commanded_position_world_m, self.commanded_quat_world)
 
     def tracking_error_world_m(self) -> Vec3:
@@ -105,11 +118,12 @@ class SlaveController:
         """Rotation vector from the actual to the commanded TCP orientation [rad]."""
         return quat_error_world(self.commanded_quat_world, self.physics.tcp_quat_view.tolist())
 
-    def update_posture_torque(self) -> None:
-        """Set the null-space posture torque for the current state (once per env step).
+    def begin_step(self) -> None:
+        """Once per env step: refresh the Jacobian, the joint-rate map and the posture torque.
 
-        tau = (I - J^T (J J^T + d^2 I)^-1 J) tau_0 with tau_0 = K (q_0 - q) - D dq: the part of
-        the posture pull that does not disturb the TCP.
+        Posture: tau = (I - J^T (J J^T + d^2 I)^-1 J) tau_0 with tau_0 = K (q_0 - q) - D dq, the
+        part of the posture pull that does not disturb the TCP. Joint rates: the commanded TCP
+        twist maps to joint rates through the damped pseudo-inverse J^T (J J^T + d^2 I)^-1.
         """
         physics = self.physics
         params = self.params
@@ -118,8 +132,48 @@ class SlaveController:
         torque -= params.posture_damping_nms_per_rad * physics.qvel_view[:7]
         jacobian = physics.tcp_jacobian()
         self.jacobian = jacobian
-        solved = solve_spd(jacobian @ jacobian.T + self._projection_damping_sq, jacobian @ torque)
-        physics.set_posture_torque(torque - jacobian.T @ solved)
+        # J^+ = J^T (J J^T + d^2 I)^-1, the damped pseudo-inverse (7, 6).
+        pseudo_inverse = jacobian.T @ np.linalg.inv(jacobian @ jacobian.T + self._projection_damping_sq)
+        self._posture_torque = torque - jacobian.T @ (pseudo_inverse.T @ torque)
+        physics.set_posture_torque(self._posture_torque)
+        self._braking = False
+        # Brake gain [N m s/rad]: removes the given share of the excess speed in one tick.
+        inertia = physics.arm_joint_inertia()
+        self._brake_gain = (params.overspeed_brake_fraction * inertia / self._dt).tolist()
+        # Rows: joint rate per unit TCP twist, as a fraction of that joint's speed limit.
+        self._rate_map = pseudo_inverse / GEN3_JOINT_SPEED_LIMIT_RAD_S[:, None]
+        # By Cauchy-Schwarz no joint can exceed its limit while |twist|^2 (per tick: |step|^2)
+        # stays below 1 / max row norm^2; the Frobenius norm bounds that from the safe side.
+        self._safe_step_sq = self._dt * self._dt / float(np.vdot(self._rate_map, self._rate_map))
+
+    def _brake_overspeed_joints(self) -> None:
+        """Add a damping torque on joints moving faster than their speed limit (else none).
+
+        The Cartesian impedance can still whip a joint past its limit when the arm lags its
+        target or passes near a singularity; the brake, updated every haptic tick, pulls such a
+        joint back to its limit as the Gen3's joint speed limiting does. The gain scales with
+        the joint's inertia (the mass-matrix diagonal), so light wrist joints are braked as
+        firmly as the shoulder without the explicit 500 Hz update going unstable.
+        """
+        rates = self.physics.qvel_view[:7].tolist()
+        fastest = max(max(rates), -min(rates))
+        if fastest <= self._lowest_speed_limit and not self._braking:
+            return
+        braking = any(rate > limit or rate < -limit for rate, limit in zip(rates, self._speed_limits, strict=True))
+        torque = self._posture_torque.copy()
+        for joint, (rate, limit, gain) in enumerate(zip(rates, self._speed_limits, self._brake_gain, strict=True)):
+            if rate > limit:
+                torque[joint] -= gain * (rate - limit)
+            elif rate < -limit:
+                torque[joint] -= gain * (rate + limit)
+        self.physics.set_posture_torque(torque)
+        self._braking = braking
+
+    def _joint_rate_scale(self, step_m: Vec3, turn_rad: Vec3) -> float:
+        """Factor <= 1 that keeps every joint within its speed limit for this tick's motion."""
+        rates = (self._rate_map @ np.array(step_m + turn_rad)).tolist()
+        peak = max(max(rates), -min(rates)) / self._dt
+        return 1.0 if peak <= 1.0 else 1.0 / peak
 
     def command(self, *, desired_position_world_m: Vec3, desired_quat_world: Quat, gripper_closure: float) -> None:
         """One tick: move the commanded target towards the desired pose; set the gripper.
@@ -131,19 +185,32 @@ class SlaveController:
         """
         cx, cy, cz = self.commanded_position_world_m
         dx, dy, dz = desired_position_world_m
-        sx, sy, sz = dx - cx, dy - cy, dz - cz
-        if sx * sx + sy * sy + sz * sz <= self._max_step_sq:
+        full_step = (dx - cx, dy - cy, dz - cz)
+        step = clamp_norm(full_step, self._max_step_m)
+        commanded_quat = self.commanded_quat_world
+        # |q_a . q_b| = cos(angle / 2): the angle to go, without forming the rotation vector.
+        cos_half = min(1.0, abs(quat_dot(desired_quat_world, commanded_quat)))
+        angle = min(2.0 * math.acos(cos_half), self._max_turn_rad)
+        turn: Vec3 | None = None
+        scale = 1.0
+        if norm_sq(step) + angle * angle > self._safe_step_sq:
+            turn = clamp_norm(quat_error_world(desired_quat_world, commanded_quat), self._max_turn_rad)
+            scale = self._joint_rate_scale(step, turn)
+        if scale == 1.0 and step == full_step and cos_half >= self._max_turn_cos:
+            # The whole way fits in this tick: take the desired pose itself.
             self.commanded_position_world_m = desired_position_world_m
-        else:
-            sx, sy, sz = clamp_norm((sx, sy, sz), self._max_step_m)
-            self.commanded_position_world_m = (cx + sx, cy + sy, cz + sz)
-        # |q_a . q_b| = cos(angle / 2): within one tick's turn the desired orientation is taken.
-        if abs(quat_dot(desired_quat_world, self.commanded_quat_world)) >= self._max_turn_cos:
             self.commanded_quat_world = desired_quat_world
         else:
-            turn = quat_error_world(desired_quat_world, self.commanded_quat_world)
-            self.commanded_quat_world = rotate_world(self.commanded_quat_world, clamp_norm(turn, self._max_turn_rad))
+            sx, sy, sz = step
+            self.commanded_position_world_m = (cx + scale * sx, cy + scale * sy, cz + scale * sz)
+            if cos_half < 1.0:
+                if turn is None:
+                    turn = clamp_norm(quat_error_world(desired_quat_world, commanded_quat), self._max_turn_rad)
+                self.commanded_quat_world = rotate_world(
+                    commanded_quat, (scale * turn[0], scale * turn[1], scale * turn[2])
+                )
         self.physics.set_tcp_target(self.commanded_position_world_m, self.commanded_quat_world)
+        self._brake_overspeed_joints()
         if gripper_closure != self._gripper_closure:
             self._gripper_closure = gripper_closure
             closure = min(1.0, max(0.0, gripper_closure))

@@ -132,16 +132,3 @@ def matrix_to_quat(matrix: FloatArray) -> Quat:
     out = np.empty(4)
     mujoco.mju_mat2Quat(out, np.ascontiguousarray(matrix, dtype=np.float64).reshape(9))
     return quat(out if out[0] >= 0.0 else -out)
-
-
-def solve_spd(matrix: FloatArray, rhs: FloatArray) -> FloatArray:
-    """Solve ``matrix @ x = rhs`` for a small symmetric positive-definite ``matrix`` (n, n).
-
-    Cholesky through MuJoCo's ``mju_cholFactor`` / ``mju_cholSolve``: several times faster than
-    ``numpy.linalg.solve`` at these sizes. ``matrix`` is left untouched.
-    """
-    factor = np.array(matrix, dtype=np.float64)
-    mujoco.mju_cholFactor(factor, 0.0)
-    out = np.empty(rhs.shape[0])
-    mujoco.mju_cholSolve(out, factor, np.ascontiguousarray(rhs, dtype=np.float64))
-    return out

@@ -132,7 +132,7 @@ class TeleopLoop:
             # With the hand off the handle the gripper keeps its last command.
             self._gripper_closure = operator.gripper_closure
         self.handle.begin_step(velocity_m_s=operator.velocity_m_s, rate_rad_s=operator.rate_rad_s)
-        self.controller.update_posture_torque()
+        self.controller.begin_step()
         self.joint_limits.update_mapping(self.controller.jacobian)
         physics = self.physics
         n_physics = self.clocks.physics_steps_per_haptic_tick

@@ -67,3 +67,12 @@ def test_tcp_pose_and_jacobian_agree_with_finite_differences(physics):
         mujoco.mj_kinematics(physics.model, physics.data)
         minus = physics.tcp_position_world_m()
         np.testing.assert_allclose((plus - minus) / (2 * epsilon), jacobian[:3, joint], atol=1e-6)
+
+
+def test_arm_joint_inertia_is_the_effective_inertia_from_the_mass_matrix(physics):
+    full = np.zeros((physics.model.nv, physics.model.nv))
+    mujoco.mj_fullM(physics.model, physics.data, full)
+    expected = 1.0 / np.diag(np.linalg.inv(full))[:7]
+    np.testing.assert_allclose(physics.arm_joint_inertia(), expected, rtol=1e-9)
+    assert np.all(physics.arm_joint_inertia() <= np.diag(full)[:7] + 1e-12)
+    assert np.all(physics.arm_joint_inertia() >= 0.05)  # armature included

@@ -154,3 +154,23 @@ def test_handle_motion_maps_to_the_tcp_with_the_motion_scale():
         assert handle_moved == pytest.approx(0.04, abs=1e-3)
         assert tcp_moved == pytest.approx(scale * handle_moved, abs=2e-3)
         env.close()
+
+
+def test_joint_speeds_stay_within_the_gen3_limits_under_aggressive_input():
+    from glovebox_env.physics import GEN3_JOINT_SPEED_LIMIT_RAD_S
+
+    env = gym.make("Glovebox-v0", master_params=MasterParams(motion_scale=3.0))
+    env.reset(seed=5)
+    rng = np.random.default_rng(5)
+    peak = np.zeros(7)
+    for step in range(600):
+        if step % 25 == 0:
+            velocity = tuple(rng.choice([-0.5, 0.5], size=3))
+            rate = tuple(rng.choice([-1.5, 1.5], size=3))
+        observation, *_ = env.step(operator_action(velocity_m_s=velocity, rate_rad_s=rate, clutch=step % 50 > 40))
+        peak = np.maximum(peak, np.abs(observation["joint_state"][8:15]))
+    # The commanded motion respects the limits; the arm's dynamics overshoot them by a few percent
+    # before the overspeed brake pulls a joint back.
+    assert np.all(peak <= 1.15 * GEN3_JOINT_SPEED_LIMIT_RAD_S), peak / GEN3_JOINT_SPEED_LIMIT_RAD_S
+    assert np.max(peak / GEN3_JOINT_SPEED_LIMIT_RAD_S) > 0.3, "the test drove the arm hard"
+    env.close()
