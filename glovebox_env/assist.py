@@ -29,8 +29,9 @@ class AssistCommand:
     Attributes:
         blend_weight: share of the assist in the commanded target, 0 (operator) to 1 (assist).
         target_position_world_m: TCP target position, world frame [m], (3,).
-        target_quat_world: TCP target orientation, unit quaternion (w, x, y, z), (4,);
-            defaults to the current commanded orientation when only a position is given.
+        target_quat_world: TCP target orientation, unit quaternion (w, x, y, z), (4,). A pose
+            target that gives only a position (or only an orientation) leaves the other to the
+            operator.
         twist_world: TCP velocity [m/s, rad/s], world frame, (6,), integrated from the commanded
             target when the command starts.
         gripper_closure: gripper command 0 (open) to 1 (closed), blended by ``blend_weight``;

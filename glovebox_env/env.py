@@ -12,7 +12,7 @@ from gymnasium import spaces
 
 from glovebox_env.assist import AssistCommand
 from glovebox_env.clocks import Clocks
-from glovebox_env.contacts import ContactMonitor
+from glovebox_env.contacts import ContactMonitor, ContactReport
 from glovebox_env.errors import ConfigurationError, InvalidActionError
 from glovebox_env.force_rendering import FeedbackGains
 from glovebox_env.master_device import MasterState
@@ -104,7 +104,7 @@ class GloveboxEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
     |---|---|---|
     | task | "free" | task name or a :class:`~glovebox_env.tasks.Task` instance |
     | render_mode | None | None, "rgb_array" (headless) or "human" (MuJoCo viewer) |
-    | clocks | None | :class:`~glovebox_env.clocks.Clocks`; None: 1 ms physics, 500 Hz haptic, 100 Hz control |
+    | clocks | None | :class:`~glovebox_env.clocks.Clocks`; None: its defaults (0.5 ms physics, 500 Hz haptic, 100 Hz control) |
     | master_params | None | :class:`~glovebox_env.master_params.MasterParams`; None: its defaults |
     | hand_params | None | :class:`~glovebox_env.master_handle.HandParams`; None: its defaults |
     | feedback_gains | None | :class:`~glovebox_env.force_rendering.FeedbackGains`; None: its defaults |
@@ -211,22 +211,19 @@ class GloveboxEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         self.teleop.reset()
         # Again, so forces and sensors reflect the TCP target the reset just set.
         self.physics.forward()
-        observation = self._observation()
-        info = self._info(self.task.evaluate(self.physics, self.contacts.report(self.physics.data)).reward_terms)
+        contacts = self.contacts.report(self.physics.data)
+        info = self._info(self.task.evaluate(self.physics, contacts).reward_terms, contacts)
         if self.render_mode == "human":
             self.render()
-        return observation, info
+        return self._observation(), info
 
     def step(self, action: np.ndarray) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
         self.teleop.run(self._operator_input(action))
         contacts = self.contacts.report(self.physics.data)
         outcome = self.task.evaluate(self.physics, contacts)
         reward = float(sum(outcome.reward_terms.values()))
-        info = self._info(outcome.reward_terms)
+        info = self._info(outcome.reward_terms, contacts)
         info.update(outcome.info)
-        info["unsafe_contacts"] = contacts.pairs
-        info["unsafe_contact_count"] = contacts.count
-        info["max_unsafe_contact_force_n"] = contacts.max_normal_force_n
         if self.render_mode == "human":
             self.render()
         return self._observation(), reward, bool(outcome.terminated), False, info
@@ -255,11 +252,10 @@ class GloveboxEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         if array.shape != (ACTION_SIZE,):
             raise InvalidActionError(f"action must have shape ({ACTION_SIZE},), got {array.shape}")
         values = array.tolist()
-        # A sum of finite values is finite unless it overflows; check element-wise only then.
-        if not math.isfinite(math.fsum(values)) and not all(math.isfinite(v) for v in values):
-            bad = [i for i, v in enumerate(values) if not math.isfinite(v)]
+        if not all(math.isfinite(value) for value in values):
+            bad = [index for index, value in enumerate(values) if not math.isfinite(value)]
             raise InvalidActionError(f"action contains NaN or inf at indices {bad}: {values}")
-        clipped = [-1.0 if v < -1.0 else 1.0 if v > 1.0 else v for v in values]
+        clipped = [-1.0 if value < -1.0 else 1.0 if value > 1.0 else value for value in values]
         params = self.master_params
         speed = params.max_handle_speed_m_s
         rate = params.max_handle_rate_rad_s
@@ -287,16 +283,16 @@ class GloveboxEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
             "feedback_wrench": np.array(teleop.renderer.wrench_master),
         }
 
-    def _info(self, reward_terms: dict[str, float]) -> dict[str, Any]:
+    def _info(self, reward_terms: dict[str, float], contacts: ContactReport) -> dict[str, Any]:
         teleop = self.teleop
         margin = self.physics.joint_limit_margin_rad()
         return {
             **reward_terms,
             "task": self.task.name,
             "time_s": self.physics.time_s,
-            "unsafe_contacts": (),
-            "unsafe_contact_count": 0,
-            "max_unsafe_contact_force_n": 0.0,
+            "unsafe_contacts": contacts.pairs,
+            "unsafe_contact_count": contacts.count,
+            "max_unsafe_contact_force_n": contacts.max_normal_force_n,
             "joint_limit_margin_rad": margin,
             "near_joint_limit": min(margin.tolist()) < NEAR_JOINT_LIMIT_RAD,
             "clutch_engaged": teleop.master.indexing,

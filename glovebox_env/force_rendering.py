@@ -6,8 +6,9 @@ The rendered wrench (master frame = world axes) is the sum of
 * workspace resistance: a spring on the part of the commanded target the workspace clamp cut
   off, mapped back to master displacement through ``motion_scale``;
 * tracking resistance: translational and rotational springs, beyond dead bands, from the
-  commanded target back to where the TCP actually is (the arm lags, is blocked or is held at
-  a joint limit);
+  target the operator asks for (before the slave's rate limits) back to where the TCP
+  actually is, so the operator feels the arm lag (speed limits), be blocked or be held at a
+  joint limit;
 * joint-limit resistance: a torque pushing each limited joint out of its last
   ``joint_limit_margin_rad``, mapped to a TCP force through the Jacobian;
 
@@ -208,8 +209,8 @@ class FeedbackRenderer:
             contact_wrench_world: external force [N] and torque [N m] on the gripper, (6,).
             workspace_excess_world_m: commanded target minus its clamped value [m], (3,), or
                 None when the target is not clamped.
-            commanded_position_world_m: the slave's commanded TCP position [m], (3,).
-            commanded_quat_world: its commanded orientation (4,).
+            commanded_position_world_m: the TCP position asked of the slave [m], (3,).
+            commanded_quat_world: the orientation asked of it (4,).
             tcp_position_world_m: the actual TCP position [m], (3,).
             tcp_quat_world: the actual TCP orientation (4,).
             joint_limit_force_world_n: TCP force equivalent to the joint-limit torque [N], (3,),

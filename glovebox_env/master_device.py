@@ -123,11 +123,22 @@ class MasterDevice:
         self.set_buttons(clutch_pressed=clutch_pressed, deadman_engaged=deadman_engaged)
         self.follow(handle_position_m=vec3(handle_position_m), handle_quat=quat(handle_quat))
 
-    def set_buttons(self, *, clutch_pressed: bool, deadman_engaged: bool) -> None:
+    def set_buttons(
+        self,
+        *,
+        clutch_pressed: bool,
+        deadman_engaged: bool,
+        hold_position_world_m: VectorLike | None = None,
+        hold_quat_world: VectorLike | None = None,
+    ) -> None:
         """Advance the state machine on the clutch and dead-man buttons.
 
-        Entering INDEXING counts one clutch action; leaving it re-indexes the frozen components
-        at the current handle pose; leaving RELEASED re-anchors both.
+        Entering INDEXING counts one clutch action and freezes the indexed components; entering
+        RELEASED freezes both. They freeze at ``hold_position_world_m`` / ``hold_quat_world``
+        when given (where the slave is commanded to be now, which may trail the master's
+        target), so the slave stops where it is instead of catching up. Leaving INDEXING
+        re-indexes the frozen components at the current handle pose; leaving RELEASED
+        re-anchors both.
         """
         mode = self.params.indexing_mode
         if not self.params.deadman_enabled:
@@ -152,6 +163,14 @@ class MasterDevice:
                 self._anchor_rotation(self.target_quat_world)
         if state is MasterState.INDEXING:
             self.clutch_count += 1
+        freezes_translation = state is MasterState.RELEASED or (
+            state is MasterState.INDEXING and mode.indexes_translation
+        )
+        freezes_rotation = state is MasterState.RELEASED or (state is MasterState.INDEXING and mode.indexes_rotation)
+        if freezes_translation and hold_position_world_m is not None:
+            self.target_position_world_m = vec3(hold_position_world_m)
+        if freezes_rotation and hold_quat_world is not None:
+            self.target_quat_world = quat(hold_quat_world)
         self.state = state
         coupled = state is MasterState.COUPLED
         indexing = state is MasterState.INDEXING

@@ -115,7 +115,7 @@ class GloveboxPhysics:
         self.data.ctrl[self.posture_actuator_index] = 0.0
 
     def set_posture_torque(self, torque_nm: FloatArray) -> None:
-        """Set the arm's extra joint torques [N m], (7,) (clamped to +-10 N m by the model)."""
+        """Set the arm's extra joint torques [N m], (7,) (clamped to +-20 N m by the model)."""
         self.data.ctrl[self.posture_actuator_index] = torque_nm
 
     def forward(self) -> None:

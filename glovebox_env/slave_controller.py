@@ -153,7 +153,8 @@ class SlaveController:
         target or passes near a singularity; the brake, updated every haptic tick, pulls such a
         joint back to its limit as the Gen3's joint speed limiting does. The gain scales with
         the joint's inertia (the mass-matrix diagonal), so light wrist joints are braked as
-        firmly as the shoulder without the explicit 500 Hz update going unstable.
+        firmly as the shoulder without the explicit 500 Hz update going unstable. The torque
+        goes through the posture motors, so it is capped at their +-20 N m.
         """
         rates = self.physics.qvel_view[:7].tolist()
         fastest = max(max(rates), -min(rates))

@@ -127,12 +127,23 @@ class TeleopLoop:
     def run(self, operator: OperatorInput) -> None:
         """One env step of haptic ticks; the buttons hold their state for the whole step."""
         master = self.master
-        master.set_buttons(clutch_pressed=operator.clutch_pressed, deadman_engaged=operator.deadman_engaged)
+        controller = self.controller
+        previous_state = master.state
+        # A clutch press or a let-go dead-man stops the slave at its commanded pose.
+        master.set_buttons(
+            clutch_pressed=operator.clutch_pressed,
+            deadman_engaged=operator.deadman_engaged,
+            hold_position_world_m=controller.commanded_position_world_m,
+            hold_quat_world=controller.commanded_quat_world,
+        )
+        if master.state is not previous_state and master.state is not MasterState.COUPLED:
+            # The hold reaches the slave at once: nothing still in flight may move it on.
+            self._delay.reset((master.target_position_world_m, master.target_quat_world))
         if master.state is not MasterState.RELEASED:
             # With the hand off the handle the gripper keeps its last command.
             self._gripper_closure = operator.gripper_closure
         self.handle.begin_step(velocity_m_s=operator.velocity_m_s, rate_rad_s=operator.rate_rad_s)
-        self.controller.begin_step()
+        controller.begin_step()
         self.joint_limits.update_mapping(self.controller.jacobian)
         physics = self.physics
         n_physics = self.clocks.physics_steps_per_haptic_tick
@@ -147,8 +158,8 @@ class TeleopLoop:
         feedback = self.renderer.render(
             contact_wrench_world=physics.wrist_wrench_world_tuple(),
             workspace_excess_world_m=master.workspace_excess_world_m if master.workspace_clamped else None,
-            commanded_position_world_m=controller.commanded_position_world_m,
-            commanded_quat_world=controller.commanded_quat_world,
+            commanded_position_world_m=self.desired_position_world_m,
+            commanded_quat_world=self.desired_quat_world,
             tcp_position_world_m=physics.tcp_position_view.tolist(),
             tcp_quat_world=physics.tcp_quat_view.tolist(),
             joint_limit_force_world_n=self.joint_limits.force_world(physics.qpos_view[:7].tolist()),
@@ -199,10 +210,16 @@ class TeleopLoop:
             px, py, pz = self._assist_position
             self._assist_position = (px + vx * dt, py + vy * dt, pz + vz * dt)
             self._assist_quat = rotate_world(self._assist_quat, (wx * dt, wy * dt, wz * dt))
-        if command.target_position_world_m is not None:
-            self._assist_position = vec3(command.target_position_world_m)
-        if command.target_quat_world is not None:
-            self._assist_quat = quat(command.target_quat_world)
+        elif command.target_position_world_m is not None or command.target_quat_world is not None:
+            # A pose target: what it leaves out follows the operator.
+            self._assist_position = (
+                operator_position if command.target_position_world_m is None else vec3(command.target_position_world_m)
+            )
+            self._assist_quat = operator_quat if command.target_quat_world is None else quat(command.target_quat_world)
+        else:
+            # Gripper only: the arm stays the operator's.
+            self._assist_position = operator_position
+            self._assist_quat = operator_quat
         self._assist_position = self.master.workspace.clamp(self._assist_position)
         ox, oy, oz = operator_position
         ax, ay, az = self._assist_position

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from glovebox_env import AssistCommand, InvalidActionError
+from glovebox_env.spatial import quat_error_world
 from tests.conftest import operator_action
 
 TOOL_DOWN = np.array([0.0, 1.0, 0.0, 0.0])
@@ -58,6 +59,27 @@ def test_bad_assist_commands_are_rejected(kwargs, message):
         AssistCommand(**kwargs)
 
 
+def test_fields_an_assist_leaves_out_stay_with_the_operator(env):
+    start = env.reset(seed=0)[0]
+    # Gripper only: the arm keeps following the handle while the assist closes the gripper.
+    _drive(env, AssistCommand(blend_weight=1.0, gripper_closure=1.0), 20, operator_action(velocity_m_s=(0.1, 0, 0)))
+    observation, _ = _drive(env, AssistCommand(blend_weight=1.0, gripper_closure=1.0), 60)
+    assert observation["ee_target_pose"][0] - start["ee_target_pose"][0] == pytest.approx(0.02, abs=2e-3)
+    assert observation["joint_state"][7] < 0.005, "the assist closed the gripper"
+    # Position only: the orientation follows the operator's handle rotation.
+    target = observation["ee_pose"][:3] + np.array([0.0, 0.03, 0.0])
+    before = observation["ee_target_pose"][3:]
+    observation, _ = _drive(
+        env,
+        AssistCommand(blend_weight=1.0, target_position_world_m=target),
+        30,
+        operator_action(rate_rad_s=(0.0, 0.0, 0.5)),
+    )
+    np.testing.assert_allclose(observation["ee_target_pose"][:3], target, atol=1e-6)
+    turned = np.linalg.norm(quat_error_world(observation["ee_target_pose"][3:], before))
+    assert turned == pytest.approx(0.15, abs=0.02)
+
+
 def test_set_assist_rejects_other_types(env):
     env.reset(seed=0)
     with pytest.raises(TypeError, match="AssistCommand"):
@@ -88,7 +110,7 @@ def test_grasped_canister_weight_shows_in_the_wrist_wrench_and_the_joint_efforts
     loaded, _ = go((0.50, 0.0, 0.40), 1.0, 150)
     canister = core.physics.data.body("canister")
     assert canister.xpos[2] > 0.25, "the canister was lifted off the tray"
-    weight_n = 9.81 * canister.subtree_mass[0] if hasattr(canister, "subtree_mass") else 9.81 * 0.5
+    weight_n = 9.81 * core.physics.model.body_subtreemass[canister.id]
     wrist_world = core.physics.wrist_wrench_world()
     assert wrist_world[2] == pytest.approx(-weight_n, rel=0.1), "the payload hangs on the wrist"
     assert np.max(np.abs(loaded["joint_state"][16:23] - empty_effort)) > 1.0, "the joints carry it"

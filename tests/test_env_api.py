@@ -111,6 +111,7 @@ def test_reset_seed_randomises_the_start_pose():
     [
         (np.full(9, np.nan), r"NaN or inf at indices \[0, 1, 2, 3, 4, 5, 6, 7, 8\]"),
         (np.array([0, 0, np.inf, 0, 0, 0, 0, 0, 0.0]), r"NaN or inf at indices \[2\]"),
+        (np.array([np.inf, -np.inf, 0, 0, 0, 0, 0, 0, 0.0]), r"NaN or inf at indices \[0, 1\]"),
         (np.zeros(8), r"shape \(9,\), got \(8,\)"),
         (np.zeros((1, 9)), r"shape \(9,\), got \(1, 9\)"),
     ],
@@ -121,6 +122,30 @@ def test_bad_actions_are_rejected_with_a_clear_error(env, action, message):
     with pytest.raises(InvalidActionError, match=message):
         env.step(action)
     np.testing.assert_array_equal(env.unwrapped.physics.data.qpos, before)
+
+
+def test_huge_finite_actions_are_clipped_not_rejected(env):
+    env.reset(seed=0)
+    observation, *_ = env.step(np.full(9, 1e308))
+    assert np.all(np.isfinite(observation["joint_state"]))
+
+
+def test_reset_after_a_busy_episode_reproduces_a_fresh_rollout():
+    fresh, _ = _rollout(seed=11, steps=200)
+    env = gym.make("Glovebox-v0")
+    env.reset(seed=3)
+    env.unwrapped.set_assist(glovebox_env.AssistCommand(blend_weight=0.7, twist_world=np.array([0.1, 0, 0, 0, 0, 0.2])))
+    for _ in range(150):
+        env.step(env.action_space.sample())
+    env.unwrapped.set_assist(None)
+    env.action_space.seed(11)
+    observation, _ = env.reset(seed=11)
+    trace = [np.concatenate([observation[key].ravel().astype(float) for key in sorted(observation)])]
+    for _ in range(200):
+        observation, *_ = env.step(env.action_space.sample())
+        trace.append(np.concatenate([observation[key].ravel().astype(float) for key in sorted(observation)]))
+    np.testing.assert_array_equal(np.array(trace), fresh)
+    env.close()
 
 
 def test_unknown_task_lists_the_valid_ones():

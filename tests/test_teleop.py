@@ -22,13 +22,16 @@ def _settle(env, steps=30):
 
 @pytest.mark.parametrize("mode", [IndexingMode.ALL, IndexingMode.TRANS, IndexingMode.ROT])
 def test_target_holds_while_clutched_and_resumes_without_a_jump(mode):
-    env = gym.make("Glovebox-v0", master_params=MasterParams(indexing_mode=mode))
+    # Feedback stays on while indexing here, so the release step shows only the re-anchoring;
+    # with inhibition the returning force moves the compliant hand over its time constant.
+    params = MasterParams(indexing_mode=mode, inhibit_feedback_while_indexing=False)
+    env = gym.make("Glovebox-v0", master_params=params)
     env.reset(seed=3)
     rng = np.random.default_rng(3)
-    for _ in range(40):
-        env.step(operator_action(velocity_m_s=(0.1, 0.05, 0.0), rate_rad_s=(0.0, 0.0, 0.3)))
-    frozen = _settle(env)["ee_target_pose"]
-    for _ in range(150):  # the operator waves the handle about with the clutch held
+    for _ in range(40):  # fast enough that the arm trails the master's target
+        observation, *_ = env.step(operator_action(velocity_m_s=(0.4, 0.2, 0.0), rate_rad_s=(0.0, 0.0, 1.0)))
+    frozen = observation["ee_target_pose"]
+    for _ in range(150):  # clutch at once, and wave the handle about with it held
         observation, _, _, _, info = env.step(
             operator_action(
                 velocity_m_s=tuple(rng.uniform(-0.3, 0.3, 3)), rate_rad_s=tuple(rng.uniform(-1, 1, 3)), clutch=True
@@ -102,14 +105,27 @@ def test_contact_force_is_rendered_and_moves_the_handle_against_the_push():
 def test_deadman_release_holds_the_arm_and_renders_nothing():
     env = gym.make("Glovebox-v0")
     env.reset(seed=0)
-    frozen = _settle(env, 5)["ee_target_pose"]
+    for _ in range(20):
+        observation, *_ = env.step(operator_action(velocity_m_s=(0.4, 0.0, 0.0)))
+    frozen = observation["ee_target_pose"]
     for _ in range(30):
         observation, _, _, _, info = env.step(operator_action(velocity_m_s=(0.2, 0.1, 0.1), deadman=False))
         assert info["master_state"] == "released" and observation["deadman"][0] == 0
         np.testing.assert_array_equal(observation["ee_target_pose"], frozen)
         np.testing.assert_array_equal(observation["feedback_wrench"], np.zeros(6))
-    observation = env.step(operator_action())[0]
+    observation = _settle(env, 1)
     assert np.linalg.norm(observation["ee_target_pose"][:3] - frozen[:3]) < RELEASE_TOLERANCE_M
+    env.close()
+
+
+def test_lagging_arm_is_felt_as_resistance():
+    env = gym.make("Glovebox-v0", master_params=MasterParams(motion_scale=3.0))
+    env.reset(seed=0)
+    for _ in range(15):  # 3 x 0.5 m/s asks 1.5 m/s of a TCP limited to 0.5 m/s
+        observation, *_ = env.step(operator_action(velocity_m_s=(0.5, 0.0, 0.0)))
+    master_target = env.unwrapped.teleop.master.target_position_world_m
+    assert master_target[0] - observation["ee_pose"][0] > 0.05
+    assert observation["feedback_wrench"][0] < -3.0, "the handle is pulled back towards the arm"
     env.close()
 
 

@@ -35,7 +35,7 @@
         <position kp="60" kv="2" forcerange="-10 10"/>
       </default>
       <default class="posture">
-        <motor ctrlrange="-10 10"/>
+        <motor ctrlrange="-20 20"/>
       </default>
       <default class="gripper">
         <joint type="slide" axis="0 1 0" range="0 0.0425" armature="0.01" damping="2"
