@@ -15,9 +15,9 @@ env step, no Python in between:
   reached at the end of each env step, so the physics does the same work (a moving arm);
 * static: from the ``home`` keyframe with the arm holding still.
 
-All three are timed in alternating rounds in the same process; the figures are median ratios
-of env steps per second to raw physics "env steps" per second (raw mj_step rate divided by
-the substeps).
+All three are timed in alternating rounds in the same process. The headline ratio compares the
+fastest round of each (best-of-N, as timeit does: interference from the rest of the machine
+only ever slows a round down); the median of the per-round ratios is printed beside it.
 
 Usage: python benchmarks/env_step_throughput.py [--steps 2000] [--rounds 5]
 (--steps sets the stress workload's length; the task workload is one demo episode.)
@@ -137,23 +137,19 @@ def main() -> None:
     median = statistics.median
     for name, actions in (("task", task_actions()), ("stress", stress_actions(args.steps))):
         start_state, mocap, ctrl, _ = record_commands(env, actions)
-        env_rate, replay_ratio, static_ratio = [], [], []
+        env_times, replay_times, static_times = [], [], []
         for _ in range(args.rounds):
-            env_seconds = time_env(env, actions)
-            replay_seconds = time_replay(model, start_state, mocap, ctrl, substeps)
-            static_seconds = time_static(model, len(actions), substeps)
-            env_rate.append(len(actions) / env_seconds)
-            replay_ratio.append(replay_seconds / env_seconds)
-            static_ratio.append(static_seconds / env_seconds)
-        print(
-            f"{name} workload ({len(actions)} steps, median of {args.rounds} rounds): {median(env_rate):.0f} env steps/s"
-        )
-        print(
-            f"  env / raw replay: median {median(replay_ratio):.3f} (min {min(replay_ratio):.3f}, max {max(replay_ratio):.3f})"
-        )
-        print(
-            f"  env / raw static: median {median(static_ratio):.3f} (min {min(static_ratio):.3f}, max {max(static_ratio):.3f})"
-        )
+            env_times.append(time_env(env, actions))
+            replay_times.append(time_replay(model, start_state, mocap, ctrl, substeps))
+            static_times.append(time_static(model, len(actions), substeps))
+        steps = len(actions)
+        print(f"{name} workload ({steps} steps, {args.rounds} rounds): {steps / min(env_times):.0f} env steps/s (best)")
+        for label, raw_times in (("replay", replay_times), ("static", static_times)):
+            per_round = [raw / env_time for raw, env_time in zip(raw_times, env_times, strict=True)]
+            print(
+                f"  env / raw {label}: best-of {min(raw_times) / min(env_times):.3f}, "
+                f"median per round {median(per_round):.3f} (min {min(per_round):.3f}, max {max(per_round):.3f})"
+            )
     env.close()
     print("target: env / raw >= 0.7")
 
