@@ -10,6 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from glovebox_env.errors import ConfigurationError
+from glovebox_env.validation import require_positive
 
 _RATIO_TOLERANCE = 1e-9
 
@@ -37,10 +38,7 @@ class Clocks:
     control_rate_hz: float = 100.0
 
     def __post_init__(self) -> None:
-        for name in ("physics_timestep_s", "haptic_rate_hz", "control_rate_hz"):
-            value = getattr(self, name)
-            if not value > 0.0:
-                raise ConfigurationError(f"{name} must be positive, got {value!r}")
+        require_positive(self)
         if self.haptic_rate_hz < 500.0:
             raise ConfigurationError(
                 f"haptic_rate_hz must be at least 500 Hz for stable force rendering, got {self.haptic_rate_hz}"

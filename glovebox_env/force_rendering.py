@@ -26,9 +26,9 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from glovebox_env.errors import ConfigurationError
 from glovebox_env.master_params import MasterParams
 from glovebox_env.spatial import FloatArray, Vec3, VectorLike, quat_dot, quat_error_world, vec3
+from glovebox_env.validation import require_positive
 
 
 @dataclass(frozen=True)
@@ -54,9 +54,7 @@ class FeedbackGains:
     joint_limit_stiffness_nm_per_rad: float = 40.0
 
     def __post_init__(self) -> None:
-        for name, value in self.__dict__.items():
-            if not (math.isfinite(value) and value >= 0.0):
-                raise ConfigurationError(f"FeedbackGains.{name} must be >= 0 and finite, got {value!r}")
+        require_positive(self, allow_zero=True)
 
 
 class MagnitudeLimiter:

@@ -14,7 +14,6 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from glovebox_env.errors import ConfigurationError
 from glovebox_env.master_params import MasterParams
 from glovebox_env.spatial import (
     IDENTITY_QUAT,
@@ -30,6 +29,7 @@ from glovebox_env.spatial import (
     rotvec_from_quat,
     vec3,
 )
+from glovebox_env.validation import require_positive
 
 
 @dataclass(frozen=True)
@@ -47,10 +47,7 @@ class HandParams:
     time_constant_s: float = 0.03
 
     def __post_init__(self) -> None:
-        for name in ("stiffness_n_per_m", "rot_stiffness_nm_per_rad", "time_constant_s"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0.0):
-                raise ConfigurationError(f"HandParams.{name} must be positive, got {value!r}")
+        require_positive(self)
 
 
 #: Deflections below 1e-9 m (or rad) are dropped.

@@ -10,6 +10,7 @@ import math
 from dataclasses import dataclass
 
 from glovebox_env.errors import ConfigurationError
+from glovebox_env.validation import require_positive
 
 
 class IndexingMode(enum.Enum):
@@ -89,19 +90,13 @@ class MasterParams:
             "max_handle_speed_m_s",
             "max_handle_rate_rad_s",
         )
-        for name in positive:
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0.0):
-                raise ConfigurationError(f"MasterParams.{name} must be positive and finite, got {value!r}")
-        if not (math.isfinite(self.force_scale) and self.force_scale >= 0.0):
-            raise ConfigurationError(f"MasterParams.force_scale must be >= 0, got {self.force_scale!r}")
+        require_positive(self, positive)
+        require_positive(self, ("force_scale", "command_delay_s"), allow_zero=True)
         if self.rotation_range_rad > math.pi:
             raise ConfigurationError("MasterParams.rotation_range_rad must be at most pi")
         if self.continuous_force_n > self.peak_force_n:
             raise ConfigurationError("MasterParams.continuous_force_n exceeds peak_force_n")
         if self.continuous_torque_nm > self.peak_torque_nm:
             raise ConfigurationError("MasterParams.continuous_torque_nm exceeds peak_torque_nm")
-        if not (math.isfinite(self.command_delay_s) and self.command_delay_s >= 0.0):
-            raise ConfigurationError(f"MasterParams.command_delay_s must be >= 0, got {self.command_delay_s!r}")
         if not isinstance(self.indexing_mode, IndexingMode):
             raise ConfigurationError(f"MasterParams.indexing_mode must be an IndexingMode, got {self.indexing_mode!r}")

@@ -22,7 +22,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from glovebox_env.errors import ConfigurationError
 from glovebox_env.physics import GEN3_JOINT_SPEED_LIMIT_RAD_S, GRIPPER_OPENING_MAX_M, GloveboxPhysics
 from glovebox_env.spatial import (
     IDENTITY_QUAT,
@@ -38,6 +37,7 @@ from glovebox_env.spatial import (
     rotate_world,
     vec3,
 )
+from glovebox_env.validation import require_positive
 
 
 @dataclass(frozen=True)
@@ -64,9 +64,7 @@ class SlaveControllerParams:
     overspeed_brake_fraction: float = 0.9
 
     def __post_init__(self) -> None:
-        for name, value in self.__dict__.items():
-            if not (math.isfinite(value) and value > 0.0):
-                raise ConfigurationError(f"SlaveControllerParams.{name} must be positive, got {value!r}")
+        require_positive(self)
 
 
 class SlaveController:
