@@ -194,8 +194,8 @@ class FeedbackRenderer:
         *,
         contact_wrench_world: VectorLike,
         workspace_excess_world_m: VectorLike | None,
-        commanded_position_world_m: VectorLike,
-        commanded_quat_world: VectorLike,
+        target_position_world_m: VectorLike,
+        target_quat_world: VectorLike,
         tcp_position_world_m: VectorLike,
         tcp_quat_world: VectorLike,
         joint_limit_force_world_n: VectorLike | None,
@@ -207,8 +207,8 @@ class FeedbackRenderer:
             contact_wrench_world: external force [N] and torque [N m] on the gripper, (6,).
             workspace_excess_world_m: commanded target minus its clamped value [m], (3,), or
                 None when the target is not clamped.
-            commanded_position_world_m: the TCP position asked of the slave [m], (3,).
-            commanded_quat_world: the orientation asked of it (4,).
+            target_position_world_m: the TCP position asked of the slave [m], (3,).
+            target_quat_world: the orientation asked of it (4,).
             tcp_position_world_m: the actual TCP position [m], (3,).
             tcp_quat_world: the actual TCP orientation (4,).
             joint_limit_force_world_n: TCP force equivalent to the joint-limit torque [N], (3,),
@@ -231,7 +231,7 @@ class FeedbackRenderer:
             ex, ey, ez = workspace_excess_world_m
             fx, fy, fz = fx - k * ex, fy - k * ey, fz - k * ez
         # Tracking springs pull the handle back towards where the TCP actually is.
-        cx, cy, cz = commanded_position_world_m
+        cx, cy, cz = target_position_world_m
         ax, ay, az = tcp_position_world_m
         ex, ey, ez = cx - ax, cy - ay, cz - az
         error_sq = ex * ex + ey * ey + ez * ez
@@ -239,8 +239,8 @@ class FeedbackRenderer:
             error = math.sqrt(error_sq)
             k = gains.tracking_stiffness_n_per_m * (error - gains.tracking_deadband_m) / error
             fx, fy, fz = fx - k * ex, fy - k * ey, fz - k * ez
-        if abs(quat_dot(commanded_quat_world, tcp_quat_world)) < self._rot_deadband_cos:
-            rx, ry, rz = quat_error_world(commanded_quat_world, tcp_quat_world)
+        if abs(quat_dot(target_quat_world, tcp_quat_world)) < self._rot_deadband_cos:
+            rx, ry, rz = quat_error_world(target_quat_world, tcp_quat_world)
             angle = math.sqrt(rx * rx + ry * ry + rz * rz)
             k = gains.tracking_rot_stiffness_nm_per_rad * (angle - gains.tracking_rot_deadband_rad) / angle
             tx, ty, tz = tx - k * rx, ty - k * ry, tz - k * rz

@@ -158,8 +158,8 @@ class TeleopLoop:
         feedback = self.renderer.render(
             contact_wrench_world=physics.wrist_wrench_world_tuple(),
             workspace_excess_world_m=master.workspace_excess_world_m if master.workspace_clamped else None,
-            commanded_position_world_m=self.desired_position_world_m,
-            commanded_quat_world=self.desired_quat_world,
+            target_position_world_m=self.desired_position_world_m,
+            target_quat_world=self.desired_quat_world,
             tcp_position_world_m=physics.tcp_position_view.tolist(),
             tcp_quat_world=physics.tcp_quat_view.tolist(),
             joint_limit_force_world_n=self.joint_limits.force_world(physics.qpos_view[:7].tolist()),

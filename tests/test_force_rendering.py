@@ -14,8 +14,8 @@ def _render(renderer, wrench, **overrides):
     arguments = dict(
         contact_wrench_world=np.asarray(wrench, float),
         workspace_excess_world_m=None,
-        commanded_position_world_m=ORIGIN,
-        commanded_quat_world=IDENTITY,
+        target_position_world_m=ORIGIN,
+        target_quat_world=IDENTITY,
         tcp_position_world_m=ORIGIN,
         tcp_quat_world=IDENTITY,
         joint_limit_force_world_n=None,
@@ -77,10 +77,10 @@ def test_resistance_terms_push_back_towards_the_reachable():
     output = _render(renderer, [0.0] * 6, workspace_excess_world_m=np.array([0.01, 0.0, 0.0]))
     assert output[0] == pytest.approx(-gains.workspace_stiffness_n_per_m * 0.005)
     # Tracking: the target 3 cm ahead of the TCP along +y pulls back by k * (3 cm - dead band).
-    output = _render(renderer, [0.0] * 6, commanded_position_world_m=np.array([0.0, 0.03, 0.0]))
+    output = _render(renderer, [0.0] * 6, target_position_world_m=np.array([0.0, 0.03, 0.0]))
     assert output[1] == pytest.approx(-gains.tracking_stiffness_n_per_m * (0.03 - gains.tracking_deadband_m))
     # Inside the dead band nothing is rendered.
-    output = _render(renderer, [0.0] * 6, commanded_position_world_m=np.array([0.0, 0.005, 0.0]))
+    output = _render(renderer, [0.0] * 6, target_position_world_m=np.array([0.0, 0.005, 0.0]))
     np.testing.assert_array_equal(output, np.zeros(6))
     # Joint-limit resistance is added as given.
     output = _render(renderer, [0.0] * 6, joint_limit_force_world_n=np.array([0.0, 0.0, 4.0]))
