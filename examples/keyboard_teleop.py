@@ -72,7 +72,7 @@ def main() -> None:
     parser.add_argument("--seconds", type=float, default=120.0, help="session length [s] (default 120)")
     args = parser.parse_args()
 
-    env = gym.make("Glovebox-v0", max_episode_steps=None)
+    env = gym.make("Glovebox-v0", max_episode_steps=-1)  # no time limit while exploring
     env.reset(seed=0)
     core = env.unwrapped
     operator = KeyboardOperator()
