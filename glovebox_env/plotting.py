@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
 from glovebox_env.demo import EpisodeRecord
 from glovebox_env.physics import RECORDED_JOINT_NAMES
+from glovebox_env.survey import GridSurvey
 
 
 def _shade_clutch(axis: object, time_s: np.ndarray, clutch: np.ndarray) -> None:
@@ -52,6 +54,47 @@ def plot_episode(record: EpisodeRecord, path: Path, *, title: str = "Teleoperate
     for axis in panels:
         axis.legend(loc="upper right", fontsize=7, ncol=2)
     figure.suptitle(f"{title} (grey: clutch held)")
+    figure.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    figure.savefig(path, dpi=110)
+    plt.close(figure)
+    return path
+
+
+def plot_dose_map(
+    survey: GridSurvey, path: Path, *, true_sources_world_m: Sequence[tuple[float, float, float]] = ()
+) -> Path:
+    """The grid survey's dose map with the fitted hotspot (and the true sources, if known).
+
+    Writes a PNG to ``path`` (parent folders created) and returns it.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    (x0, x1), (y0, y1) = survey.x_range_m, survey.y_range_m
+    figure, axis = plt.subplots(figsize=(6.5, 4.5))
+    image = axis.imshow(survey.dose_map(), origin="lower", extent=(x0, x1, y0, y1), cmap="inferno", aspect="equal")
+    figure.colorbar(image, ax=axis, label="mean count rate [counts/s]")
+    estimate = survey.estimate_hotspot()
+    if estimate is not None:
+        axis.plot(*estimate.position_world_m[:2], marker="x", color="cyan", markersize=12, mew=2, label="estimate")
+    for index, source in enumerate(true_sources_world_m):
+        axis.plot(
+            *source[:2],
+            marker="o",
+            mfc="none",
+            color="lime",
+            markersize=12,
+            mew=2,
+            label="true" if index == 0 else None,
+        )
+    axis.set_xlabel("x, world [m]")
+    axis.set_ylabel("y, world [m]")
+    axis.set_title(f"Grid survey at z = {survey.survey_height_m:.2f} m: coverage {survey.coverage:.0%}")
+    if estimate is not None or true_sources_world_m:
+        axis.legend(loc="upper right", fontsize=8)
     figure.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     figure.savefig(path, dpi=110)

@@ -1,0 +1,243 @@
+"""Scoring radiation surveys: grid coverage, dose map and hotspot estimate; object coverage.
+
+A grid survey divides the floor's survey region into cells; a reading counts for a cell when the
+detector is over it within a height band about the survey height. The dose map holds each
+cell's mean count rate; the hotspot estimate fits one buried point source (known depth) plus
+background to the readings by Gauss-Newton on the inverse-square model.
+
+An object survey (the canister) divides its cylindrical surface into patches; a patch is
+covered when the detector passes within a stand-off distance of it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from glovebox_env.errors import ConfigurationError
+from glovebox_env.radiation import DETECTOR_RADIUS_M
+from glovebox_env.spatial import FloatArray, VectorLike
+
+
+@dataclass(frozen=True)
+class HotspotEstimate:
+    """A fitted buried source.
+
+    Attributes:
+        position_world_m: estimated source position [m] (its depth is the assumed one).
+        strength_cps_at_1m: estimated strength as seen through the floor [counts/s at 1 m].
+        background_cps: estimated background [counts/s].
+        readings: how many readings the fit used.
+    """
+
+    position_world_m: tuple[float, float, float]
+    strength_cps_at_1m: float
+    background_cps: float
+    readings: int
+
+    def error_m(self, true_position_world_m: VectorLike) -> float:
+        """Horizontal distance to the true source [m]."""
+        x, y, _ = self.position_world_m
+        tx, ty, _ = true_position_world_m
+        return math.hypot(x - tx, y - ty)
+
+
+class GridSurvey:
+    """Coverage and dose map of a rectangular floor region surveyed at a fixed height.
+
+    Args:
+        x_range_m: (min, max) of the region along x [m].
+        y_range_m: (min, max) along y [m].
+        cells: (nx, ny) cells.
+        survey_height_m: detector height the survey is flown at [m].
+        height_tolerance_m: readings within this of the survey height count [m].
+        source_depth_m: assumed z of buried sources for the hotspot fit [m] (below the floor: < 0).
+    """
+
+    def __init__(
+        self,
+        *,
+        x_range_m: tuple[float, float],
+        y_range_m: tuple[float, float],
+        cells: tuple[int, int],
+        survey_height_m: float,
+        height_tolerance_m: float = 0.03,
+        source_depth_m: float = -0.05,
+    ) -> None:
+        (x0, x1), (y0, y1) = x_range_m, y_range_m
+        nx, ny = cells
+        if not (x1 > x0 and y1 > y0):
+            raise ConfigurationError(f"empty survey region x {x_range_m}, y {y_range_m}")
+        if nx < 1 or ny < 1:
+            raise ConfigurationError(f"cells must be at least (1, 1), got {cells}")
+        if not height_tolerance_m > 0.0:
+            raise ConfigurationError(f"height_tolerance_m must be positive, got {height_tolerance_m}")
+        self.x_range_m = (float(x0), float(x1))
+        self.y_range_m = (float(y0), float(y1))
+        self.cells = (int(nx), int(ny))
+        self.survey_height_m = float(survey_height_m)
+        self.height_tolerance_m = float(height_tolerance_m)
+        self.source_depth_m = float(source_depth_m)
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget all readings."""
+        nx, ny = self.cells
+        self._sum = np.zeros((ny, nx))
+        self._count = np.zeros((ny, nx), dtype=int)
+        self._readings: list[tuple[float, float, float, float]] = []
+
+    def cell_of(self, position_world_m: VectorLike) -> tuple[int, int] | None:
+        """(column, row) of the cell under a detector position, or None if it does not count."""
+        x, y, z = (float(value) for value in position_world_m)
+        if abs(z - self.survey_height_m) > self.height_tolerance_m:
+            return None
+        (x0, x1), (y0, y1) = self.x_range_m, self.y_range_m
+        if not (x0 <= x <= x1 and y0 <= y <= y1):
+            return None
+        nx, ny = self.cells
+        column = min(int((x - x0) / (x1 - x0) * nx), nx - 1)
+        row = min(int((y - y0) / (y1 - y0) * ny), ny - 1)
+        return column, row
+
+    def record(self, position_world_m: VectorLike, rate_cps: float) -> bool:
+        """Add a reading [counts/s] taken at a detector position [m]; whether it counted."""
+        if not math.isfinite(rate_cps) or rate_cps < 0.0:
+            raise ValueError(f"rate_cps must be finite and >= 0, got {rate_cps!r}")
+        cell = self.cell_of(position_world_m)
+        if cell is None:
+            return False
+        column, row = cell
+        self._sum[row, column] += rate_cps
+        self._count[row, column] += 1
+        x, y, z = (float(value) for value in position_world_m)
+        self._readings.append((x, y, z, float(rate_cps)))
+        return True
+
+    @property
+    def coverage(self) -> float:
+        """Fraction of cells with at least one reading, 0 to 1."""
+        return float(np.count_nonzero(self._count)) / self._count.size
+
+    def dose_map(self) -> FloatArray:
+        """Mean count rate per cell [counts/s], shape (ny, nx); NaN where not surveyed."""
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return np.where(self._count > 0, self._sum / np.maximum(self._count, 1), np.nan)
+
+    def cell_centers_m(self) -> tuple[FloatArray, FloatArray]:
+        """X centres (nx,) and y centres (ny,) of the cells [m]."""
+        (x0, x1), (y0, y1) = self.x_range_m, self.y_range_m
+        nx, ny = self.cells
+        return x0 + (np.arange(nx) + 0.5) * (x1 - x0) / nx, y0 + (np.arange(ny) + 0.5) * (y1 - y0) / ny
+
+    def estimate_hotspot(self, *, iterations: int = 50) -> HotspotEstimate | None:
+        """Fit one buried source plus background to the readings (None with fewer than 4).
+
+        Model: rate = B + S / ((x - xs)^2 + (y - ys)^2 + (z - zd)^2) with zd the assumed
+        source depth; (xs, ys, S, B) by damped Gauss-Newton from the hottest reading.
+        """
+        if len(self._readings) < 4:
+            return None
+        data = np.asarray(self._readings)
+        px, py, pz, rate = data.T
+        hottest = int(np.argmax(rate))
+        depth = self.source_depth_m
+        background = float(np.percentile(rate, 10))
+        distance_sq = (pz[hottest] - depth) ** 2
+        params = np.array([px[hottest], py[hottest], max(rate[hottest] - background, 1e-6) * distance_sq, background])
+        damping = 1e-3
+        scale = max(float(np.max(rate)), 1.0)
+
+        def residuals(p: FloatArray) -> FloatArray:
+            d2 = np.maximum((px - p[0]) ** 2 + (py - p[1]) ** 2 + (pz - depth) ** 2, DETECTOR_RADIUS_M**2)
+            return (p[3] + p[2] / d2 - rate) / scale
+
+        cost = float(residuals(params) @ residuals(params))
+        for _ in range(iterations):
+            d2 = np.maximum((px - params[0]) ** 2 + (py - params[1]) ** 2 + (pz - depth) ** 2, DETECTOR_RADIUS_M**2)
+            jacobian = (
+                np.column_stack(
+                    (
+                        2.0 * params[2] * (px - params[0]) / d2**2,
+                        2.0 * params[2] * (py - params[1]) / d2**2,
+                        1.0 / d2,
+                        np.ones_like(d2),
+                    )
+                )
+                / scale
+            )
+            r = residuals(params)
+            normal = jacobian.T @ jacobian
+            step = np.linalg.solve(normal + damping * np.diag(np.diag(normal) + 1e-12), -jacobian.T @ r)
+            candidate = params + step
+            candidate_cost = float(residuals(candidate) @ residuals(candidate))
+            if candidate_cost < cost:
+                params, cost = candidate, candidate_cost
+                damping = max(damping / 3.0, 1e-9)
+                if np.linalg.norm(step[:2]) < 1e-6:
+                    break
+            else:
+                damping *= 4.0
+        return HotspotEstimate(
+            position_world_m=(float(params[0]), float(params[1]), depth),
+            strength_cps_at_1m=float(params[2]),
+            background_cps=float(params[3]),
+            readings=len(self._readings),
+        )
+
+
+class CylinderSurfaceCoverage:
+    """Coverage of a cylinder's side and top by a detector passing within a stand-off distance.
+
+    Positions are in the cylinder's own frame: axis along +z from its base (z = 0) to its top.
+
+    Args:
+        radius_m: cylinder radius [m].
+        height_m: cylinder height [m].
+        patches_around: patches around the side.
+        patches_along: patch rows along the axis.
+        top_patches: patches on the top cap (sectors).
+        standoff_m: largest detector-to-surface distance that covers a patch [m].
+    """
+
+    def __init__(
+        self,
+        *,
+        radius_m: float,
+        height_m: float,
+        patches_around: int = 12,
+        patches_along: int = 3,
+        top_patches: int = 4,
+        standoff_m: float = 0.06,
+    ) -> None:
+        if not (radius_m > 0.0 and height_m > 0.0 and standoff_m > 0.0):
+            raise ConfigurationError("radius_m, height_m and standoff_m must be positive")
+        angles = (np.arange(patches_around) + 0.5) * 2.0 * np.pi / patches_around
+        heights = (np.arange(patches_along) + 0.5) * height_m / patches_along
+        side = np.array([(radius_m * np.cos(a), radius_m * np.sin(a), h) for h in heights for a in angles])
+        top_angles = (np.arange(top_patches) + 0.5) * 2.0 * np.pi / top_patches
+        top = np.array([(0.5 * radius_m * np.cos(a), 0.5 * radius_m * np.sin(a), height_m) for a in top_angles])
+        self.patch_centers_m = np.vstack((side, top))
+        self.standoff_m = float(standoff_m)
+        self.covered = np.zeros(len(self.patch_centers_m), dtype=bool)
+
+    def reset(self) -> None:
+        """Forget what was covered."""
+        self.covered[:] = False
+
+    def record(self, detector_position_m: VectorLike) -> int:
+        """Mark patches within the stand-off of a detector position (cylinder frame); how many new."""
+        point = np.asarray(detector_position_m, dtype=float)
+        if point.shape != (3,) or not np.all(np.isfinite(point)):
+            raise ValueError(f"detector position must be 3 finite numbers, got {detector_position_m!r}")
+        near = np.linalg.norm(self.patch_centers_m - point, axis=1) <= self.standoff_m
+        new = int(np.count_nonzero(near & ~self.covered))
+        self.covered |= near
+        return new
+
+    @property
+    def coverage(self) -> float:
+        """Fraction of patches covered, 0 to 1."""
+        return float(np.count_nonzero(self.covered)) / len(self.covered)

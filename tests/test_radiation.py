@@ -1,0 +1,137 @@
+"""Radiation field, probe counting statistics, and survey scoring."""
+
+import math
+
+import numpy as np
+import pytest
+
+from glovebox_env import ConfigurationError
+from glovebox_env.radiation import PointSource, RadiationField
+from glovebox_env.survey import CylinderSurfaceCoverage, GridSurvey
+
+SOURCE = PointSource(position_world_m=(0.0, 0.0, 0.0), strength_cps_at_1m=50.0, name="canister")
+
+
+def test_field_falls_off_with_the_inverse_square_above_background():
+    field = RadiationField(sources=[SOURCE], background_cps=2.0)
+    near = field.expected_rate_cps((0.1, 0.0, 0.0)) - 2.0
+    far = field.expected_rate_cps((0.2, 0.0, 0.0)) - 2.0
+    assert near == pytest.approx(50.0 / 0.01)
+    assert near / far == pytest.approx(4.0)
+    assert field.expected_rate_cps((100.0, 0.0, 0.0)) == pytest.approx(2.0, abs=0.01)
+    # Inside the detector head the rate saturates instead of diverging.
+    assert field.expected_rate_cps((0.0, 0.0, 0.0)) == field.expected_rate_cps((0.01, 0.0, 0.0))
+
+
+def test_sources_add_and_shielding_scales_a_source():
+    buried = PointSource(position_world_m=(0.5, 0.0, -0.05), strength_cps_at_1m=80.0, transmission=0.25, name="hotspot")
+    field = RadiationField(sources=[SOURCE, buried], background_cps=0.0)
+    point = np.array([0.3, 0.1, 0.1])
+    alone = RadiationField(sources=[SOURCE], background_cps=0.0).expected_rate_cps(point)
+    shielded = 0.25 * 80.0 / float(np.sum((point - np.array([0.5, 0.0, -0.05])) ** 2))
+    assert field.expected_rate_cps(point) == pytest.approx(alone + shielded)
+
+
+def test_counts_are_poisson_at_the_integration_time_and_reproducible():
+    field = RadiationField(sources=[SOURCE], background_cps=2.0)
+    point = (0.3, 0.0, 0.0)
+    rate = field.expected_rate_cps(point)
+    rng = np.random.default_rng(0)
+    counts = np.array([field.read_counts(point, integration_time_s=0.1, rng=rng) for _ in range(20000)])
+    assert counts.mean() == pytest.approx(rate * 0.1, rel=0.02)
+    assert counts.var() == pytest.approx(rate * 0.1, rel=0.05)  # Poisson: variance = mean
+    first = [field.read_counts(point, integration_time_s=0.1, rng=np.random.default_rng(5)) for _ in range(3)]
+    again = [field.read_counts(point, integration_time_s=0.1, rng=np.random.default_rng(5)) for _ in range(3)]
+    assert first == again
+
+
+def test_bad_sources_and_positions_are_rejected():
+    with pytest.raises(ConfigurationError, match="strength_cps_at_1m"):
+        PointSource(position_world_m=(0, 0, 0), strength_cps_at_1m=-1.0)
+    with pytest.raises(ConfigurationError, match="transmission"):
+        PointSource(position_world_m=(0, 0, 0), strength_cps_at_1m=1.0, transmission=0.0)
+    with pytest.raises(ConfigurationError, match="position must be finite"):
+        PointSource(position_world_m=(0, math.nan, 0), strength_cps_at_1m=1.0)
+    field = RadiationField(sources=[SOURCE])
+    with pytest.raises(ValueError, match="NaN or inf"):
+        field.expected_rate_cps((0.0, math.inf, 0.0))
+    with pytest.raises(ValueError, match=r"shape \(N, 3\)"):
+        field.expected_rates_cps(np.zeros((4, 2)))
+
+
+def _grid():
+    return GridSurvey(x_range_m=(-0.35, 0.10), y_range_m=(-0.25, 0.05), cells=(9, 6), survey_height_m=0.10)
+
+
+def test_raster_at_survey_height_covers_every_cell_and_off_height_readings_do_not_count():
+    survey = _grid()
+    assert not survey.record((0.0, 0.0, 0.30), 5.0)  # too high
+    assert not survey.record((0.5, 0.0, 0.10), 5.0)  # outside the region
+    xs, ys = survey.cell_centers_m()
+    for row, y in enumerate(ys):
+        if row == 3:
+            assert survey.coverage == pytest.approx(0.5)
+        for x in xs if row % 2 == 0 else xs[::-1]:
+            assert survey.record((x, y, 0.11), 3.0)
+    assert survey.coverage == 1.0
+    assert np.all(np.isfinite(survey.dose_map()))
+
+
+def test_hotspot_is_localised_from_a_noisy_raster():
+    hotspot = PointSource(position_world_m=(-0.12, -0.08, -0.05), strength_cps_at_1m=40.0, transmission=0.5)
+    field = RadiationField(sources=[hotspot], background_cps=3.0)
+    survey = _grid()
+    rng = np.random.default_rng(1)
+    for y in np.linspace(-0.24, 0.04, 8):
+        for x in np.linspace(-0.34, 0.09, 15):
+            position = (x, y, 0.10)
+            survey.record(position, field.read_rate_cps(position, integration_time_s=0.5, rng=rng))
+    estimate = survey.estimate_hotspot()
+    assert estimate is not None and estimate.readings == 120
+    assert estimate.error_m(hotspot.position_world_m) < 0.02
+    assert estimate.strength_cps_at_1m == pytest.approx(20.0, rel=0.3)
+    # Under a strong hotspot the background is loosely constrained, but the fitted model must
+    # reproduce the noise-free field where it was surveyed.
+    probe = np.array([(x, y, 0.10) for x in (-0.3, -0.12, 0.05) for y in (-0.2, -0.08, 0.0)])
+    fitted = estimate.background_cps + estimate.strength_cps_at_1m / np.sum(
+        (probe - np.array(estimate.position_world_m)) ** 2, axis=1
+    )
+    np.testing.assert_allclose(fitted, field.expected_rates_cps(probe), rtol=0.08)
+    dose = survey.dose_map()
+    row, column = np.unravel_index(np.nanargmax(dose), dose.shape)
+    xs, ys = survey.cell_centers_m()
+    assert math.hypot(xs[column] + 0.12, ys[row] + 0.08) < 0.06
+
+
+def test_too_few_readings_give_no_estimate_and_bad_readings_are_rejected():
+    survey = _grid()
+    survey.record((0.0, 0.0, 0.1), 1.0)
+    assert survey.estimate_hotspot() is None
+    with pytest.raises(ValueError, match="rate_cps"):
+        survey.record((0.0, 0.0, 0.1), math.nan)
+
+
+def test_orbiting_the_canister_covers_its_surface():
+    coverage = CylinderSurfaceCoverage(radius_m=0.035, height_m=0.12, standoff_m=0.06)
+    for z in (0.02, 0.06, 0.10):  # side orbits at 4 cm stand-off
+        for angle in np.linspace(0, 2 * np.pi, 36, endpoint=False):
+            coverage.record((0.075 * np.cos(angle), 0.075 * np.sin(angle), z))
+    side_only = coverage.coverage
+    assert side_only == pytest.approx(36 / 40)
+    coverage.record((0.0, 0.0, 0.16))  # over the top
+    assert coverage.coverage == 1.0
+    coverage.reset()
+    assert coverage.record((1.0, 1.0, 1.0)) == 0 and coverage.coverage == 0.0
+
+
+def test_dose_map_plot_is_written(tmp_path):
+    from glovebox_env.plotting import plot_dose_map
+
+    field = RadiationField(sources=[PointSource(position_world_m=(-0.1, -0.1, -0.05), strength_cps_at_1m=30.0)])
+    survey = _grid()
+    rng = np.random.default_rng(2)
+    for y in np.linspace(-0.24, 0.04, 6):
+        for x in np.linspace(-0.34, 0.09, 9):
+            survey.record((x, y, 0.1), field.read_rate_cps((x, y, 0.1), integration_time_s=0.5, rng=rng))
+    path = plot_dose_map(survey, tmp_path / "dose.png", true_sources_world_m=[(-0.1, -0.1, -0.05)])
+    assert path.stat().st_size > 10_000
