@@ -15,10 +15,12 @@ from glovebox_env.clocks import Clocks
 from glovebox_env.contacts import ContactMonitor, ContactReport
 from glovebox_env.errors import ConfigurationError, InvalidActionError
 from glovebox_env.force_rendering import FeedbackGains
+from glovebox_env.grasp import GraspDetector
 from glovebox_env.master_device import MasterState
 from glovebox_env.master_handle import HandParams
 from glovebox_env.master_params import MasterParams
 from glovebox_env.physics import GloveboxPhysics
+from glovebox_env.radiation import PointSource, ProbeCounter, RadiationField
 from glovebox_env.rendering import SceneRenderer
 from glovebox_env.slave_controller import SlaveControllerParams
 from glovebox_env.tasks import FreeTeleopTask, Task
@@ -30,6 +32,9 @@ ACTION_SIZE = 9
 #: flange-to-TCP 0.13, less a margin that keeps the arm out of its straight, singular pose.
 DEFAULT_REACH_RADIUS_M = 0.95
 NEAR_JOINT_LIMIT_RAD = 0.1
+#: The canister's source as the probe sees it [counts/s at 1 m], and the room background.
+CANISTER_STRENGTH_CPS_AT_1M = 30.0
+BACKGROUND_CPS = 2.0
 
 
 def _pose_box(size: int) -> spaces.Box:
@@ -96,7 +101,11 @@ class GloveboxEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
     ``max_unsafe_contact_force_n``; ``joint_limit_margin_rad`` (7,) (inf for continuous
     joints) and ``near_joint_limit`` (any margin below 0.1 rad); ``clutch_engaged``,
     ``master_state`` ("coupled", "indexing", "released"), ``clutch_count``;
-    ``feedback_saturated``; ``assist_weight``; ``workspace_clamped``.
+    ``feedback_saturated``; ``assist_weight``; ``workspace_clamped``; ``held_object`` (the
+    payload both finger pads touch: "canister", "probe" or None); ``probe_reading_cps``, the
+    radiation probe's count rate [counts/s] over its last completed counting window while it is
+    held (Poisson counts from the canister's source, 30 counts/s at 1 m, and a 2 counts/s
+    background), None otherwise.
 
     **Arguments** (keyword-only):
 
@@ -113,6 +122,7 @@ class GloveboxEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
     | camera | "front_camera" | camera for rgb_array: front_camera, top_camera or wrist_camera |
     | width | 640 | rendered frame width [px] |
     | height | 480 | rendered frame height [px] |
+    | probe_integration_time_s | 0.1 | the radiation probe's counting window [s], a whole number of env steps |
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 100}  # noqa: RUF012 (Gymnasium's convention)
@@ -131,6 +141,7 @@ class GloveboxEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         camera: str = "front_camera",
         width: int = 640,
         height: int = 480,
+        probe_integration_time_s: float = 0.1,
     ) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ConfigurationError(
@@ -151,6 +162,18 @@ class GloveboxEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
             controller_params=SlaveControllerParams() if controller_params is None else controller_params,
         )
         self.contacts = ContactMonitor(self.physics.model)
+        self.grasp = GraspDetector(self.physics.model)
+        self.radiation = RadiationField(
+            sources=[
+                PointSource(
+                    position_world_m=(0.0, 0.0, 0.0), strength_cps_at_1m=CANISTER_STRENGTH_CPS_AT_1M, name="canister"
+                )
+            ],
+            background_cps=BACKGROUND_CPS,
+        )
+        self.probe = ProbeCounter(integration_time_s=probe_integration_time_s, step_s=self.clocks.dt)
+        self._canister_source = self.physics.data.site("canister_source").xpos
+        self._probe_detector = self.physics.data.site("probe_detector").xpos
         self.render_mode = render_mode
         self.metadata = {**self.metadata, "render_fps": self.clocks.render_fps}
         self._renderer = SceneRenderer(
@@ -206,6 +229,7 @@ class GloveboxEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         super().reset(seed=seed)
+        self.probe.reset()
         self.task.initialize_episode(self.physics, self.np_random)
         self.physics.forward()
         self.teleop.reset()
@@ -213,6 +237,7 @@ class GloveboxEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         self.physics.forward()
         contacts = self.contacts.report(self.physics.data)
         info = self._info(self.task.evaluate(self.physics, contacts).reward_terms, contacts)
+        info.update(self._probe_info(advance=False))
         if self.render_mode == "human":
             self.render()
         return self._observation(), info
@@ -223,6 +248,7 @@ class GloveboxEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         outcome = self.task.evaluate(self.physics, contacts)
         reward = float(sum(outcome.reward_terms.values()))
         info = self._info(outcome.reward_terms, contacts)
+        info.update(self._probe_info(advance=True))
         info.update(outcome.info)
         if self.render_mode == "human":
             self.render()
@@ -282,6 +308,17 @@ class GloveboxEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
             "wrist_wrench": self.physics.wrist_wrench(),
             "feedback_wrench": np.array(teleop.renderer.wrench_master),
         }
+
+    def _probe_info(self, *, advance: bool) -> dict[str, Any]:
+        held = self.grasp.held_body(self.physics.data)
+        if advance:
+            rate = None
+            if held == "probe":
+                rate = self.radiation.expected_rate_cps(
+                    self._probe_detector, source_positions_world_m=self._canister_source.reshape(1, 3)
+                )
+            self.probe.advance(rate, self.np_random)
+        return {"held_object": held, "probe_reading_cps": self.probe.reading_cps}
 
     def _info(self, reward_terms: dict[str, float], contacts: ContactReport) -> dict[str, Any]:
         teleop = self.teleop

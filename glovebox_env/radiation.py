@@ -86,12 +86,21 @@ class RadiationField:
             [source.strength_cps_at_1m * source.transmission for source in self.sources]
         )
 
-    def expected_rate_cps(self, position_world_m: VectorLike) -> float:
-        """Noise-free count rate at a point [counts/s]."""
-        return float(self.expected_rates_cps(np.asarray(position_world_m, float).reshape(1, 3))[0])
+    def expected_rate_cps(
+        self, position_world_m: VectorLike, *, source_positions_world_m: FloatArray | None = None
+    ) -> float:
+        """Noise-free count rate at a point [counts/s] (sources moved as in expected_rates_cps)."""
+        points = np.asarray(position_world_m, float).reshape(1, 3)
+        return float(self.expected_rates_cps(points, source_positions_world_m=source_positions_world_m)[0])
 
-    def expected_rates_cps(self, positions_world_m: FloatArray) -> FloatArray:
-        """Noise-free count rates at many points [counts/s], positions (N, 3) -> (N,)."""
+    def expected_rates_cps(
+        self, positions_world_m: FloatArray, *, source_positions_world_m: FloatArray | None = None
+    ) -> FloatArray:
+        """Noise-free count rates at many points [counts/s], positions (N, 3) -> (N,).
+
+        ``source_positions_world_m`` (K, 3) moves the sources (e.g. with the canister carrying
+        them); default: where they were defined.
+        """
         points = np.asarray(positions_world_m, dtype=float)
         if points.ndim != 2 or points.shape[1] != 3:
             raise ValueError(f"positions must have shape (N, 3), got {points.shape}")
@@ -99,7 +108,10 @@ class RadiationField:
             raise ValueError("positions contain NaN or inf")
         if not self.sources:
             return np.full(points.shape[0], self.background_cps)
-        offsets = points[:, None, :] - self._positions[None, :, :]
+        sources = self._positions if source_positions_world_m is None else np.asarray(source_positions_world_m, float)
+        if sources.shape != self._positions.shape:
+            raise ValueError(f"source positions must have shape {self._positions.shape}, got {sources.shape}")
+        offsets = points[:, None, :] - sources[None, :, :]
         distance_sq = np.maximum(np.sum(offsets**2, axis=2), self.detector_radius_m**2)
         return self.background_cps + (self._effective_strength[None, :] / distance_sq).sum(axis=1)
 
@@ -115,3 +127,45 @@ class RadiationField:
         """The probe's count-rate reading [counts/s]: counts over the integration time."""
         counts = self.read_counts(position_world_m, integration_time_s=integration_time_s, rng=rng)
         return counts / integration_time_s
+
+
+class ProbeCounter:
+    """The probe's readout: counts integrated over a window, reported as a rate when it closes.
+
+    Each :meth:`advance` adds ``expected_rate * dt`` to the window's expected counts; when the
+    window reaches ``integration_time_s`` the counts are drawn (Poisson) and the reading
+    becomes counts / integration time, held until the next window closes. Before the first
+    reading, and while the probe is not held, the reading is None.
+    """
+
+    def __init__(self, *, integration_time_s: float = 0.1, step_s: float) -> None:
+        if not (integration_time_s > 0.0 and step_s > 0.0):
+            raise ConfigurationError("integration_time_s and step_s must be positive")
+        steps = integration_time_s / step_s
+        if abs(steps - round(steps)) > 1e-6 or round(steps) < 1:
+            raise ConfigurationError(
+                f"integration_time_s={integration_time_s} is not a whole number of {step_s} s steps"
+            )
+        self.integration_time_s = float(integration_time_s)
+        self.step_s = float(step_s)
+        self._steps_per_window = round(steps)
+        self.reset()
+
+    def reset(self) -> None:
+        """Clear the window and the reading."""
+        self._expected_counts = 0.0
+        self._steps = 0
+        self.reading_cps: float | None = None
+
+    def advance(self, expected_rate_cps: float | None, rng: np.random.Generator) -> float | None:
+        """One env step at ``expected_rate_cps`` (None: probe not held); the current reading."""
+        if expected_rate_cps is None:
+            self.reset()
+            return self.reading_cps
+        self._expected_counts += expected_rate_cps * self.step_s
+        self._steps += 1
+        if self._steps >= self._steps_per_window:
+            self.reading_cps = int(rng.poisson(self._expected_counts)) / self.integration_time_s
+            self._expected_counts = 0.0
+            self._steps = 0
+        return self.reading_cps

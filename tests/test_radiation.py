@@ -135,3 +135,64 @@ def test_dose_map_plot_is_written(tmp_path):
             survey.record((x, y, 0.1), field.read_rate_cps((x, y, 0.1), integration_time_s=0.5, rng=rng))
     path = plot_dose_map(survey, tmp_path / "dose.png", true_sources_world_m=[(-0.1, -0.1, -0.05)])
     assert path.stat().st_size > 10_000
+
+
+def test_probe_counter_reports_a_poisson_rate_per_window_and_forgets_when_let_go():
+    from glovebox_env.radiation import ProbeCounter
+
+    counter = ProbeCounter(integration_time_s=0.1, step_s=0.01)
+    rng = np.random.default_rng(3)
+    assert counter.advance(400.0, rng) is None  # the first window is still open
+    readings = []
+    for step in range(1, 20000):
+        reading = counter.advance(400.0, rng)
+        if step % 10 == 9:
+            readings.append(reading)
+    assert np.mean(readings) == pytest.approx(400.0, rel=0.01)
+    assert np.var(np.array(readings) * 0.1) == pytest.approx(40.0, rel=0.1)  # counts: var = mean
+    assert counter.advance(None, rng) is None
+    with pytest.raises(ConfigurationError, match="whole number"):
+        ProbeCounter(integration_time_s=0.015, step_s=0.01)
+
+
+def test_env_reports_the_held_probe_and_its_readings():
+    import gymnasium as gym
+
+    from glovebox_env import AssistCommand
+    from tests.conftest import operator_action
+
+    env = gym.make("Glovebox-v0")
+    env.reset(seed=0)
+    core = env.unwrapped
+    down = np.array([0.0, 1.0, 0.0, 0.0])
+
+    def go(position, closure, steps):
+        core.set_assist(
+            AssistCommand(
+                blend_weight=1.0,
+                target_position_world_m=np.array(position),
+                target_quat_world=down,
+                gripper_closure=closure,
+            )
+        )
+        for _ in range(steps):
+            _, _, _, _, info = env.step(operator_action())
+        return info
+
+    info = go((-0.40, 0.10, 0.42), 0.0, 150)
+    assert info["held_object"] is None and info["probe_reading_cps"] is None
+    go((-0.45, 0.15, 0.42), 0.0, 100)
+    go((-0.45, 0.15, 0.315), 0.0, 100)
+    go((-0.45, 0.15, 0.315), 1.0, 60)
+    info = go((-0.30, 0.05, 0.42), 1.0, 100)
+    assert info["held_object"] == "probe"
+    readings = []
+    for _ in range(300):
+        _, _, _, _, info = env.step(operator_action())
+        readings.append(info["probe_reading_cps"])
+    detector = core.physics.data.site("probe_detector").xpos
+    source = core.physics.data.site("canister_source").xpos
+    expected = core.radiation.expected_rate_cps(detector, source_positions_world_m=source.reshape(1, 3))
+    assert expected > 2.0 * 2.0  # well above the 2 counts/s background
+    assert np.mean(readings[::10]) == pytest.approx(expected, rel=0.25)
+    env.close()

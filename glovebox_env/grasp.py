@@ -1,0 +1,43 @@
+"""Which payload, if any, the gripper holds: both finger pads touching the same body."""
+
+from __future__ import annotations
+
+import mujoco
+
+from glovebox_env.contacts import PAYLOAD_BODIES
+
+FINGER_PADS: tuple[str, str] = ("left_finger_pad", "right_finger_pad")
+
+
+class GraspDetector:
+    """Looks up the pad and payload geoms once; :meth:`held_body` reads the contacts."""
+
+    def __init__(self, model: mujoco.MjModel) -> None:
+        self.model = model
+        self._left = int(mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, FINGER_PADS[0]))
+        self._right = int(mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, FINGER_PADS[1]))
+        self._payload_of_geom: dict[int, str] = {}
+        for name in PAYLOAD_BODIES:
+            body = int(mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, name))
+            for geom in range(model.ngeom):
+                if int(model.geom_bodyid[geom]) == body:
+                    self._payload_of_geom[geom] = name
+
+    def held_body(self, data: mujoco.MjData) -> str | None:
+        """The payload body both finger pads touch, or None (as of the last forward pass)."""
+        ncon = data.ncon
+        if ncon == 0:
+            return None
+        touched_left: set[str] = set()
+        touched_right: set[str] = set()
+        for geom1, geom2 in data.contact.geom[:ncon].tolist():
+            for pad, other in ((geom1, geom2), (geom2, geom1)):
+                payload = self._payload_of_geom.get(other)
+                if payload is None:
+                    continue
+                if pad == self._left:
+                    touched_left.add(payload)
+                elif pad == self._right:
+                    touched_right.add(payload)
+        both = touched_left & touched_right
+        return min(both) if both else None
