@@ -13,10 +13,9 @@ import gymnasium as gym
 import numpy as np
 from tqdm import tqdm
 
-from glovebox_env.scripted_master import ScriptedMaster, Waypoint
+from glovebox_env.plans import TOOL_DOWN_QUAT, Waypoint
+from glovebox_env.scripted_master import ScriptedMaster
 
-#: TCP pointing down, fingers closing along world y: the pose for top grasps.
-TOOL_DOWN_QUAT = (0.0, 1.0, 0.0, 0.0)
 #: Where the demo puts the canister down on the floor [m].
 PLACE_XY_M = (0.25, -0.10)
 

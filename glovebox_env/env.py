@@ -23,7 +23,7 @@ from glovebox_env.physics import GloveboxPhysics
 from glovebox_env.radiation import PointSource, ProbeCounter, RadiationField
 from glovebox_env.rendering import SceneRenderer
 from glovebox_env.slave_controller import SlaveControllerParams
-from glovebox_env.tasks import FreeTeleopTask, Task
+from glovebox_env.tasks import Task, make_task
 from glovebox_env.teleop import OperatorInput, TeleopLoop
 from glovebox_env.workspace import SlaveWorkspace
 
@@ -206,10 +206,7 @@ class GloveboxEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
     def _make_task(task: str | Task) -> Task:
         if isinstance(task, Task):
             return task
-        tasks: dict[str, type[Task]] = {"free": FreeTeleopTask}
-        if task not in tasks:
-            raise ConfigurationError(f"unknown task {task!r}; valid tasks: {sorted(tasks)}")
-        return tasks[task]()
+        return make_task(task)
 
     def _make_workspace(self, reach_radius_m: float) -> SlaveWorkspace:
         model = self.physics.model
@@ -236,8 +233,11 @@ class GloveboxEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         # Again, so forces and sensors reflect the TCP target the reset just set.
         self.physics.forward()
         contacts = self.contacts.report(self.physics.data)
-        info = self._info(self.task.evaluate(self.physics, contacts).reward_terms, contacts)
-        info.update(self._probe_info(advance=False))
+        held = self.grasp.held_body(self.physics.data)
+        outcome = self.task.evaluate(self.physics, contacts, held)
+        info = self._info(outcome.reward_terms, contacts)
+        info.update(self._probe_info(held, advance=False))
+        info.update(outcome.info)
         if self.render_mode == "human":
             self.render()
         return self._observation(), info
@@ -245,10 +245,11 @@ class GloveboxEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
     def step(self, action: np.ndarray) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
         self.teleop.run(self._operator_input(action))
         contacts = self.contacts.report(self.physics.data)
-        outcome = self.task.evaluate(self.physics, contacts)
+        held = self.grasp.held_body(self.physics.data)
+        outcome = self.task.evaluate(self.physics, contacts, held)
         reward = float(sum(outcome.reward_terms.values()))
         info = self._info(outcome.reward_terms, contacts)
-        info.update(self._probe_info(advance=True))
+        info.update(self._probe_info(held, advance=True))
         info.update(outcome.info)
         if self.render_mode == "human":
             self.render()
@@ -309,8 +310,7 @@ class GloveboxEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
             "feedback_wrench": np.array(teleop.renderer.wrench_master),
         }
 
-    def _probe_info(self, *, advance: bool) -> dict[str, Any]:
-        held = self.grasp.held_body(self.physics.data)
+    def _probe_info(self, held: str | None, *, advance: bool) -> dict[str, Any]:
         if advance:
             rate = None
             if held == "probe":

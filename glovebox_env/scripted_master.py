@@ -9,35 +9,16 @@ back towards the centre, and lets go. It never touches the arm directly.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 
 from glovebox_env.master_params import MasterParams
+from glovebox_env.plans import Waypoint
 from glovebox_env.spatial import FloatArray, clamp_norm, quat_error_world, rotvec_from_quat
 
 ACTION_CLUTCH = 6
 ACTION_GRIPPER = 7
 ACTION_DEADMAN = 8
-
-
-@dataclass(frozen=True)
-class Waypoint:
-    """A TCP goal with a gripper command, held for ``dwell_s`` once reached.
-
-    Attributes:
-        position_world_m: TCP goal, world frame [m], (3,).
-        quat_world: TCP goal orientation (w, x, y, z), (4,).
-        gripper_closure: 0 open to 1 closed, commanded from the start of this waypoint.
-        dwell_s: time to hold after arriving [s].
-        tolerance_m: arrival tolerance on position [m].
-    """
-
-    position_world_m: tuple[float, float, float]
-    quat_world: tuple[float, float, float, float]
-    gripper_closure: float
-    dwell_s: float = 0.3
-    tolerance_m: float = 0.01
 
 
 class ScriptedMaster:

@@ -3,12 +3,15 @@
 from __future__ import annotations
 
 import abc
+import math
 from typing import NamedTuple
 
 import numpy as np
 
 from glovebox_env.contacts import ContactReport
 from glovebox_env.physics import GloveboxPhysics
+from glovebox_env.plans import Waypoint
+from glovebox_env.spatial import Vec3
 
 
 class TaskStep(NamedTuple):
@@ -26,14 +29,55 @@ class TaskStep(NamedTuple):
 
 
 class Task(abc.ABC):
-    """One glovebox task. Tasks read the physics; they never step it."""
+    """One glovebox task. Tasks read the physics; they never step it (but at set-up)."""
 
     name: str = "task"
+    #: The paper's class label (1 to 7); 0 for tasks outside the paper's set.
+    label: int = 0
 
     @abc.abstractmethod
     def initialize_episode(self, physics: GloveboxPhysics, rng: np.random.Generator) -> None:
-        """Set the start state (arm pose, objects) in ``physics``; no forward pass needed."""
+        """Set the start state (arm pose, objects) in ``physics``."""
 
     @abc.abstractmethod
-    def evaluate(self, physics: GloveboxPhysics, contacts: ContactReport) -> TaskStep:
-        """Score the state after an env step."""
+    def evaluate(self, physics: GloveboxPhysics, contacts: ContactReport, held: str | None) -> TaskStep:
+        """Score the state after an env step; ``held`` is the payload in the gripper, if any."""
+
+    def nominal_plan(self, physics: GloveboxPhysics) -> list[Waypoint]:
+        """Task-space keyframes with gripper states that complete the task from its start."""
+        return []
+
+
+class GloveboxTask(Task):
+    """A task with phases, a success test and the shared dense reward.
+
+    Reward terms: ``reward_distance`` = -|TCP - the current phase's goal point| [m],
+    ``reward_success`` = +10 on success, ``reward_unsafe_contact`` = -1 on every step with an
+    unsafe contact. The episode terminates on success.
+    """
+
+    SUCCESS_REWARD = 10.0
+
+    @abc.abstractmethod
+    def phase(self, physics: GloveboxPhysics, held: str | None) -> tuple[str, Vec3]:
+        """The current phase's name and its goal point for the TCP, world frame [m]."""
+
+    @abc.abstractmethod
+    def succeeded(self, physics: GloveboxPhysics, held: str | None) -> bool:
+        """Whether the task is done in this state."""
+
+    def observe(self, physics: GloveboxPhysics, held: str | None) -> None:
+        """Accumulate per-episode state (survey coverage) before scoring; default: nothing."""
+
+    def evaluate(self, physics: GloveboxPhysics, contacts: ContactReport, held: str | None) -> TaskStep:
+        self.observe(physics, held)
+        phase, goal = self.phase(physics, held)
+        tcp = physics.tcp_position_view
+        distance = math.dist(goal, (float(tcp[0]), float(tcp[1]), float(tcp[2])))
+        success = self.succeeded(physics, held)
+        terms = {
+            "reward_distance": -distance,
+            "reward_success": self.SUCCESS_REWARD if success else 0.0,
+            "reward_unsafe_contact": -1.0 if contacts.count else 0.0,
+        }
+        return TaskStep(reward_terms=terms, terminated=success, info={"success": success, "phase": phase})

@@ -5,8 +5,9 @@ from __future__ import annotations
 import numpy as np
 
 from glovebox_env.contacts import ContactReport
-from glovebox_env.physics import GEN3_HOME_QPOS_RAD, GloveboxPhysics
+from glovebox_env.physics import GloveboxPhysics
 from glovebox_env.tasks.base import Task, TaskStep
+from glovebox_env.tasks.scene import start_arm_near_home
 
 
 class FreeTeleopTask(Task):
@@ -27,12 +28,11 @@ class FreeTeleopTask(Task):
 
     def initialize_episode(self, physics: GloveboxPhysics, rng: np.random.Generator) -> None:
         physics.reset_to_home()
-        noise = rng.normal(0.0, self.joint_noise_rad, size=7)
-        physics.set_arm_qpos(GEN3_HOME_QPOS_RAD + noise)
+        start_arm_near_home(physics, rng, joint_noise_rad=self.joint_noise_rad)
 
-    def evaluate(self, physics: GloveboxPhysics, contacts: ContactReport) -> TaskStep:
+    def evaluate(self, physics: GloveboxPhysics, contacts: ContactReport, held: str | None) -> TaskStep:
         return TaskStep(
             reward_terms={"reward_unsafe_contact": -1.0 if contacts.count else 0.0},
             terminated=False,
-            info={},
+            info={"success": False, "phase": "free"},
         )

@@ -1,0 +1,30 @@
+"""Task names: the paper's seven, in its order, and free teleoperation."""
+
+from __future__ import annotations
+
+from glovebox_env.errors import ConfigurationError
+from glovebox_env.tasks.base import Task
+from glovebox_env.tasks.free_teleop import FreeTeleopTask
+from glovebox_env.tasks.manipulation import (
+    GraspSensorTask,
+    PlaceFloorTask,
+    PostInTask,
+    PostOutTask,
+    ReturnSensorTask,
+)
+
+TASK_CLASSES: dict[str, type[Task]] = {
+    "post_in": PostInTask,
+    "place_floor": PlaceFloorTask,
+    "grasp_sensor": GraspSensorTask,
+    "return_sensor": ReturnSensorTask,
+    "post_out": PostOutTask,
+    "free": FreeTeleopTask,
+}
+
+
+def make_task(name: str) -> Task:
+    """A fresh task object by name; an unknown name lists the valid ones."""
+    if name not in TASK_CLASSES:
+        raise ConfigurationError(f"unknown task {name!r}; valid tasks: {sorted(TASK_CLASSES)}")
+    return TASK_CLASSES[name]()
