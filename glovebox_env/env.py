@@ -23,6 +23,7 @@ from glovebox_env.physics import GloveboxPhysics
 from glovebox_env.radiation import PointSource, ProbeCounter, RadiationField
 from glovebox_env.rendering import SceneRenderer
 from glovebox_env.slave_controller import SlaveControllerParams
+from glovebox_env.spatial import vec3
 from glovebox_env.tasks import Task, make_task
 from glovebox_env.teleop import OperatorInput, TeleopLoop
 from glovebox_env.workspace import SlaveWorkspace
@@ -173,6 +174,7 @@ class GloveboxEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         )
         self.probe = ProbeCounter(integration_time_s=probe_integration_time_s, step_s=self.clocks.dt)
         self._canister_source = self.physics.data.site("canister_source").xpos
+        self._source_positions = np.zeros((1, 3))
         self._probe_detector = self.physics.data.site("probe_detector").xpos
         self.render_mode = render_mode
         self.metadata = {**self.metadata, "render_fps": self.clocks.render_fps}
@@ -227,7 +229,9 @@ class GloveboxEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
     ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         super().reset(seed=seed)
         self.probe.reset()
+        self.grasp.reset()
         self.task.initialize_episode(self.physics, self.np_random)
+        self._build_radiation_field()
         self.physics.forward()
         self.teleop.reset()
         # Again, so forces and sensors reflect the TCP target the reset just set.
@@ -310,14 +314,26 @@ class GloveboxEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
             "feedback_wrench": np.array(teleop.renderer.wrench_master),
         }
 
+    def _build_radiation_field(self) -> None:
+        """The canister's source (it moves with the canister) and the task's fixed sources."""
+        canister = PointSource(
+            position_world_m=(0.0, 0.0, 0.0), strength_cps_at_1m=CANISTER_STRENGTH_CPS_AT_1M, name="canister"
+        )
+        fixed = self.task.radiation_sources()
+        self.radiation = RadiationField(sources=[canister, *fixed], background_cps=BACKGROUND_CPS)
+        self._source_positions = np.array([(0.0, 0.0, 0.0)] + [source.position_world_m for source in fixed])
+
     def _probe_info(self, held: str | None, *, advance: bool) -> dict[str, Any]:
         if advance:
             rate = None
             if held == "probe":
+                self._source_positions[0] = self._canister_source
                 rate = self.radiation.expected_rate_cps(
-                    self._probe_detector, source_positions_world_m=self._canister_source.reshape(1, 3)
+                    self._probe_detector, source_positions_world_m=self._source_positions
                 )
-            self.probe.advance(rate, self.np_random)
+            reading = self.probe.advance(rate, self.np_random)
+            if self.probe.fresh and reading is not None:
+                self.task.record_reading(vec3(self._probe_detector), reading)
         return {"held_object": held, "probe_reading_cps": self.probe.reading_cps}
 
     def _info(self, reward_terms: dict[str, float], contacts: ContactReport) -> dict[str, Any]:

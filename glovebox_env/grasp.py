@@ -1,4 +1,8 @@
-"""Which payload, if any, the gripper holds: both finger pads touching the same body."""
+"""Which payload, if any, the gripper holds: both finger pads touching the same body.
+
+A held body stays held while at least one pad still touches it, so a pad skipping over the
+surface for an instant does not count as letting go.
+"""
 
 from __future__ import annotations
 
@@ -22,11 +26,17 @@ class GraspDetector:
             for geom in range(model.ngeom):
                 if int(model.geom_bodyid[geom]) == body:
                     self._payload_of_geom[geom] = name
+        self._held: str | None = None
+
+    def reset(self) -> None:
+        """Forget the held body (start of an episode)."""
+        self._held = None
 
     def held_body(self, data: mujoco.MjData) -> str | None:
-        """The payload body both finger pads touch, or None (as of the last forward pass)."""
+        """The payload in the gripper, or None (as of the last forward pass; call once a step)."""
         ncon = data.ncon
         if ncon == 0:
+            self._held = None
             return None
         touched_left: set[str] = set()
         touched_right: set[str] = set()
@@ -40,4 +50,8 @@ class GraspDetector:
                 elif pad == self._right:
                     touched_right.add(payload)
         both = touched_left & touched_right
-        return min(both) if both else None
+        if both:
+            self._held = min(both)
+        elif self._held not in touched_left | touched_right:
+            self._held = None
+        return self._held

@@ -156,6 +156,8 @@ class ProbeCounter:
         self._expected_counts = 0.0
         self._steps = 0
         self.reading_cps: float | None = None
+        #: Whether the last advance closed a window (a fresh reading).
+        self.fresh = False
 
     def advance(self, expected_rate_cps: float | None, rng: np.random.Generator) -> float | None:
         """One env step at ``expected_rate_cps`` (None: probe not held); the current reading."""
@@ -164,7 +166,8 @@ class ProbeCounter:
             return self.reading_cps
         self._expected_counts += expected_rate_cps * self.step_s
         self._steps += 1
-        if self._steps >= self._steps_per_window:
+        self.fresh = self._steps >= self._steps_per_window
+        if self.fresh:
             self.reading_cps = int(rng.poisson(self._expected_counts)) / self.integration_time_s
             self._expected_counts = 0.0
             self._steps = 0

@@ -83,11 +83,21 @@ class GridSurvey:
         self.reset()
 
     def reset(self) -> None:
-        """Forget all readings."""
+        """Forget all readings and visits."""
         nx, ny = self.cells
         self._sum = np.zeros((ny, nx))
         self._count = np.zeros((ny, nx), dtype=int)
+        self._visited = np.zeros((ny, nx), dtype=bool)
         self._readings: list[tuple[float, float, float, float]] = []
+
+    def visit(self, cell: tuple[int, int]) -> None:
+        """Mark a (column, row) cell as passed over at survey height, with or without a reading."""
+        column, row = cell
+        self._visited[row, column] = True
+
+    def visited_cells(self) -> FloatArray:
+        """Boolean (ny, nx): cells passed over at survey height."""
+        return self._visited.copy()
 
     def cell_of(self, position_world_m: VectorLike) -> tuple[int, int] | None:
         """(column, row) of the cell under a detector position, or None if it does not count."""
@@ -112,14 +122,15 @@ class GridSurvey:
         column, row = cell
         self._sum[row, column] += rate_cps
         self._count[row, column] += 1
+        self._visited[row, column] = True
         x, y, z = (float(value) for value in position_world_m)
         self._readings.append((x, y, z, float(rate_cps)))
         return True
 
     @property
     def coverage(self) -> float:
-        """Fraction of cells with at least one reading, 0 to 1."""
-        return float(np.count_nonzero(self._count)) / self._count.size
+        """Fraction of cells passed over at survey height (visited or read), 0 to 1."""
+        return float(np.count_nonzero(self._visited)) / self._visited.size
 
     def dose_map(self) -> FloatArray:
         """Mean count rate per cell [counts/s], shape (ny, nx); NaN where not surveyed."""

@@ -149,7 +149,7 @@ def test_reset_after_a_busy_episode_reproduces_a_fresh_rollout():
 
 
 def test_unknown_task_lists_the_valid_ones():
-    with pytest.raises(ConfigurationError, match=r"unknown task 'juggle'; valid tasks: \['free'\]"):
+    with pytest.raises(ConfigurationError, match=r"unknown task 'juggle'; valid tasks: \['free', 'grasp_sensor', "):
         gym.make("Glovebox-v0", task="juggle")
 
 

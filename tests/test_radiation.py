@@ -182,8 +182,8 @@ def test_env_reports_the_held_probe_and_its_readings():
     info = go((-0.40, 0.10, 0.42), 0.0, 150)
     assert info["held_object"] is None and info["probe_reading_cps"] is None
     go((-0.45, 0.15, 0.42), 0.0, 100)
-    go((-0.45, 0.15, 0.315), 0.0, 100)
-    go((-0.45, 0.15, 0.315), 1.0, 60)
+    go((-0.45, 0.15, 0.325), 0.0, 100)  # pads on the handle, palm clear of its top
+    go((-0.45, 0.15, 0.325), 1.0, 60)
     info = go((-0.30, 0.05, 0.42), 1.0, 100)
     assert info["held_object"] == "probe"
     readings = []

@@ -40,7 +40,7 @@
       <default class="gripper">
         <joint type="slide" axis="0 1 0" range="0 0.0425" armature="0.01" damping="2"
                actuatorgravcomp="true" actuatorfrcrange="-120 120"/>
-        <geom type="box" rgba="0.2 0.2 0.22 1" friction="1.5 0.02 0.002" condim="4"/>
+        <geom type="box" rgba="0.2 0.2 0.22 1" friction="1.5 0.05 0.002" condim="4"/>
       </default>
     </default>
   </default>
@@ -130,7 +130,7 @@
     <motor name="posture_5" joint="joint_5" class="posture"/>
     <motor name="posture_6" joint="joint_6" class="posture"/>
     <motor name="posture_7" joint="joint_7" class="posture"/>
-    <position name="actuator_gripper" joint="finger_left" kp="2500" kv="40" ctrlrange="0 0.0425"
+    <position name="actuator_gripper" joint="finger_left" kp="6000" kv="60" ctrlrange="0 0.0425"
               forcerange="-100 100"/>
   </actuator>
 

@@ -11,6 +11,7 @@ import numpy as np
 from glovebox_env.contacts import ContactReport
 from glovebox_env.physics import GloveboxPhysics
 from glovebox_env.plans import Waypoint
+from glovebox_env.radiation import PointSource
 from glovebox_env.spatial import Vec3
 
 
@@ -47,6 +48,13 @@ class Task(abc.ABC):
         """Task-space keyframes with gripper states that complete the task from its start."""
         return []
 
+    def radiation_sources(self) -> list[PointSource]:
+        """Fixed sources this episode adds to the field (the canister's own source is the env's)."""
+        return []
+
+    def record_reading(self, detector_position_world_m: Vec3, rate_cps: float) -> None:  # noqa: B027
+        """A completed probe reading [counts/s] at the detector's position [m]; default: ignored."""
+
 
 class GloveboxTask(Task):
     """A task with phases, a success test and the shared dense reward.
@@ -69,6 +77,10 @@ class GloveboxTask(Task):
     def observe(self, physics: GloveboxPhysics, held: str | None) -> None:
         """Accumulate per-episode state (survey coverage) before scoring; default: nothing."""
 
+    def extra_info(self) -> dict[str, object]:
+        """Task-specific ``info`` entries (coverage, hotspot error); default: none."""
+        return {}
+
     def evaluate(self, physics: GloveboxPhysics, contacts: ContactReport, held: str | None) -> TaskStep:
         self.observe(physics, held)
         phase, goal = self.phase(physics, held)
@@ -80,4 +92,5 @@ class GloveboxTask(Task):
             "reward_success": self.SUCCESS_REWARD if success else 0.0,
             "reward_unsafe_contact": -1.0 if contacts.count else 0.0,
         }
-        return TaskStep(reward_terms=terms, terminated=success, info={"success": success, "phase": phase})
+        info: dict[str, object] = {"success": success, "phase": phase, **self.extra_info()}
+        return TaskStep(reward_terms=terms, terminated=success, info=info)

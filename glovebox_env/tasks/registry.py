@@ -12,13 +12,16 @@ from glovebox_env.tasks.manipulation import (
     PostOutTask,
     ReturnSensorTask,
 )
+from glovebox_env.tasks.surveys import GridSurveyTask, RadiationSurveyTask
 
 TASK_CLASSES: dict[str, type[Task]] = {
     "post_in": PostInTask,
     "place_floor": PlaceFloorTask,
     "grasp_sensor": GraspSensorTask,
+    "radiation_survey": RadiationSurveyTask,
     "return_sensor": ReturnSensorTask,
     "post_out": PostOutTask,
+    "grid_survey": GridSurveyTask,
     "free": FreeTeleopTask,
 }
 
