@@ -15,8 +15,9 @@ from glovebox_env.slave_controller import SlaveControllerParams
 
 __version__ = "0.1.0"
 
-#: Episode length of ``Glovebox-v0`` in env steps (30 s at 100 Hz).
-MAX_EPISODE_STEPS = 3000
+#: Episode length of ``Glovebox-v0`` in env steps (120 s at 100 Hz: long enough for tasks 1-6
+#: in sequence; single tasks end on success well before).
+MAX_EPISODE_STEPS = 12000
 
 if "Glovebox-v0" not in registry:
     register(id="Glovebox-v0", entry_point="glovebox_env.env:GloveboxEnv", max_episode_steps=MAX_EPISODE_STEPS)

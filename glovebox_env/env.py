@@ -94,7 +94,7 @@ class GloveboxEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
     **Start state**: the task's (``"free"``: the ``home`` keyframe with joint noise of
     0.02 rad), the handle at the centre of its workspace coupled to the TCP, no assist.
 
-    **Episode end**: the task may terminate; the time limit (3000 steps = 30 s) comes from
+    **Episode end**: the task may terminate; the time limit (12000 steps = 120 s) comes from
     registration and ``truncated`` is never set by the env itself.
 
     **Info**: ``reward_*`` terms; ``task``; ``time_s``; ``unsafe_contacts`` (tuple of
@@ -341,7 +341,7 @@ class GloveboxEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         margin = self.physics.joint_limit_margin_rad()
         return {
             **reward_terms,
-            "task": self.task.name,
+            "task": self.task.active_name,
             "time_s": self.physics.time_s,
             "unsafe_contacts": contacts.pairs,
             "unsafe_contact_count": contacts.count,

@@ -81,3 +81,33 @@ def test_dense_reward_rises_as_the_tcp_nears_the_goal():
         observation, _, _, _, info = env.step(script.act(observation))
     assert info["reward_distance"] > first + 0.1
     env.close()
+
+
+def test_sequence_runs_tasks_one_to_six_each_from_where_the_last_ended():
+    env = gym.make("Glovebox-v0", task="sequence")
+    observation, info = env.reset(seed=0)
+    core = env.unwrapped
+    assert info["task"] == "post_in"
+    done_order, unsafe_steps = [], 0
+    current = core.task.active_name
+    script = ScriptedMaster(
+        waypoints=core.task.nominal_plan(core.physics), master_params=core.master_params, dt_s=core.dt
+    )
+    for _ in range(env.spec.max_episode_steps):
+        observation, _, terminated, truncated, info = env.step(script.act(observation))
+        unsafe_steps += bool(info["unsafe_contact_count"])
+        if info["task_success"]:
+            done_order.append(info["task"])
+        if core.task.active_name != current and not terminated:
+            # A new task begins where the last ended: re-plan from the scene as it is.
+            current = core.task.active_name
+            script = ScriptedMaster(
+                waypoints=core.task.nominal_plan(core.physics), master_params=core.master_params, dt_s=core.dt
+            )
+        if terminated or truncated:
+            break
+    assert done_order == PAPER_TASKS[:6]
+    assert terminated and info["success"] and info["sequence_index"] == 5
+    assert 20.0 < info["time_s"] < 100.0
+    assert unsafe_steps == 0
+    env.close()

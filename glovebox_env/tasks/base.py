@@ -13,6 +13,7 @@ from glovebox_env.physics import GloveboxPhysics
 from glovebox_env.plans import Waypoint
 from glovebox_env.radiation import PointSource
 from glovebox_env.spatial import Vec3
+from glovebox_env.tasks.scene import SceneFacts
 
 
 class TaskStep(NamedTuple):
@@ -44,6 +45,14 @@ class Task(abc.ABC):
     def evaluate(self, physics: GloveboxPhysics, contacts: ContactReport, held: str | None) -> TaskStep:
         """Score the state after an env step; ``held`` is the payload in the gripper, if any."""
 
+    def continue_episode(self, physics: GloveboxPhysics, rng: np.random.Generator) -> None:  # noqa: B027
+        """Take over the scene as a previous task left it (in a sequence); nothing is moved."""
+
+    @property
+    def active_name(self) -> str:
+        """The task being done now: the name, or a sequence's current task."""
+        return self.name
+
     def nominal_plan(self, physics: GloveboxPhysics) -> list[Waypoint]:
         """Task-space keyframes with gripper states that complete the task from its start."""
         return []
@@ -65,6 +74,9 @@ class GloveboxTask(Task):
     """
 
     SUCCESS_REWARD = 10.0
+
+    def continue_episode(self, physics: GloveboxPhysics, rng: np.random.Generator) -> None:
+        self.scene = SceneFacts.from_model(physics.model)
 
     @abc.abstractmethod
     def phase(self, physics: GloveboxPhysics, held: str | None) -> tuple[str, Vec3]:

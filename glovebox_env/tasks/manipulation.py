@@ -17,11 +17,11 @@ from glovebox_env.tasks.base import GloveboxTask
 from glovebox_env.tasks.scene import (
     CANISTER_GRASP_HEIGHT_M,
     CANISTER_RADIUS_M,
+    FRONT_VIA_M,
     PROBE_GRASP_HEIGHT_M,
     PROBE_HANDLE_RADIUS_M,
     REORIENT_POINT_M,
     TRAVEL_HEIGHT_M,
-    SceneFacts,
     place_free_body,
     start_arm_near_home,
     start_holding,
@@ -32,7 +32,7 @@ LIFT_M = 0.03
 #: Largest tilt of an object that counts as standing [rad].
 UPRIGHT_TILT_RAD = math.radians(15.0)
 #: Where place_floor puts the canister (centre, world [m]) and how far off still counts.
-FLOOR_PLACE_XY_M = (0.25, -0.10)
+FLOOR_PLACE_XY_M = (0.20, -0.03)
 PLACE_TOLERANCE_M = 0.05
 #: post_out's target on the port tray: the canister's centre at the port mouth [m].
 PORT_MOUTH_XY_M = (0.50, 0.0)
@@ -64,7 +64,7 @@ class PostInTask(GloveboxTask):
 
     def initialize_episode(self, physics: GloveboxPhysics, rng: np.random.Generator) -> None:
         physics.reset_to_home()
-        self.scene = SceneFacts.from_model(physics.model)
+        self.continue_episode(physics, rng)
         position = (0.49 + rng.uniform(-0.015, 0.015), rng.uniform(-0.03, 0.03), self.scene.tray_top_z_m)
         place_free_body(physics, "canister", position, yaw_rad=rng.uniform(-math.pi, math.pi))
         start_arm_near_home(physics, rng)
@@ -97,10 +97,13 @@ class PlaceFloorTask(GloveboxTask):
     name = "place_floor"
     label = 2
 
+    def continue_episode(self, physics: GloveboxPhysics, rng: np.random.Generator) -> None:
+        super().continue_episode(physics, rng)
+        self.place_xy = (FLOOR_PLACE_XY_M[0] + rng.uniform(-0.03, 0.03), FLOOR_PLACE_XY_M[1] + rng.uniform(-0.03, 0.03))
+
     def initialize_episode(self, physics: GloveboxPhysics, rng: np.random.Generator) -> None:
         physics.reset_to_home()
-        self.scene = SceneFacts.from_model(physics.model)
-        self.place_xy = (FLOOR_PLACE_XY_M[0] + rng.uniform(-0.03, 0.03), FLOOR_PLACE_XY_M[1] + rng.uniform(-0.03, 0.03))
+        self.continue_episode(physics, rng)
         tcp = (0.45 + rng.uniform(-0.02, 0.02), rng.uniform(-0.02, 0.02), TRAVEL_HEIGHT_M)
         start_holding(
             physics,
@@ -139,7 +142,7 @@ class GraspSensorTask(GloveboxTask):
 
     def initialize_episode(self, physics: GloveboxPhysics, rng: np.random.Generator) -> None:
         physics.reset_to_home()
-        self.scene = SceneFacts.from_model(physics.model)
+        self.continue_episode(physics, rng)
         place_free_body(physics, "probe", self.scene.holder_slot_m, yaw_rad=rng.uniform(-math.pi, math.pi))
         start_arm_near_home(physics, rng)
 
@@ -174,8 +177,12 @@ class ReturnSensorTask(GloveboxTask):
 
     def initialize_episode(self, physics: GloveboxPhysics, rng: np.random.Generator) -> None:
         physics.reset_to_home()
-        self.scene = SceneFacts.from_model(physics.model)
-        place_free_body(physics, "canister", (0.20 + rng.uniform(-0.03, 0.03), -0.05 + rng.uniform(-0.03, 0.03), 0.0))
+        self.continue_episode(physics, rng)
+        place_free_body(
+            physics,
+            "canister",
+            (FLOOR_PLACE_XY_M[0] + rng.uniform(-0.03, 0.03), FLOOR_PLACE_XY_M[1] + rng.uniform(-0.03, 0.03), 0.0),
+        )
         tcp = (-0.25 + rng.uniform(-0.03, 0.03), 0.0 + rng.uniform(-0.03, 0.03), 0.42)
         start_holding(
             physics,
@@ -201,6 +208,7 @@ class ReturnSensorTask(GloveboxTask):
         hx, hy, hz = self.scene.holder_slot_m
         insert_z = hz + PROBE_GRASP_HEIGHT_M + 0.004
         return [
+            _down(FRONT_VIA_M, 1.0, dwell_s=0.0, tolerance_m=0.03),
             _down((hx, hy, 0.44), 1.0, dwell_s=0.3),
             _down((hx, hy, insert_z), 1.0, dwell_s=0.3, tolerance_m=0.004),
             _down((hx, hy, insert_z), 0.0, dwell_s=0.6),
@@ -216,7 +224,7 @@ class PostOutTask(GloveboxTask):
 
     def initialize_episode(self, physics: GloveboxPhysics, rng: np.random.Generator) -> None:
         physics.reset_to_home()
-        self.scene = SceneFacts.from_model(physics.model)
+        self.continue_episode(physics, rng)
         position = (FLOOR_PLACE_XY_M[0] + rng.uniform(-0.03, 0.03), FLOOR_PLACE_XY_M[1] + rng.uniform(-0.03, 0.03), 0.0)
         place_free_body(physics, "canister", position, yaw_rad=rng.uniform(-math.pi, math.pi))
         start_arm_near_home(physics, rng)

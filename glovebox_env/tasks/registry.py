@@ -1,4 +1,4 @@
-"""Task names: the paper's seven, in its order, and free teleoperation."""
+"""Task names: the paper's seven, in its order, tasks 1-6 in sequence, and free teleoperation."""
 
 from __future__ import annotations
 
@@ -12,6 +12,7 @@ from glovebox_env.tasks.manipulation import (
     PostOutTask,
     ReturnSensorTask,
 )
+from glovebox_env.tasks.sequence import SequenceTask
 from glovebox_env.tasks.surveys import GridSurveyTask, RadiationSurveyTask
 
 TASK_CLASSES: dict[str, type[Task]] = {
@@ -22,6 +23,7 @@ TASK_CLASSES: dict[str, type[Task]] = {
     "return_sensor": ReturnSensorTask,
     "post_out": PostOutTask,
     "grid_survey": GridSurveyTask,
+    "sequence": SequenceTask,
     "free": FreeTeleopTask,
 }
 

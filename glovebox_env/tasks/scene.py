@@ -26,6 +26,9 @@ PROBE_DETECTOR_DEPTH_M = 0.05
 TRAVEL_HEIGHT_M = 0.40
 #: Where the arm turns its tool down first, clear of the back wall and the gloves [m].
 REORIENT_POINT_M: Vec3 = (0.15, -0.15, 0.40)
+#: A via point in front of the base for crossing the box: going straight across past the base
+#: swings the elbow into the back wall [m].
+FRONT_VIA_M: Vec3 = (-0.05, -0.15, 0.40)
 
 
 @dataclass(frozen=True)

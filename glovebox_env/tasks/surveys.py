@@ -17,13 +17,14 @@ from glovebox_env.radiation import PointSource
 from glovebox_env.spatial import Vec3, vec3
 from glovebox_env.survey import CylinderSurfaceCoverage, GridSurvey
 from glovebox_env.tasks.base import GloveboxTask
+from glovebox_env.tasks.manipulation import FLOOR_PLACE_XY_M
 from glovebox_env.tasks.scene import (
     CANISTER_HEIGHT_M,
     CANISTER_RADIUS_M,
+    FRONT_VIA_M,
     PROBE_DETECTOR_DEPTH_M,
     PROBE_GRASP_HEIGHT_M,
     PROBE_HANDLE_RADIUS_M,
-    SceneFacts,
     place_free_body,
     start_holding,
 )
@@ -44,9 +45,18 @@ def _detector(physics: GloveboxPhysics) -> Vec3:
     return vec3(physics.data.site("probe_detector").xpos)
 
 
-def _tcp_over(detector: Vec3) -> Vec3:
+def _tcp_over(detector: Vec3, offset: Vec3 = (0.0, 0.0, DETECTOR_BELOW_TCP_M)) -> Vec3:
+    """Where the TCP goes to put the detector at ``detector``, given the TCP-minus-detector offset."""
     x, y, z = detector
-    return (x, y, z + DETECTOR_BELOW_TCP_M)
+    dx, dy, dz = offset
+    return (x + dx, y + dy, z + dz)
+
+
+def _detector_offset(physics: GloveboxPhysics) -> Vec3:
+    """TCP minus detector as the probe hangs in the gripper now [m] (the grasp varies)."""
+    tx, ty, tz = physics.tcp_position_view.tolist()
+    dx, dy, dz = _detector(physics)
+    return (tx - dx, ty - dy, tz - dz)
 
 
 def _hold_probe(physics: GloveboxPhysics, tcp: Vec3) -> None:
@@ -68,10 +78,13 @@ class RadiationSurveyTask(GloveboxTask):
 
     def initialize_episode(self, physics: GloveboxPhysics, rng: np.random.Generator) -> None:
         physics.reset_to_home()
-        self.scene = SceneFacts.from_model(physics.model)
-        position = (0.20 + rng.uniform(-0.03, 0.03), -0.05 + rng.uniform(-0.03, 0.03), 0.0)
+        position = (FLOOR_PLACE_XY_M[0] + rng.uniform(-0.03, 0.03), FLOOR_PLACE_XY_M[1] + rng.uniform(-0.03, 0.03), 0.0)
         place_free_body(physics, "canister", position, yaw_rad=rng.uniform(-math.pi, math.pi))
         _hold_probe(physics, (-0.20 + rng.uniform(-0.03, 0.03), rng.uniform(-0.03, 0.03), 0.42))
+        self.continue_episode(physics, rng)
+
+    def continue_episode(self, physics: GloveboxPhysics, rng: np.random.Generator) -> None:
+        super().continue_episode(physics, rng)
         self.coverage = CylinderSurfaceCoverage(
             radius_m=CANISTER_RADIUS_M, height_m=CANISTER_HEIGHT_M, standoff_m=COVERAGE_STANDOFF_M
         )
@@ -96,16 +109,26 @@ class RadiationSurveyTask(GloveboxTask):
     def nominal_plan(self, physics: GloveboxPhysics) -> list[Waypoint]:
         x, y, _ = vec3(physics.data.body("canister").xpos)
         ring = CANISTER_RADIUS_M + self.STANDOFF_M
+        offset = _detector_offset(physics)
         plan = [
-            Waypoint(_tcp_over((x, y, CANISTER_HEIGHT_M + 0.06)), TOOL_DOWN_QUAT, 1.0, dwell_s=0.1, tolerance_m=0.015)
+            Waypoint(FRONT_VIA_M, TOOL_DOWN_QUAT, 1.0, dwell_s=0.0, tolerance_m=0.03),
+            Waypoint(
+                _tcp_over((x, y, CANISTER_HEIGHT_M + 0.06), offset), TOOL_DOWN_QUAT, 1.0, dwell_s=0.1, tolerance_m=0.015
+            ),
         ]
+        # Out to the ring above the canister's top, then down: never across its rim.
+        plan.append(
+            Waypoint(_tcp_over((x + ring, y, CANISTER_HEIGHT_M + 0.06), offset), TOOL_DOWN_QUAT, 1.0, dwell_s=0.0)
+        )
         for level, height in enumerate((0.10, 0.065, 0.03)):
             angles = np.linspace(0.0, 2.0 * math.pi, 9)
             for angle in angles if level % 2 == 0 else angles[::-1]:
                 detector = (x + ring * math.cos(angle), y + ring * math.sin(angle), height)
-                plan.append(Waypoint(_tcp_over(detector), TOOL_DOWN_QUAT, 1.0, dwell_s=0.0, tolerance_m=0.012))
-        plan.append(Waypoint(_tcp_over((x + ring, y, CANISTER_HEIGHT_M + 0.06)), TOOL_DOWN_QUAT, 1.0, dwell_s=0.0))
-        plan.append(Waypoint(_tcp_over((x, y, CANISTER_HEIGHT_M + 0.04)), TOOL_DOWN_QUAT, 1.0, dwell_s=0.3))
+                plan.append(Waypoint(_tcp_over(detector, offset), TOOL_DOWN_QUAT, 1.0, dwell_s=0.0, tolerance_m=0.012))
+        plan.append(
+            Waypoint(_tcp_over((x + ring, y, CANISTER_HEIGHT_M + 0.06), offset), TOOL_DOWN_QUAT, 1.0, dwell_s=0.0)
+        )
+        plan.append(Waypoint(_tcp_over((x, y, CANISTER_HEIGHT_M + 0.04), offset), TOOL_DOWN_QUAT, 1.0, dwell_s=0.3))
         return plan
 
 
@@ -125,7 +148,7 @@ class GridSurveyTask(GloveboxTask):
 
     def initialize_episode(self, physics: GloveboxPhysics, rng: np.random.Generator) -> None:
         physics.reset_to_home()
-        self.scene = SceneFacts.from_model(physics.model)
+        self.continue_episode(physics, rng)
         (x0, x1), (y0, y1) = self.scene.grid_x_range_m, self.scene.grid_y_range_m
         self.survey = GridSurvey(
             x_range_m=(x0, x1),
@@ -186,13 +209,14 @@ class GridSurveyTask(GloveboxTask):
     def nominal_plan(self, physics: GloveboxPhysics) -> list[Waypoint]:
         _, ys = self.survey.cell_centers_m()
         (x0, x1) = self.scene.grid_x_range_m
+        offset = _detector_offset(physics)
         plan = []
         for row, y in enumerate(ys):
             ends = (x0 + 0.02, x1 - 0.02) if row % 2 == 0 else (x1 - 0.02, x0 + 0.02)
             for x in ends:
                 plan.append(
                     Waypoint(
-                        _tcp_over((x, float(y), GRID_SURVEY_HEIGHT_M)),
+                        _tcp_over((x, float(y), GRID_SURVEY_HEIGHT_M), offset),
                         TOOL_DOWN_QUAT,
                         1.0,
                         dwell_s=0.0,
