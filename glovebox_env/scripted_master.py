@@ -13,6 +13,7 @@ import math
 import numpy as np
 
 from glovebox_env.master_params import MasterParams
+from glovebox_env.operators.reindexing import heading_out, recentred
 from glovebox_env.plans import Waypoint
 from glovebox_env.spatial import FloatArray, clamp_norm, quat_error_world, rotvec_from_quat
 
@@ -76,16 +77,14 @@ class ScriptedMaster:
         action[ACTION_GRIPPER] = 2.0 * waypoint.gripper_closure - 1.0
         handle_position = observation["master_pose"][:3]
         handle_rotation: FloatArray = np.array(rotvec_from_quat(observation["master_pose"][3:]))
-        half = self.params.workspace_half_extent_m
-        limit = self.params.rotation_range_rad
-
         if self._clutching:
             # Bring the hand back to the centre of the device, then let go of the clutch.
-            recentred = (
-                np.linalg.norm(handle_position, np.inf) < self.recentre_fraction * half
-                and np.linalg.norm(handle_rotation) < self.recentre_fraction * limit
-            )
-            if recentred:
+            if recentred(
+                handle_position_m=handle_position,
+                handle_rotation_rad=handle_rotation,
+                fraction=self.recentre_fraction,
+                params=self.params,
+            ):
                 self._clutching = False
             else:
                 action[ACTION_CLUTCH] = 1.0
@@ -111,13 +110,14 @@ class ScriptedMaster:
 
         velocity = np.array(clamp_norm(self.gain_per_s * position_error / self.params.motion_scale, 0.25))
         rate: FloatArray = np.array(clamp_norm(self.gain_per_s * rotation_error, 0.8))
-        heading_out = (np.abs(handle_position) > self.reindex_fraction * half) & (
-            np.sign(velocity) == np.sign(handle_position)
-        )
-        turning_out = (
-            np.linalg.norm(handle_rotation) > self.reindex_fraction * limit and float(rate @ handle_rotation) > 0.0
-        )
-        if heading_out.any() or turning_out:
+        if heading_out(
+            handle_position_m=handle_position,
+            handle_rotation_rad=handle_rotation,
+            velocity_m_s=velocity,
+            rate_rad_s=rate,
+            threshold=self.reindex_fraction,
+            params=self.params,
+        ):
             self._clutching = True
             action[ACTION_CLUTCH] = 1.0
             return action

@@ -9,7 +9,7 @@
   (0.60, 0, 0.31)) in the right wall with a sleeve running 0.23 m outwards; a tray inside the
   port (top surface z = 0.22, x in [0.42, 0.60]) presents the canister. The Gen3 stands on the
   floor at (0, 0.25, 0) facing the operator. The probe holder stands at (-0.45, 0.15) with its
-  cup floor at z = 0.20; the survey grid covers x in [-0.30, 0.10], y in [-0.15, 0.15] on the
+  cup floor at z = 0.20; the survey grid covers x in [-0.30, 0.10], y in [-0.15, 0.08] on the
   floor.
 
   Unsafe surfaces (a contact risks a breach in a real glovebox) are the geoms whose names start
@@ -99,7 +99,7 @@
     </frame>
 
     <!-- Survey grid region on the floor (visual only; cells are defined by the grid task). -->
-    <site name="grid_region" type="box" pos="-0.1 0.0 0.0005" size="0.2 0.15 0.0005" material="grid_material" group="2"/>
+    <site name="grid_region" type="box" pos="-0.1 -0.035 0.0005" size="0.2 0.115 0.0005" material="grid_material" group="2"/>
     <!-- Reachable target box for the slave (clamp of the commanded TCP target; invisible). -->
     <!-- x in [-0.55, 0.80] (into the sleeve), y in [-0.35, 0.35], z in [0.02, 0.85]. -->
     <site name="slave_workspace" type="box" pos="0.125 0 0.435" size="0.675 0.35 0.415" rgba="0 1 0 0.05" group="5"/>

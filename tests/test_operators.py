@@ -1,0 +1,100 @@
+"""Simulated operators: personas, human-like motion, clutch habits, and task completion."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from glovebox_env import ConfigurationError
+from glovebox_env.operators import (
+    HELD_OUT_PERSONAS,
+    NAMED_PERSONAS,
+    TRAINING_PERSONAS,
+    HumanOperator,
+    Persona,
+    sample_persona,
+)
+
+TASKS = ["post_in", "place_floor", "grasp_sensor", "radiation_survey", "return_sensor", "post_out", "grid_survey"]
+
+
+def run_episode(task, persona, seed):
+    env = gym.make("Glovebox-v0", task=task)
+    observation, _ = env.reset(seed=seed)
+    core = env.unwrapped
+    operator = HumanOperator(
+        persona=persona,
+        waypoints=core.task.nominal_plan(core.physics),
+        master_params=core.master_params,
+        dt_s=core.dt,
+        rng=np.random.default_rng(seed),
+    )
+    unsafe_steps, actions = 0, []
+    for _ in range(env.spec.max_episode_steps):
+        action = operator.act(observation)
+        actions.append(action)
+        observation, _, terminated, truncated, info = env.step(action)
+        unsafe_steps += bool(info["unsafe_contact_count"])
+        if terminated or truncated:
+            break
+    env.close()
+    return info, unsafe_steps, np.array(actions)
+
+
+def test_named_personas_split_into_training_and_held_out():
+    assert len(NAMED_PERSONAS) >= 6
+    assert set(TRAINING_PERSONAS) | set(HELD_OUT_PERSONAS) == set(NAMED_PERSONAS)
+    assert not set(TRAINING_PERSONAS) & set(HELD_OUT_PERSONAS)
+
+
+def test_sampled_personas_are_valid_and_differ():
+    rng = np.random.default_rng(0)
+    first, second = sample_persona(rng, name="a"), sample_persona(rng, name="b")
+    assert first != second and 0.15 <= first.reaction_delay_s <= 0.35
+
+
+def test_bad_persona_is_rejected():
+    with pytest.raises(ConfigurationError, match="clutch_threshold"):
+        Persona(name="x", clutch_threshold=0.99)
+    with pytest.raises(ConfigurationError, match="reaction_delay_s"):
+        Persona(name="x", reaction_delay_s=-0.1)
+
+
+# Each task by one persona and each persona on some task (the full matrix is marked slow).
+@pytest.mark.parametrize(
+    ("task", "persona"),
+    list(zip(TASKS, ["steady", "brisk", "cautious", "clutch_happy", "stretcher", "shaky", "steady"], strict=True)),
+)
+def test_operators_complete_tasks_through_the_master_in_a_human_time(task, persona):
+    info, unsafe_steps, actions = run_episode(task, NAMED_PERSONAS[persona], seed=0)
+    assert info["success"], (task, persona, info["phase"])
+    assert 2.0 < info["time_s"] < 40.0
+    assert unsafe_steps == 0
+    # The first movement waits for the person's reaction.
+    delay_steps = int(NAMED_PERSONAS[persona].reaction_delay_s * 0.8 / 0.01)
+    np.testing.assert_array_equal(actions[:delay_steps, :6], 0.0)
+
+
+def test_clutch_habits_differ_between_personas():
+    eager, _, _ = run_episode("post_in", NAMED_PERSONAS["clutch_happy"], seed=1)
+    sparing, _, _ = run_episode("post_in", NAMED_PERSONAS["stretcher"], seed=1)
+    assert eager["success"] and sparing["success"]
+    assert eager["clutch_count"] > sparing["clutch_count"] + 2
+
+
+def test_motion_is_noisy_and_seeded():
+    _, _, first = run_episode("place_floor", NAMED_PERSONAS["shaky"], seed=3)
+    _, _, again = run_episode("place_floor", NAMED_PERSONAS["shaky"], seed=3)
+    _, _, other = run_episode("place_floor", NAMED_PERSONAS["shaky"], seed=4)
+    np.testing.assert_array_equal(first, again)
+    assert first.shape != other.shape or not np.array_equal(first, other)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("persona", sorted(NAMED_PERSONAS))
+@pytest.mark.parametrize("task", TASKS)
+def test_every_named_persona_completes_every_task(task, persona):
+    for seed in (0, 1):
+        info, unsafe_steps, _ = run_episode(task, NAMED_PERSONAS[persona], seed)
+        assert info["success"], (task, persona, seed, info["phase"])
+        assert 2.0 < info["time_s"] < 40.0
+        assert unsafe_steps == 0
