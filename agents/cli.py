@@ -39,6 +39,30 @@ def _snapshot(path: Path, *, seed: int) -> str:
     return f"skipped: no OpenGL rendering here ({reason}); on Linux install libosmesa6 and set MUJOCO_GL=osmesa"
 
 
+def _generate(args: argparse.Namespace) -> int:
+    import time
+
+    from glovebox_env.generation import generate
+
+    start = time.perf_counter()
+    rows = generate(
+        preset=args.preset,
+        out=Path(args.out),
+        trials=args.trials,
+        seed=args.seed,
+        workers=args.workers,
+        progress=not args.quiet,
+    )
+    wall = time.perf_counter() - start
+    simulated = sum(float(row["duration_s"]) for row in rows)
+    failed = [row["file"] for row in rows if row["success"] != "True"]
+    print(f"{len(rows)} files in {args.out} ({args.out}/manifest.csv), {simulated:.0f} s simulated")
+    print(f"this run: {wall:.1f} s wall on {args.workers} worker(s)")
+    if failed:
+        print(f"unsuccessful trials (kept, marked in the manifest): {', '.join(failed)}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The ``glovebox`` argument parser."""
     parser = argparse.ArgumentParser(prog="glovebox", description="Robot-assisted nuclear glovebox teleoperation.")
@@ -54,6 +78,29 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--seed", type=int, default=0, help="episode seed (default: 0)")
     demo.add_argument("--quiet", action="store_true", help="no progress bar")
     demo.set_defaults(handler=_demo)
+
+    generate = commands.add_parser(
+        "generate",
+        help="simulate a data set (one CSV per trial plus manifest.csv)",
+        description="Simulate the paper's data sets with simulated operators: data1 (autonomous plans of "
+        "tasks 1-6: end-effector pose, wrist wrench, joint torques, finger positions), data2 (one "
+        "operator, tasks 1-6 in succession, a file per task), data3 (grid survey by the six named "
+        "operators). Writes OUT/task{label}_trial{NN}.csv (data3: task7_{persona}_trial{NN}.csv) with a "
+        "time_s column and the named channels, and OUT/manifest.csv. Files are written atomically; a "
+        "rerun resumes without duplicates.",
+    )
+    generate.add_argument("--preset", required=True, choices=["data1", "data2", "data3"], help="which data set")
+    generate.add_argument("--out", required=True, help="output folder")
+    generate.add_argument(
+        "--trials",
+        type=int,
+        default=None,
+        help="trials per task (data3: per operator); default 20 (data1, data2), 4 (data3)",
+    )
+    generate.add_argument("--seed", type=int, default=0, help="base seed (default 0)")
+    generate.add_argument("--workers", type=int, default=1, help="processes (default 1)")
+    generate.add_argument("--quiet", action="store_true", help="no progress bar")
+    generate.set_defaults(handler=_generate)
     return parser
 
 

@@ -1,0 +1,92 @@
+"""Dataset generation: file layout, manifest, round trip, atomic writes and resuming."""
+
+import csv
+import itertools
+
+import numpy as np
+import pytest
+
+from agents.cli import main
+from glovebox_env import ConfigurationError
+from glovebox_env.generation import MANIFEST_COLUMNS, generate, read_manifest, trial_specs
+from glovebox_env.physics import JOINT_STATE_CHANNELS
+
+
+def _read(path):
+    with path.open(newline="") as stream:
+        rows = list(csv.reader(stream))
+    return rows[0], np.array(rows[1:], dtype=float)
+
+
+def test_data3_writes_a_file_per_operator_trial_with_the_24_channels(tmp_path):
+    rows = generate(preset="data3", out=tmp_path, trials=1, seed=3, workers=2, progress=False)
+    assert len(rows) == 6 and {row["persona"] for row in rows} == {
+        "brisk",
+        "cautious",
+        "clutch_happy",
+        "shaky",
+        "steady",
+        "stretcher",
+    }
+    for row in rows:
+        header, data = _read(tmp_path / row["file"])
+        assert header == ["time_s", *JOINT_STATE_CHANNELS]
+        assert row["file"].startswith("task7_") and row["label"] == "7" and row["success"] == "True"
+        assert np.all(np.diff(data[:, 0]) > 0) and np.allclose(np.diff(data[:, 0]), 0.01, atol=1e-6)
+        assert float(row["duration_s"]) == pytest.approx(data[-1, 0] - data[0, 0], abs=1e-3)
+    assert not list(tmp_path.glob(".*.tmp"))
+
+
+def test_data2_splits_the_sequence_into_one_file_per_task(tmp_path):
+    rows = generate(preset="data2", out=tmp_path, trials=1, seed=1, progress=False)
+    assert [row["file"] for row in rows] == [f"task{label}_trial01.csv" for label in range(1, 7)]
+    assert all(row["success"] == "True" for row in rows)
+    ends = [_read(tmp_path / row["file"])[1][[0, -1], 0] for row in rows]
+    for previous, following in itertools.pairwise(ends):
+        assert following[0] == pytest.approx(previous[1] + 0.01, abs=1e-6)  # each starts where the last ended
+
+
+def test_data1_records_the_autonomous_channels(tmp_path):
+    rows = generate(preset="data1", out=tmp_path, trials=1, seed=2, progress=False)
+    assert len(rows) == 6 and all(row["persona"] == "none" for row in rows)
+    header, data = _read(tmp_path / "task1_trial01.csv")
+    assert header[:4] == ["time_s", "ee_x", "ee_y", "ee_z"] and "wrist_fz" in header and data.shape[1] == len(header)
+
+
+def test_an_interrupted_run_resumes_without_duplicates(tmp_path, monkeypatch):
+    import glovebox_env.generation as generation
+
+    calls = []
+    real = generation.run_trial
+
+    def failing_after_one(spec):
+        calls.append(spec)
+        if len(calls) == 2:
+            raise KeyboardInterrupt  # the run is cut off mid-way
+        return real(spec)
+
+    monkeypatch.setattr(generation, "run_trial", failing_after_one)
+    with pytest.raises(KeyboardInterrupt):
+        generate(preset="data3", out=tmp_path, trials=1, seed=0, progress=False)
+    first = read_manifest(tmp_path)
+    assert len(first) == 1 and not list(tmp_path.glob(".*.tmp"))
+    monkeypatch.setattr(generation, "run_trial", real)
+    rows = generate(preset="data3", out=tmp_path, trials=1, seed=0, progress=False)
+    assert len(rows) == 6 and len({row["file"] for row in rows}) == 6
+    assert first[0] in rows  # the completed trial was kept, not redone
+
+
+def test_bad_arguments_and_foreign_manifests_are_rejected(tmp_path):
+    with pytest.raises(ConfigurationError, match="unknown preset 'data9'"):
+        trial_specs("data9", trials=1, seed=0)
+    with pytest.raises(ConfigurationError, match="trials must be at least 1"):
+        trial_specs("data2", trials=0, seed=0)
+    (tmp_path / "manifest.csv").write_text("name,value\na,1\n")
+    with pytest.raises(ConfigurationError, match="not a glovebox manifest"):
+        read_manifest(tmp_path)
+    assert MANIFEST_COLUMNS[0] == "file"
+
+
+def test_cli_generate(tmp_path, capsys):
+    assert main(["generate", "--preset", "data1", "--out", str(tmp_path), "--trials", "1", "--quiet"]) == 0
+    assert "6 files in" in capsys.readouterr().out
