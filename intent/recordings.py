@@ -1,0 +1,245 @@
+"""Loading labelled joint-signal recordings: generated data sets, CSV folders and ROS bags.
+
+Every source becomes :class:`Recording` objects holding the 24 joint channels (position,
+velocity, effort of joint_1..joint_7 and the gripper) at 100 Hz, in the canonical order of
+:data:`JOINT_CHANNELS`, with the task label and the recording's group (operator or recording
+block, for grouped splits).
+
+* **Generated layout**: a folder with ``manifest.csv`` (``glovebox generate``): labels,
+  tasks and operators come from the manifest.
+* **CSV folder**: ``*.csv`` files with a ``time_s`` column and the channel columns (any order,
+  extra columns ignored), labelled by file name: ``task<label>_...csv``.
+* **ROS bags** (ROS 1 ``.bag`` files, ROS 2 bag folders), read with ``rosbags``: a
+  ``sensor_msgs/JointState`` topic, resampled to 100 Hz; the label comes from the bag's name.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import re
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+RECORDED_JOINTS: tuple[str, ...] = (*(f"joint_{index}" for index in range(1, 8)), "gripper")
+#: The 24 channels, in model input order: 8 positions, 8 velocities, 8 efforts.
+JOINT_CHANNELS: tuple[str, ...] = tuple(
+    f"{joint}_{quantity}" for quantity in ("position", "velocity", "effort") for joint in RECORDED_JOINTS
+)
+SAMPLE_RATE_HZ = 100.0
+#: Joint names a JointState message may use for the gripper's driving joint.
+GRIPPER_JOINT_ALIASES: tuple[str, ...] = ("gripper", "finger_joint", "finger_left", "robotiq_85_left_knuckle_joint")
+_LABEL = re.compile(r"task(\d+)", re.IGNORECASE)
+
+
+class RecordingError(ValueError):
+    """A recording cannot be read: missing topic or channels, bad values, no label."""
+
+
+@dataclass(frozen=True)
+class Recording:
+    """One labelled trial.
+
+    Attributes:
+        data: the channels over time, (T, C) float32, 100 Hz (C = 24 for joint recordings).
+        label: the task label (1 to 7).
+        group: the operator, or the recording block where there is one operator.
+        name: the file or bag it came from.
+        task: the task's name where known.
+        channels: the channel names, in column order.
+    """
+
+    data: NDArray[np.float32]
+    label: int
+    group: str
+    name: str
+    task: str | None = None
+    channels: tuple[str, ...] = JOINT_CHANNELS
+
+    @property
+    def duration_s(self) -> float:
+        """Length of the recording [s]."""
+        return self.data.shape[0] / SAMPLE_RATE_HZ
+
+
+def label_from_name(name: str) -> int:
+    """The task label in a file or bag name (``task3_trial02.csv`` -> 3)."""
+    match = _LABEL.search(name)
+    if match is None:
+        raise RecordingError(f"cannot tell the task label from the name {name!r}: expected 'task<N>' in it")
+    return int(match.group(1))
+
+
+def _resample(time_s: NDArray[np.float64], values: NDArray[np.float64], source: str) -> NDArray[np.float32]:
+    if time_s.size < 2:
+        raise RecordingError(f"{source}: fewer than two samples")
+    if not np.all(np.diff(time_s) > 0.0):
+        raise RecordingError(f"{source}: time stamps do not increase")
+    step = float(np.median(np.diff(time_s)))
+    if abs(step * SAMPLE_RATE_HZ - 1.0) < 1e-3:
+        return values.astype(np.float32)
+    grid = np.arange(time_s[0], time_s[-1] + 1e-9, 1.0 / SAMPLE_RATE_HZ)
+    return np.column_stack([np.interp(grid, time_s, column) for column in values.T]).astype(np.float32)
+
+
+def read_csv_recording(
+    path: Path,
+    *,
+    label: int | None = None,
+    group: str | None = None,
+    task: str | None = None,
+    channels: Sequence[str] = JOINT_CHANNELS,
+) -> Recording:
+    """One CSV trial: ``time_s`` and the given channels (label from the name unless given)."""
+    with path.open(newline="") as stream:
+        reader = csv.reader(stream)
+        try:
+            header = next(reader)
+        except StopIteration:
+            raise RecordingError(f"{path}: empty file") from None
+        columns = {name.strip(): index for index, name in enumerate(header)}
+        missing = [name for name in ("time_s", *channels) if name not in columns]
+        if missing:
+            raise RecordingError(f"{path}: missing channels {missing[:6]}{' ...' if len(missing) > 6 else ''}")
+        wanted = [columns["time_s"], *(columns[name] for name in channels)]
+        rows = []
+        for line, row in enumerate(reader, start=2):
+            if len(row) != len(header):
+                raise RecordingError(f"{path}:{line}: {len(row)} values for {len(header)} columns")
+            try:
+                rows.append([float(row[index]) for index in wanted])
+            except ValueError as error:
+                raise RecordingError(f"{path}:{line}: not a number ({error})") from None
+    table = np.asarray(rows, dtype=np.float64)
+    if table.size == 0:
+        raise RecordingError(f"{path}: no samples")
+    if not np.all(np.isfinite(table)):
+        raise RecordingError(f"{path}: NaN or inf values")
+    return Recording(
+        data=_resample(table[:, 0], table[:, 1:], str(path)),
+        label=label_from_name(path.name) if label is None else label,
+        group=group if group is not None else path.stem,
+        name=path.name,
+        task=task,
+        channels=tuple(channels),
+    )
+
+
+def _header(path: Path) -> list[str]:
+    with path.open(newline="") as stream:
+        return [name.strip() for name in next(csv.reader(stream), [])]
+
+
+def read_bag_recording(path: Path, *, topic: str = "/joint_states", group: str | None = None) -> Recording:
+    """One ROS 1 or ROS 2 bag's JointState topic, resampled to 100 Hz (label from the name)."""
+    from rosbags.highlevel import AnyReader
+
+    try:
+        reader_context = AnyReader([path])
+        reader = reader_context.__enter__()
+    except Exception as error:
+        raise RecordingError(f"{path}: not a readable ROS bag ({type(error).__name__}: {error})") from None
+    try:
+        connections = [c for c in reader.connections if c.topic == topic]
+        if not connections:
+            topics = sorted({c.topic for c in reader.connections})
+            raise RecordingError(f"{path}: no topic {topic!r}; topics in the bag: {topics}")
+        if any(c.msgtype != "sensor_msgs/msg/JointState" for c in connections):
+            raise RecordingError(f"{path}: topic {topic!r} is {connections[0].msgtype}, not sensor_msgs/JointState")
+        times, rows = [], []
+        for connection, timestamp, raw in reader.messages(connections=connections):
+            message: Any = reader.deserialize(raw, connection.msgtype)
+            rows.append(_joint_state_row(message, path))
+            stamp = message.header.stamp
+            stamp_s = stamp.sec + 1e-9 * stamp.nanosec
+            times.append(stamp_s if stamp_s > 0.0 else timestamp * 1e-9)
+    finally:
+        reader_context.__exit__(None, None, None)
+    if not rows:
+        raise RecordingError(f"{path}: topic {topic!r} has no messages")
+    return Recording(
+        data=_resample(np.asarray(times), np.asarray(rows), str(path)),
+        label=label_from_name(path.name),
+        group=group if group is not None else path.stem,
+        name=path.name,
+    )
+
+
+def _joint_state_row(message: object, path: Path) -> list[float]:
+    names = list(message.name)  # type: ignore[attr-defined]
+    index = {}
+    for joint in RECORDED_JOINTS:
+        candidates = GRIPPER_JOINT_ALIASES if joint == "gripper" else (joint,)
+        found = next((names.index(name) for name in candidates if name in names), None)
+        if found is None:
+            raise RecordingError(f"{path}: JointState has no joint {joint!r} (joints: {names})")
+        index[joint] = found
+    row: list[float] = []
+    for field in ("position", "velocity", "effort"):
+        values = list(getattr(message, field))
+        if len(values) != len(names):
+            raise RecordingError(f"{path}: JointState {field} has {len(values)} values for {len(names)} joints")
+        row.extend(float(values[index[joint]]) for joint in RECORDED_JOINTS)
+    return row
+
+
+def _is_bag(path: Path) -> bool:
+    return (path.is_file() and path.suffix == ".bag") or (path.is_dir() and (path / "metadata.yaml").exists())
+
+
+def load_recordings(path: str | Path, *, topic: str = "/joint_states") -> list[Recording]:
+    """Every recording under ``path``: a generated folder, a CSV folder, a bag, or a folder of bags."""
+    root = Path(path)
+    if not root.exists():
+        raise RecordingError(f"{root}: no such file or folder")
+    if _is_bag(root):
+        return [read_bag_recording(root, topic=topic)]
+    if root.is_file():
+        return [read_csv_recording(root)]
+    manifest = root / "manifest.csv"
+    if manifest.exists():
+        with manifest.open(newline="") as stream:
+            rows = list(csv.DictReader(stream))
+        if not rows or "file" not in rows[0] or "label" not in rows[0]:
+            raise RecordingError(f"{manifest}: not a glovebox manifest")
+        # Joint recordings use the 24 channels; others (data 1) every column the files have.
+        header = _header(root / rows[0]["file"])
+        channels = JOINT_CHANNELS if set(JOINT_CHANNELS) <= set(header) else tuple(h for h in header if h != "time_s")
+        recordings = []
+        for row in rows:
+            # One operator (data 1, data 2): the trial is the recording block; several: the operator.
+            trial = re.search(r"trial(\d+)", row["file"])
+            block = f"trial{trial.group(1)}" if trial else row["file"]
+            group = block if _single_operator(rows) else row.get("persona", "")
+            recordings.append(
+                read_csv_recording(
+                    root / row["file"], label=int(row["label"]), group=group, task=row.get("task"), channels=channels
+                )
+            )
+        return recordings
+    bags = sorted(child for child in root.iterdir() if _is_bag(child))
+    csvs = sorted(root.glob("*.csv"))
+    if not bags and not csvs:
+        raise RecordingError(f"{root}: no CSV files, ROS bags or manifest.csv")
+    recordings = [read_csv_recording(file) for file in csvs]
+    recordings += [read_bag_recording(bag, topic=topic) for bag in bags]
+    return recordings
+
+
+def _single_operator(rows: Sequence[dict[str, str]]) -> bool:
+    return len({row.get("persona", "") for row in rows}) == 1
+
+
+def stack_channels(recordings: Sequence[Recording]) -> NDArray[np.float32]:
+    """All samples of the recordings stacked, (sum T, 24): for fitting standardisers."""
+    if not recordings:
+        raise RecordingError("no recordings")
+    stacked = np.concatenate([recording.data for recording in recordings])
+    if not math.isfinite(float(stacked.sum())):
+        raise RecordingError("recordings contain NaN or inf")
+    return stacked
