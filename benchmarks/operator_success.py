@@ -1,0 +1,71 @@
+"""Unassisted success of the simulated operators: every named persona on every task.
+
+Each (task, persona, seed) episode runs the task's nominal plan through the master with a
+:class:`~glovebox_env.operators.HumanOperator`; the table gives success rate, mean and range of
+durations, mean clutch count, and episodes with unsafe contacts.
+
+Usage: python benchmarks/operator_success.py [--seeds 5] [--workers 2]
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+from multiprocessing import get_context
+
+import gymnasium as gym
+import numpy as np
+
+import glovebox_env  # noqa: F401  (registers Glovebox-v0)
+from glovebox_env.operators import NAMED_PERSONAS, HumanOperator
+
+TASKS = ("post_in", "place_floor", "grasp_sensor", "radiation_survey", "return_sensor", "post_out", "grid_survey")
+
+
+def episode(job: tuple[str, str, int]) -> tuple[str, str, bool, float, int, bool]:
+    task, persona, seed = job
+    env = gym.make("Glovebox-v0", task=task)
+    observation, _ = env.reset(seed=seed)
+    core = env.unwrapped
+    operator = HumanOperator(
+        persona=NAMED_PERSONAS[persona],
+        waypoints=core.task.nominal_plan(core.physics),
+        master_params=core.master_params,
+        dt_s=core.dt,
+        rng=np.random.default_rng(seed),
+    )
+    unsafe = False
+    for _ in range(env.spec.max_episode_steps):
+        observation, _, terminated, truncated, info = env.step(operator.act(observation))
+        unsafe |= bool(info["unsafe_contact_count"])
+        if terminated or truncated:
+            break
+    env.close()
+    return task, persona, bool(info["success"]), float(info["time_s"]), int(info["clutch_count"]), unsafe
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--seeds", type=int, default=5, help="episodes per task and persona (default 5)")
+    parser.add_argument("--workers", type=int, default=2, help="processes (default 2)")
+    args = parser.parse_args()
+    jobs = [(task, persona, seed) for task in TASKS for persona in sorted(NAMED_PERSONAS) for seed in range(args.seeds)]
+    with get_context("spawn").Pool(args.workers) as pool:
+        results = pool.map(episode, jobs)
+    print("| task | persona | success | duration s (mean, min-max) | clutches (mean) | episodes with unsafe contact |")
+    print("|---|---|---|---|---|---|")
+    for task in TASKS:
+        for persona in sorted(NAMED_PERSONAS):
+            rows = [r for r in results if r[0] == task and r[1] == persona]
+            durations = [r[3] for r in rows]
+            print(
+                f"| {task} | {persona} | {sum(r[2] for r in rows)}/{len(rows)} | "
+                f"{statistics.mean(durations):.1f} ({min(durations):.1f}-{max(durations):.1f}) | "
+                f"{statistics.mean(r[4] for r in rows):.1f} | {sum(r[5] for r in rows)} |"
+            )
+    total = sum(r[2] for r in results)
+    print(f"\noverall: {total}/{len(results)} successful")
+
+
+if __name__ == "__main__":
+    main()
