@@ -3,8 +3,9 @@ PYTHON ?= python3
 VENV ?= .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
-# Headless offscreen rendering on Linux (Debian package libosmesa6); elsewhere MuJoCo's default.
-ifeq ($(shell uname -s),Linux)
+# Headless offscreen rendering through OSMesa (Debian package libosmesa6) where it is installed;
+# elsewhere MuJoCo's default backend, and the rendering tests skip saying why.
+ifneq ($(shell ldconfig -p 2>/dev/null | grep -c libOSMesa),0)
 export MUJOCO_GL ?= osmesa
 endif
 

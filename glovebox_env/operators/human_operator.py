@@ -9,11 +9,12 @@ the arm. Per waypoint it
   T = a + b log2(2 D / W + 1) (and no faster than its peak speed allows), tracking the profile
   with a proportional correction, as visually guided reaching does;
 * adds signal-dependent velocity noise and physiological tremor;
-* sometimes aims off and makes a corrective sub-movement; ends with corrective sub-movements
-  until it is within the waypoint's tolerance;
+* sometimes aims off sideways and makes a corrective sub-movement; ends with corrective
+  sub-movements until it is within the waypoint's tolerance;
 * re-indexes when the handle nears the edge of its range at its persona's threshold, bringing
   the hand back towards the centre with the clutch held;
-* yields to force feedback: beyond its ``yield_force_n`` it stops pushing against the force.
+* yields to force feedback: when the force departs from the steady load it has adapted to by
+  more than its ``yield_force_n``, it stops pushing against it.
 """
 
 from __future__ import annotations
@@ -40,6 +41,8 @@ PEAK_RATE_RAD_S = 0.9
 ROTATION_TOLERANCE_RAD = 0.05
 #: Low-pass time constant of the motor noise [s].
 NOISE_TIME_CONSTANT_S = 0.08
+#: How quickly a person gets used to a steady force on the handle [s].
+LOAD_ADAPTATION_S = 0.5
 
 
 class _Mode(enum.Enum):
@@ -99,6 +102,7 @@ class HumanOperator:
         self._mode = _Mode.WAIT
         self._wait_s = self._reaction()
         self._noise = np.zeros(6)
+        self._expected_force = np.zeros(3)
         self._tremor_phase = rng.uniform(0.0, 2.0 * math.pi, size=3)
         self._tremor_axis = rng.normal(size=3)
         self._tremor_axis /= np.linalg.norm(self._tremor_axis)
@@ -123,7 +127,8 @@ class HumanOperator:
         start = observation["ee_pose"][:3].copy()
         goal = np.asarray(waypoint.position_world_m, float)
         if not corrective and self._aim_off and self.rng.random() < self.persona.mistake_probability:
-            direction = self.rng.normal(size=3)
+            # Aiming errors are sideways: a person misjudges where, more than how low.
+            direction = np.append(self.rng.normal(size=2), 0.0)
             goal = goal + self.persona.mistake_m * direction / np.linalg.norm(direction)
         distance = float(np.linalg.norm(goal - start))
         rotation = np.array(quat_error_world(waypoint.quat_world, observation["ee_pose"][3:]))
@@ -246,7 +251,12 @@ class HumanOperator:
         return velocity + self._noise[:3] + tremor * self._tremor_axis, rate + self._noise[3:]
 
     def _yield(self, velocity: FloatArray, feedback_wrench_master: FloatArray) -> FloatArray:
-        force = np.asarray(feedback_wrench_master[:3], float)
+        # A steady load (a carried object's weight) is held, not yielded to: the person reacts to
+        # the force beyond what it has got used to over the last half second.
+        force_now = np.asarray(feedback_wrench_master[:3], float)
+        alpha = min(1.0, self.dt_s / LOAD_ADAPTATION_S)
+        self._expected_force += alpha * (force_now - self._expected_force)
+        force = force_now - self._expected_force
         magnitude = float(np.linalg.norm(force))
         if magnitude <= self.persona.yield_force_n:
             return velocity

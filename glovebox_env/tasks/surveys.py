@@ -163,6 +163,7 @@ class GridSurveyTask(GloveboxTask):
             float(rng.uniform(y0 + margin, y1 - margin)),
             self.HOTSPOT_DEPTH_M,
         )
+        self._hotspot_error_m: float | None = math.nan
         place_free_body(physics, "canister", (0.49, 0.0, self.scene.tray_top_z_m))
         _hold_probe(physics, (-0.10 + rng.uniform(-0.03, 0.03), -0.05 + rng.uniform(-0.03, 0.03), 0.35))
 
@@ -184,12 +185,14 @@ class GridSurveyTask(GloveboxTask):
 
     def record_reading(self, detector_position_world_m: Vec3, rate_cps: float) -> None:
         """Add a probe reading to the dose map (the env calls this as readings come in)."""
-        self.survey.record(detector_position_world_m, rate_cps)
+        if self.survey.record(detector_position_world_m, rate_cps):
+            self._hotspot_error_m = None  # refit on demand
 
     def extra_info(self) -> dict[str, object]:
-        estimate = self.survey.estimate_hotspot()
-        error = math.nan if estimate is None else estimate.error_m(self.hotspot_position_world_m)
-        return {"survey_coverage": self.survey.coverage, "hotspot_error_m": error}
+        if self._hotspot_error_m is None:
+            estimate = self.survey.estimate_hotspot()
+            self._hotspot_error_m = math.nan if estimate is None else estimate.error_m(self.hotspot_position_world_m)
+        return {"survey_coverage": self.survey.coverage, "hotspot_error_m": self._hotspot_error_m}
 
     def phase(self, physics: GloveboxPhysics, held: str | None) -> tuple[str, Vec3]:
         return "scan", _tcp_over((*self._next_cell_center(), GRID_SURVEY_HEIGHT_M))
