@@ -12,6 +12,8 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from intent.cli import add_intent_commands
+
 
 def _demo(args: argparse.Namespace) -> int:
     from glovebox_env.demo import run_teleop_demo
@@ -85,22 +87,28 @@ def build_parser() -> argparse.ArgumentParser:
         description="Simulate the paper's data sets with simulated operators: data1 (autonomous plans of "
         "tasks 1-6: end-effector pose, wrist wrench, joint torques, finger positions), data2 (one "
         "operator, tasks 1-6 in succession, a file per task), data3 (grid survey by the six named "
-        "operators). Writes OUT/task{label}_trial{NN}.csv (data3: task7_{persona}_trial{NN}.csv) with a "
+        "operators), operators (all seven tasks by each named operator, each from its own start state: for "
+        "leave-one-operator-out and held-out-operator evaluation). Writes OUT/task{label}_trial{NN}.csv "
+        "(data3, operators: task{label}_{persona}_trial{NN}.csv) with a "
         "time_s column and the named channels, and OUT/manifest.csv. Files are written atomically; a "
         "rerun resumes without duplicates.",
     )
-    generate.add_argument("--preset", required=True, choices=["data1", "data2", "data3"], help="which data set")
+    generate.add_argument(
+        "--preset", required=True, choices=["data1", "data2", "data3", "operators"], help="which data set"
+    )
     generate.add_argument("--out", required=True, help="output folder")
     generate.add_argument(
         "--trials",
         type=int,
         default=None,
-        help="trials per task (data3: per operator); default 20 (data1, data2), 4 (data3)",
+        help="trials per task (data3: per operator; operators: per operator and task); default 20 (data1, "
+        "data2), 4 (data3), 3 (operators)",
     )
     generate.add_argument("--seed", type=int, default=0, help="base seed (default 0)")
     generate.add_argument("--workers", type=int, default=1, help="processes (default 1)")
     generate.add_argument("--quiet", action="store_true", help="no progress bar")
     generate.set_defaults(handler=_generate)
+    add_intent_commands(commands)
     return parser
 
 

@@ -40,8 +40,8 @@ from glovebox_env.physics import JOINT_STATE_CHANNELS
 from glovebox_env.plans import Waypoint
 from glovebox_env.tasks import TASK_CLASSES
 
-PRESETS = ("data1", "data2", "data3")
-DEFAULT_TRIALS = {"data1": 20, "data2": 20, "data3": 4}
+PRESETS = ("data1", "data2", "data3", "operators")
+DEFAULT_TRIALS = {"data1": 20, "data2": 20, "data3": 4, "operators": 3}
 MANIFEST = "manifest.csv"
 MANIFEST_COLUMNS = ("file", "label", "task", "persona", "seed", "duration_s", "success", "clutch_count")
 DATA1_CHANNELS: tuple[str, ...] = (
@@ -86,6 +86,16 @@ def trial_specs(preset: str, *, trials: int, seed: int) -> list[TrialSpec]:
         for persona_index, persona in enumerate(sorted(NAMED_PERSONAS)):
             for trial in range(1, trials + 1):
                 specs.append(TrialSpec(preset, trial, seed + 1000 * persona_index + trial, persona, "grid_survey"))
+    elif preset == "operators":
+        # Every task by every named operator, each from its own sampled start state: the set for
+        # leave-one-operator-out evaluation and held-out operators.
+        for persona_index, persona in enumerate(sorted(NAMED_PERSONAS)):
+            for task, task_class in TASK_CLASSES.items():
+                if task_class.label < 1:  # sequence, free teleoperation
+                    continue
+                for trial in range(1, trials + 1):
+                    seed_offset = 1000 * persona_index + 100 * task_class.label + trial
+                    specs.append(TrialSpec(preset, trial, seed + seed_offset, persona, task))
     elif preset == "data2":
         specs = [TrialSpec(preset, trial, seed + trial, "steady", "sequence") for trial in range(1, trials + 1)]
     else:
@@ -99,7 +109,7 @@ def trial_specs(preset: str, *, trials: int, seed: int) -> list[TrialSpec]:
 
 def _file_name(spec: TrialSpec, task: str) -> str:
     label = TASK_CLASSES[task].label
-    if spec.preset == "data3":
+    if spec.preset in ("data3", "operators"):
         return f"task{label}_{spec.persona}_trial{spec.trial:02d}.csv"
     return f"task{label}_trial{spec.trial:02d}.csv"
 

@@ -16,6 +16,7 @@ block, for grouped splits).
 from __future__ import annotations
 
 import csv
+import dataclasses
 import math
 import re
 from collections.abc import Sequence
@@ -65,6 +66,14 @@ class Recording:
     def duration_s(self) -> float:
         """Length of the recording [s]."""
         return self.data.shape[0] / SAMPLE_RATE_HZ
+
+
+def prefix_recording(recording: Recording, fraction: float, minimum_frames: int = 1) -> Recording:
+    """The first ``fraction`` of a recording (at least ``minimum_frames``): what was seen so far."""
+    if not 0.0 < fraction <= 1.0:
+        raise ValueError(f"fraction must be in (0, 1], got {fraction}")
+    keep = max(minimum_frames, math.ceil(fraction * recording.data.shape[0]))
+    return dataclasses.replace(recording, data=recording.data[:keep])
 
 
 def label_from_name(name: str) -> int:
@@ -192,8 +201,14 @@ def _is_bag(path: Path) -> bool:
     return (path.is_file() and path.suffix == ".bag") or (path.is_dir() and (path / "metadata.yaml").exists())
 
 
-def load_recordings(path: str | Path, *, topic: str = "/joint_states") -> list[Recording]:
-    """Every recording under ``path``: a generated folder, a CSV folder, a bag, or a folder of bags."""
+def load_recordings(
+    path: str | Path, *, topic: str = "/joint_states", successful_only: bool = False
+) -> list[Recording]:
+    """Every recording under ``path``: a generated folder, a CSV folder, a bag, or a folder of bags.
+
+    ``successful_only``: of a generated folder, only the trials its manifest marks successful
+    (a failed trial's operator may have wandered off the task it is labelled with).
+    """
     root = Path(path)
     if not root.exists():
         raise RecordingError(f"{root}: no such file or folder")
@@ -207,6 +222,10 @@ def load_recordings(path: str | Path, *, topic: str = "/joint_states") -> list[R
             rows = list(csv.DictReader(stream))
         if not rows or "file" not in rows[0] or "label" not in rows[0]:
             raise RecordingError(f"{manifest}: not a glovebox manifest")
+        if successful_only:
+            rows = [row for row in rows if row.get("success", "True") == "True"]
+            if not rows:
+                raise RecordingError(f"{manifest}: no successful trials")
         # Joint recordings use the 24 channels; others (data 1) every column the files have.
         header = _header(root / rows[0]["file"])
         channels = JOINT_CHANNELS if set(JOINT_CHANNELS) <= set(header) else tuple(h for h in header if h != "time_s")

@@ -59,3 +59,14 @@ def gl_unavailable_reason() -> str | None:
         return None
     detail = (probe.stderr.strip().splitlines() or ["no output"])[-1]
     return f"no OpenGL backend for offscreen rendering ({detail}); install libosmesa6 and set MUJOCO_GL=osmesa"
+
+
+@pytest.fixture(scope="session")
+def small_data2(tmp_path_factory):
+    """A small generated data 2 (one operator, tasks 1-6 in succession, 4 trials) and its recordings."""
+    from glovebox_env.generation import generate
+    from intent.recordings import load_recordings
+
+    folder = tmp_path_factory.mktemp("data2")
+    generate(preset="data2", out=folder, trials=4, seed=11, workers=2, progress=False)
+    return folder, load_recordings(folder, successful_only=True)

@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from recording_files import write_bag, write_csv
 
 from glovebox_env.generation import generate
 from glovebox_env.physics import JOINT_STATE_CHANNELS
@@ -13,12 +14,6 @@ T = 250
 def _signals(seed=0):
     rng = np.random.default_rng(seed)
     return np.cumsum(rng.normal(0, 0.01, size=(T, 24)), axis=0)
-
-
-def _write_csv(path, data, *, time_step=0.01, channels=JOINT_CHANNELS):
-    time = np.arange(data.shape[0]) * time_step
-    header = "time_s," + ",".join(channels)
-    np.savetxt(path, np.column_stack((time, data)), delimiter=",", header=header, comments="", fmt="%.9f")
 
 
 def test_the_channel_layout_is_the_one_the_env_records():
@@ -34,73 +29,39 @@ def test_generated_folders_load_with_labels_and_groups(tmp_path):
 
 
 def test_csv_folder_is_labelled_by_file_name_and_resampled_to_100_hz(tmp_path):
-    _write_csv(tmp_path / "task3_trial01.csv", _signals(1))
-    _write_csv(tmp_path / "task5_trial01.csv", _signals(2)[::2], time_step=0.02)  # recorded at 50 Hz
+    write_csv(tmp_path / "task3_trial01.csv", _signals(1))
+    write_csv(tmp_path / "task5_trial01.csv", _signals(2)[::2], time_step=0.02)  # recorded at 50 Hz
     first, second = load_recordings(tmp_path)
     assert (first.label, second.label) == (3, 5)
     np.testing.assert_allclose(first.data, _signals(1), atol=1e-6)
     assert second.data.shape[0] == 2 * (T // 2) - 1  # 0.02 s steps re-gridded at 0.01 s
 
 
-def _write_bag(path, data, *, ros1, topic="/joint_states", joint_names=None):
-    from rosbags.typesys import Stores, get_typestore
-
-    store = get_typestore(Stores.ROS1_NOETIC if ros1 else Stores.ROS2_HUMBLE)
-    joint_state = store.types["sensor_msgs/msg/JointState"]
-    header_type = store.types["std_msgs/msg/Header"]
-    time_type = store.types["builtin_interfaces/msg/Time"]
-    names = joint_names or [*(f"joint_{i}" for i in range(1, 8)), "finger_joint"]
-    if ros1:
-        from rosbags.rosbag1 import Writer
-
-        writer = Writer(path)
-    else:
-        from rosbags.rosbag2 import Writer
-
-        writer = Writer(path, version=9)
-    with writer:
-        connection = writer.add_connection(topic, joint_state.__msgtype__, typestore=store)
-        for index, row in enumerate(data):
-            stamp_ns = 1_000_000_000 + index * 10_000_000
-            header = (
-                header_type(seq=index, stamp=time_type(sec=stamp_ns // 10**9, nanosec=stamp_ns % 10**9), frame_id="")
-                if ros1
-                else header_type(stamp=time_type(sec=stamp_ns // 10**9, nanosec=stamp_ns % 10**9), frame_id="")
-            )
-            message = joint_state(header=header, name=names, position=row[:8], velocity=row[8:16], effort=row[16:24])
-            raw = (
-                store.serialize_ros1(message, joint_state.__msgtype__)
-                if ros1
-                else store.serialize_cdr(message, joint_state.__msgtype__)
-            )
-            writer.write(connection, stamp_ns, raw)
-
-
 @pytest.mark.parametrize("ros1", [True, False])
 def test_a_ros_bag_loads_to_the_same_array(tmp_path, ros1):
     data = _signals(3)
     path = tmp_path / ("task4_block02.bag" if ros1 else "task4_block02")
-    _write_bag(path, data, ros1=ros1)
+    write_bag(path, data, ros1=ros1)
     (recording,) = load_recordings(path)
     assert recording.label == 4
     np.testing.assert_allclose(recording.data, data, atol=1e-5)
 
 
 def test_bag_errors_name_the_problem(tmp_path):
-    _write_bag(tmp_path / "task2_a", _signals()[:5], ros1=False, topic="/other")
+    write_bag(tmp_path / "task2_a", _signals()[:5], ros1=False, topic="/other")
     with pytest.raises(RecordingError, match=r"no topic '/joint_states'; topics in the bag: \['/other'\]"):
         load_recordings(tmp_path / "task2_a")
-    _write_bag(tmp_path / "task2_b", _signals()[:5], ros1=False, joint_names=[f"j{i}" for i in range(8)])
+    write_bag(tmp_path / "task2_b", _signals()[:5], ros1=False, joint_names=[f"j{i}" for i in range(8)])
     with pytest.raises(RecordingError, match="no joint 'joint_1'"):
         load_recordings(tmp_path / "task2_b")
 
 
 def test_corrupt_or_misnamed_csv_files_raise_clear_errors(tmp_path):
-    _write_csv(tmp_path / "trial01.csv", _signals())
+    write_csv(tmp_path / "trial01.csv", _signals())
     with pytest.raises(RecordingError, match=r"cannot tell the task label from the name 'trial01\.csv'"):
         load_recordings(tmp_path)
     (tmp_path / "trial01.csv").unlink()
-    _write_csv(tmp_path / "task1_x.csv", _signals()[:, :20], channels=JOINT_CHANNELS[:20])
+    write_csv(tmp_path / "task1_x.csv", _signals()[:, :20], channels=JOINT_CHANNELS[:20])
     with pytest.raises(RecordingError, match="missing channels"):
         load_recordings(tmp_path)
     (tmp_path / "task1_x.csv").write_text("time_s," + ",".join(JOINT_CHANNELS) + "\n0.0," + ",".join(["x"] * 24) + "\n")

@@ -1,0 +1,285 @@
+"""``glovebox intent train | evaluate | experiments``: the intent model from the command line."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from intent.recordings import Recording, load_recordings
+
+
+def _groups(text: str | None) -> list[str]:
+    return [item.strip() for item in text.split(",") if item.strip()] if text else []
+
+
+def _load(paths: list[str], args: argparse.Namespace) -> list[Recording]:
+    recordings: list[Recording] = []
+    for path in paths:
+        recordings += load_recordings(path, topic=args.topic, successful_only=not args.include_unsuccessful)
+    return recordings
+
+
+def _train(args: argparse.Namespace) -> int:
+    from intent.calibration import calibrate
+    from intent.metrics import score
+    from intent.network import IntentNetConfig
+    from intent.splits import grouped_split, leave_groups_out, random_split
+    from intent.training import TrainingConfig, label_map_for, targets_of, train_intent_model
+
+    if args.threads:
+        torch.set_num_threads(args.threads)
+    recordings = _load(args.data, args)
+    excluded = set(_groups(args.exclude_groups))
+    unknown = sorted(excluded - {r.group for r in recordings})
+    if unknown:
+        raise SystemExit(
+            f"--exclude-groups {unknown} are not in the data; groups: {sorted({r.group for r in recordings})}"
+        )
+    recordings = [r for r in recordings if r.group not in excluded]
+    labels, groups = [r.label for r in recordings], [r.group for r in recordings]
+    if args.validation_groups:
+        split = leave_groups_out(groups, test_groups=[], validation_groups=_groups(args.validation_groups))
+        how = f"validation groups {args.validation_groups}"
+    elif len(set(groups)) >= 3:
+        split = grouped_split(labels, groups, (0.8, 0.2, 0.0), seed=args.seed)
+        how = "a grouped 80/20 split of the groups"
+    else:
+        split = random_split(labels, (0.8, 0.2, 0.0), seed=args.seed)
+        how = "a random 80/20 split (fewer than 3 groups)"
+    train, validation, _ = split.take(recordings)
+    label_map = label_map_for(recordings)
+    net_config = IntentNetConfig(
+        num_classes=len(label_map.labels),
+        in_channels=len(recordings[0].channels),
+        head=args.head,
+        length_frames=0 if args.head == "flatten" else 1000,
+    )
+    model, history = train_intent_model(
+        train,
+        validation,
+        net_config=net_config,
+        training=TrainingConfig(epochs=args.epochs, seed=args.seed, min_prefix_fraction=args.min_prefix),
+        label_map=label_map,
+        progress=not args.quiet,
+    )
+    calibrate(model, validation)
+    validation_scores = score(
+        targets_of(model, validation), model.predict_proba(validation).argmax(axis=1), label_map.names
+    )
+    path = model.save(args.out)
+    print(
+        f"intent model {path}: {len(label_map.labels)} classes {list(label_map.names)}, {len(model.channels)} channels"
+    )
+    print(f"  trained on {len(train)} trials, validated on {len(validation)} ({how})")
+    print(
+        f"  best epoch {history.best_epoch + 1} of {len(history.train_loss)}, validation macro-F1 {validation_scores.macro_f1:.3f}"
+    )
+    fitted_on = "prefixes of the validation trials" if args.head == "average" else "the validation trials"
+    print(f"  temperature {model.temperature:.3f} (fitted on {fitted_on})")
+    if args.export:
+        print(f"  exported program {model.export(args.export)} (torch.export.load(path).module())")
+    return 0
+
+
+def _evaluate(args: argparse.Namespace) -> int:
+    from intent.early import evaluate_early
+    from intent.metrics import expected_calibration_error, score
+    from intent.model import IntentModel
+    from intent.plots import plot_confusion, plot_early
+
+    if args.threads:
+        torch.set_num_threads(args.threads)
+    model = IntentModel.load(args.model)
+    recordings = _load(args.data, args)
+    wanted = set(_groups(args.groups))
+    if wanted:
+        recordings = [r for r in recordings if r.group in wanted]
+        if not recordings:
+            raise SystemExit(f"no recordings in groups {sorted(wanted)}")
+    unknown = sorted({r.label for r in recordings} - set(model.label_map.labels))
+    if unknown:
+        raise SystemExit(
+            f"the data has labels {unknown} the model does not know (its classes: {model.label_map.labels})"
+        )
+    true = np.array([model.label_map.index_of(r.label) for r in recordings])
+    probabilities = model.predict_proba(recordings)
+    scores = score(true, probabilities.argmax(axis=1), model.label_map.names)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    report: dict[str, object] = {"model": str(args.model), "trials": len(recordings), **scores.to_dict()}
+    report["ece"] = expected_calibration_error(probabilities, true)
+    plot = plot_confusion(scores, out / "confusion.png", title=f"{Path(args.model).name} on {len(recordings)} trials")
+    print(
+        f"{len(recordings)} trials: macro-F1 {scores.macro_f1:.3f}, accuracy {scores.accuracy:.3f}, ECE {report['ece']:.3f}"
+    )
+    for name, value in zip(scores.class_names, scores.per_class_f1, strict=True):
+        print(f"  F1 {name:<18} {value:.3f}")
+    if model.config.head == "average":
+        early = evaluate_early(model, recordings, confidence=args.confidence)
+        report["early"] = early.to_dict()
+        plot_early(early, out / "early.png", title=f"Online recognition, {len(recordings)} trials")
+        row = ", ".join(f"{100 * f:.0f}%: {a:.2f}" for f, a in zip(early.fractions, early.accuracy, strict=True))
+        print(f"  accuracy by fraction observed: {row}")
+        print(
+            f"  earliness {early.earliness:.3f}, decision accuracy {early.decision_accuracy:.3f}, "
+            f"harmonic mean {early.harmonic_mean:.3f}, never sure {100 * early.unsure_fraction:.0f} %"
+        )
+    (out / "scores.json").write_text(json.dumps(report, indent=1, default=_jsonable))
+    print(f"  wrote {out / 'scores.json'}, {plot}" + (f", {out / 'early.png'}" if "early" in report else ""))
+    return 0
+
+
+def _jsonable(value: object) -> object:
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return str(value)
+
+
+def _experiments(args: argparse.Namespace) -> int:
+    from intent.experiments import EXPERIMENTS, METHODS, PROTOCOLS, run_experiments, write_results
+    from intent.plots import plot_confusion, plot_f1_by_experiment
+    from intent.training import TrainingConfig
+
+    if args.threads:
+        torch.set_num_threads(args.threads)
+    root = Path(args.data)
+    names = _groups(args.experiments) or list(EXPERIMENTS)
+    needed = (
+        {source for name in names for _, members in EXPERIMENTS[name].classes for source, _ in members}
+        if set(names) <= set(EXPERIMENTS)
+        else set()
+    )
+    sources = {}
+    for source in sorted(needed):
+        folder = root / source
+        if not folder.is_dir():
+            raise SystemExit(
+                f"{folder}: missing; generate it with `glovebox generate --preset {source} --out {folder}`"
+            )
+        sources[source] = load_recordings(folder, successful_only=not args.include_unsuccessful)
+    methods = [m for m in METHODS if not (m == "minirocket" and args.no_minirocket)]
+    results = run_experiments(
+        sources,
+        names=names,
+        seeds=tuple(range(args.seed, args.seed + args.seeds)),
+        protocols=PROTOCOLS,
+        training=TrainingConfig(epochs=args.epochs),
+        methods=methods,
+        show_progress=not args.quiet,
+    )
+    out = Path(args.out)
+    paths = write_results(results, out)
+    plot_f1_by_experiment(results, out / "f1_by_experiment.png")
+    for result in results:
+        if result.method == "cnn" and result.seed == args.seed and result.protocol in ("paper 80/10/10", "grouped"):
+            tag = result.protocol.replace(" ", "_").replace("/", "-")
+            plot_confusion(
+                result.scores,
+                out / f"confusion_{result.experiment}_{tag}.png",
+                title=f"{result.experiment}, {result.protocol}, seed {result.seed}",
+            )
+    print(paths["table"].read_text())
+    print(f"wrote {', '.join(str(p) for p in paths.values())}, {out / 'f1_by_experiment.png'} and confusion matrices")
+    return 0
+
+
+def add_intent_commands(commands: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    """Register ``intent train | evaluate | experiments`` under a parent parser's subcommands."""
+    intent = commands.add_parser(
+        "intent", help="train, evaluate and study the intent CNN", description="Operator intention detection."
+    )
+    sub = intent.add_subparsers(dest="intent_command", required=True)
+
+    def common(parser: argparse.ArgumentParser) -> None:
+        parser.add_argument("--threads", type=int, default=0, help="torch threads (default: torch's own choice)")
+        parser.add_argument(
+            "--topic", default="/joint_states", help="JointState topic in ROS bags (default /joint_states)"
+        )
+        parser.add_argument(
+            "--include-unsuccessful", action="store_true", help="keep trials a manifest marks unsuccessful"
+        )
+        parser.add_argument("--quiet", action="store_true", help="no progress bar")
+
+    sources = (
+        "DIR is a generated folder (manifest.csv), a folder of CSV files labelled by name (task<N>_...csv, "
+        "time_s plus the 24 joint channels), a ROS 1 .bag / ROS 2 bag folder, or a folder of bags"
+    )
+    train = sub.add_parser(
+        "train",
+        help="train an intent model on recordings",
+        description=f"Train the intent CNN and write one model file (weights, standardiser, labels, channels, rate, "
+        f"calibrated temperature). {sources}. Validation: --validation-groups, else 20 %% of the groups "
+        f"(operators or recording blocks), else 20 %% of the trials.",
+    )
+    train.add_argument("--data", required=True, action="append", help="recordings (repeat to combine folders)")
+    train.add_argument("--out", required=True, help="model file to write (e.g. model.pt)")
+    train.add_argument(
+        "--head",
+        choices=["average", "flatten"],
+        default="average",
+        help="average: any length, online-capable (default); flatten: the paper's fixed-length head",
+    )
+    train.add_argument("--epochs", type=int, default=80, help="most epochs (early stopping on validation; default 80)")
+    train.add_argument(
+        "--min-prefix",
+        type=float,
+        default=0.2,
+        help="train on causal prefixes of at least this fraction (average head; default 0.2; 1 = full trials)",
+    )
+    train.add_argument("--seed", type=int, default=0, help="seed (default 0)")
+    train.add_argument("--validation-groups", default=None, help="comma-separated groups to validate on")
+    train.add_argument(
+        "--exclude-groups",
+        default=None,
+        help="comma-separated groups to leave out entirely (e.g. held-out operators: stretcher,shaky)",
+    )
+    train.add_argument(
+        "--export",
+        default=None,
+        help="also write a torch.export program (.pt2) taking raw (B, C, L) frames to probabilities",
+    )
+    common(train)
+    train.set_defaults(handler=_train)
+
+    evaluate = sub.add_parser(
+        "evaluate",
+        help="score a model on recordings",
+        description=f"Macro-F1, per-class F1, confusion matrix and calibration error; for average-head models also "
+        f"online early-classification (accuracy vs fraction observed, earliness, harmonic mean). {sources}. "
+        f"Writes OUT/scores.json, OUT/confusion.png and OUT/early.png.",
+    )
+    evaluate.add_argument("--model", required=True, help="model file from `glovebox intent train`")
+    evaluate.add_argument("--data", required=True, action="append", help="recordings (repeat to combine folders)")
+    evaluate.add_argument("--out", default="intent_evaluation", help="output folder (default intent_evaluation)")
+    evaluate.add_argument(
+        "--groups", default=None, help="comma-separated groups to evaluate on only (e.g. stretcher,shaky)"
+    )
+    evaluate.add_argument(
+        "--confidence", type=float, default=0.8, help="online 'sure' threshold on the top probability (default 0.8)"
+    )
+    common(evaluate)
+    evaluate.set_defaults(handler=_evaluate)
+
+    experiments = sub.add_parser(
+        "experiments",
+        help="the paper's E1-E8 (and D1) under its protocol and a grouped one",
+        description="Run the paper's experiments on DIR/data1, DIR/data2, DIR/data3 (as `glovebox generate` writes "
+        "them): the paper's random 80/10/10, 70/15/15, 60/20/20 splits and grouped splits, over --seeds seeds, for "
+        "the CNN, the duration-only control and MiniRocket (if aeon is installed). Writes OUT/summary.md (the table, "
+        "beside the paper's F1), OUT/summary.csv, OUT/results.csv, OUT/results.json, OUT/f1_by_experiment.png and "
+        "confusion matrices.",
+    )
+    experiments.add_argument("--data", required=True, help="folder holding data1/, data2/, data3/")
+    experiments.add_argument("--out", required=True, help="output folder")
+    experiments.add_argument("--experiments", default=None, help="comma-separated subset, e.g. E1,E5 (default all)")
+    experiments.add_argument("--seeds", type=int, default=5, help="seeds per protocol (default 5)")
+    experiments.add_argument("--seed", type=int, default=0, help="first seed (default 0)")
+    experiments.add_argument("--epochs", type=int, default=80, help="most epochs per training (default 80)")
+    experiments.add_argument("--no-minirocket", action="store_true", help="skip MiniRocket even if aeon is installed")
+    common(experiments)
+    experiments.set_defaults(handler=_experiments)

@@ -1,0 +1,91 @@
+"""Training on a small generated data set: it learns, it is deterministic, statistics stay on train."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+import torch
+
+from intent.calibration import LOG_TEMPERATURE_BOUNDS, PREFIX_FRACTIONS, calibrate, negative_log_likelihood
+from intent.metrics import score
+from intent.network import IntentNetConfig
+from intent.recordings import prefix_recording, stack_channels
+from intent.standardizer import ChannelStandardizer
+from intent.training import TrainingConfig, targets_of, train_intent_model
+
+FAST = TrainingConfig(epochs=40, patience=8, seed=0)
+
+
+def _by_trial(recordings, trials):
+    return [r for r in recordings if r.group in trials]
+
+
+@pytest.fixture(scope="module")
+def trained(small_data2):
+    _, recordings = small_data2
+    train = _by_trial(recordings, {"trial01", "trial02"})
+    validation = _by_trial(recordings, {"trial03"})
+    test = _by_trial(recordings, {"trial04"})
+    model, history = train_intent_model(train, validation, training=FAST, progress=False)
+    return model, history, train, validation, test
+
+
+def test_the_network_learns_a_small_generated_set(trained):
+    model, history, _, _, test = trained
+    assert len({r.label for r in test}) == 6
+    scores = score(targets_of(model, test), model.predict_proba(test).argmax(axis=1), model.label_map.names)
+    assert scores.macro_f1 >= 0.8, scores
+    assert history.validation_loss[history.best_epoch] == min(history.validation_loss)
+    assert history.train_loss[-1] < history.train_loss[0]
+
+
+def test_the_standardiser_sees_training_trials_only(trained):
+    model, _, train, validation, test = trained
+    frames = stack_channels(train).astype(np.float64)
+    np.testing.assert_allclose(model.standardizer.mean, frames.mean(axis=0), rtol=1e-5, atol=1e-5)
+    everything = ChannelStandardizer.fit([*train, *validation, *test])
+    assert not np.allclose(model.standardizer.mean, everything.mean, atol=1e-4)
+
+
+def test_the_same_seed_gives_the_same_weights(small_data2):
+    _, recordings = small_data2
+    train, validation = _by_trial(recordings, {"trial01", "trial02"}), _by_trial(recordings, {"trial03"})
+    config = dataclasses.replace(FAST, epochs=3)
+    first, _ = train_intent_model(train, validation, training=config, progress=False)
+    second, _ = train_intent_model(train, validation, training=config, progress=False)
+    third, _ = train_intent_model(train, validation, training=dataclasses.replace(config, seed=1), progress=False)
+    for (name, a), b in zip(first.net.state_dict().items(), second.net.state_dict().values(), strict=True):
+        assert torch.equal(a, b), name
+    assert any(not torch.equal(a, c) for a, c in zip(first.net.parameters(), third.net.parameters(), strict=True))
+
+
+def test_the_flatten_head_is_sized_by_the_paper_padding_rule(small_data2):
+    _, recordings = small_data2
+    train, validation = _by_trial(recordings, {"trial01", "trial02"}), _by_trial(recordings, {"trial03"})
+    config = IntentNetConfig(num_classes=6, head="flatten", length_frames=0)
+    model, _ = train_intent_model(
+        train, validation, net_config=config, training=dataclasses.replace(FAST, epochs=2), progress=False
+    )
+    longest = max(r.data.shape[0] for r in train)
+    assert model.config.length_frames % 1000 == 0 and longest <= model.config.length_frames < longest + 1000
+
+
+def test_calibration_on_prefixes_lowers_the_validation_likelihood_loss(trained):
+    model, _, _, validation, _ = trained
+    prefixes = [prefix_recording(r, f, 16) for f in PREFIX_FRACTIONS for r in validation]
+    logits, true = model.logits(prefixes), targets_of(model, prefixes)
+    temperature = calibrate(model, validation)
+    assert model.temperature == temperature
+    assert np.exp(LOG_TEMPERATURE_BOUNDS[0]) - 1e-6 <= temperature <= np.exp(LOG_TEMPERATURE_BOUNDS[1]) + 1e-6
+    assert negative_log_likelihood(logits, true, temperature) <= negative_log_likelihood(logits, true, 1.0) + 1e-9
+
+
+def test_bad_training_inputs_name_the_problem(small_data2):
+    _, recordings = small_data2
+    with pytest.raises(ValueError, match="need training and validation"):
+        train_intent_model(recordings, [], progress=False)
+    only_1 = [r for r in recordings if r.label == 1]
+    with pytest.raises(ValueError, match="validation has labels"):
+        train_intent_model(only_1 + [r for r in recordings if r.label == 2][:1], recordings, progress=False)
+    with pytest.raises(ValueError, match="min_prefix_fraction"):
+        TrainingConfig(min_prefix_fraction=0.0)
