@@ -83,6 +83,8 @@ def _train(args: argparse.Namespace) -> int:
     print(f"  temperature {model.temperature:.3f} (fitted on {fitted_on})")
     if args.export:
         print(f"  exported program {model.export(args.export)} (torch.export.load(path).module())")
+    if args.onnx:
+        print(f"  ONNX model {model.export_onnx(args.onnx)} (input 'frames', raw (B, C, L))")
     return 0
 
 
@@ -243,6 +245,7 @@ def add_intent_commands(commands: argparse._SubParsersAction[argparse.ArgumentPa
         default=None,
         help="also write a torch.export program (.pt2) taking raw (B, C, L) frames to probabilities",
     )
+    train.add_argument("--onnx", default=None, help="also write the same as an ONNX model (needs the 'onnx' extra)")
     common(train)
     train.set_defaults(handler=_train)
 

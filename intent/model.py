@@ -7,6 +7,8 @@ Saved with ``torch.save`` as plain tensors, numbers and strings, and loaded with
 from __future__ import annotations
 
 import json
+import logging
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -176,26 +178,56 @@ class IntentModel:
             raise ModelFileError(f"{source}: channel count disagrees between network, standardiser and names")
         return model
 
+    def _export_inputs(self) -> tuple[torch.nn.Module, torch.Tensor, dict[str, dict[int, Any]]]:
+        """The deployable module, an example input and its dynamic dimensions."""
+        average = self.config.head == "average"
+        length = 4 * self.config.frames_per_feature if average else self.config.length_frames
+        dims: dict[int, Any] = {0: torch.export.Dim("batch", min=1, max=4096)}
+        if average:
+            # Multiples of the total pooling stride keep every pooled length exact.
+            dims[2] = self.config.frames_per_feature * torch.export.Dim("features", min=1, max=100_000)
+        return _Deployable(self).eval(), torch.zeros(2, len(self.channels), length), {"frames": dims}
+
     def export(self, path: str | Path) -> Path:
         """A ``torch.export`` program (``.pt2``) taking raw (B, C, L) frames to calibrated probabilities.
 
         Standardisation and temperature are folded in, so deployment needs no package code:
         ``torch.export.load(path).module()(frames)``. The batch size is dynamic, and so is L
-        for the ``"average"`` head (at least 16 frames); the ``"flatten"`` head fixes L.
+        for the ``"average"`` head (any multiple of 16 frames); the ``"flatten"`` head fixes L.
         """
-        module = _Deployable(self).eval()
-        average = self.config.head == "average"
-        length = 4 * self.config.frames_per_feature if average else self.config.length_frames
-        example = torch.zeros(2, len(self.channels), length)
-        dims: dict[int, Any] = {0: torch.export.Dim("batch", min=1, max=4096)}
-        if average:
-            # Multiples of the total pooling stride keep every pooled length exact.
-            dims[2] = self.config.frames_per_feature * torch.export.Dim("features", min=1, max=100_000)
+        module, example, dynamic = self._export_inputs()
         with torch.no_grad():
-            program = torch.export.export(module, (example,), dynamic_shapes={"frames": dims})
+            program = torch.export.export(module, (example,), dynamic_shapes=dynamic)
         target = Path(path)
         target.parent.mkdir(parents=True, exist_ok=True)
         torch.export.save(program, str(target))
+        return target
+
+    def export_onnx(self, path: str | Path) -> Path:
+        """The same deployable module as an ONNX model (``pip install -e ".[onnx]"``).
+
+        Input ``frames`` (B, C, L) raw float32, output (B, K) calibrated probabilities; dynamic
+        dimensions as :meth:`export`. Runs in onnxruntime without torch.
+        """
+        try:
+            import onnxscript  # noqa: F401  (the exporter needs it)
+        except ImportError:
+            raise ImportError('ONNX export needs the optional extra: pip install -e ".[onnx]"') from None
+        module, example, dynamic = self._export_inputs()
+        target = Path(path)
+        target.parent.mkdir(parents=True, exist_ok=True)
+        exporter_log = logging.getLogger("torch.onnx")
+        level = exporter_log.level
+        exporter_log.setLevel(logging.ERROR)  # it lists every optional op library it lacks
+        try:
+            with warnings.catch_warnings(), torch.no_grad():
+                warnings.simplefilter("ignore", FutureWarning)
+                program = torch.onnx.export(module, (example,), dynamo=True, dynamic_shapes=dynamic, verbose=False)
+        finally:
+            exporter_log.setLevel(level)
+        if program is None:
+            raise RuntimeError("the ONNX exporter returned no program")
+        program.save(str(target))
         return target
 
 

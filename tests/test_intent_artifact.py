@@ -86,3 +86,17 @@ def test_the_exported_program_matches_the_model_on_raw_frames(tmp_path, head):
         with torch.no_grad():
             probabilities = deployed(raw).numpy()
         np.testing.assert_allclose(probabilities, model.predict_proba([recording]), atol=1e-5)
+
+
+@pytest.mark.parametrize("head", ["average", "flatten"])
+def test_the_onnx_export_runs_in_onnxruntime_like_the_model(tmp_path, head):
+    runtime = pytest.importorskip(
+        "onnxruntime", reason="ONNX export needs the optional extra: pip install -e '.[onnx]'"
+    )
+    model = random_model(head=head, classes=3, seed=7)
+    session = runtime.InferenceSession(str(model.export_onnx(tmp_path / "model.onnx")))
+    lengths = [1000] if head == "flatten" else [480, 160]
+    for index, length in enumerate(lengths):
+        recording = random_recording(length, seed=index)
+        (probabilities,) = session.run(None, {"frames": recording.data.T[None].copy()})
+        np.testing.assert_allclose(probabilities, model.predict_proba([recording]), atol=1e-5)
