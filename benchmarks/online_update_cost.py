@@ -16,6 +16,7 @@ import time
 
 import numpy as np
 import torch
+from threadpoolctl import threadpool_limits
 
 from intent.model import IntentModel, LabelMap
 from intent.network import IntentNet, IntentNetConfig
@@ -31,6 +32,7 @@ def main() -> None:
     parser.add_argument("--passes", type=int, default=300, help="full-window passes timed (default 300)")
     args = parser.parse_args()
     torch.set_num_threads(1)
+    threadpool_limits(1)  # numpy's BLAS too: the recogniser's products run there
     torch.manual_seed(0)
     config = IntentNetConfig(num_classes=7)
     model = IntentModel(

@@ -53,11 +53,16 @@ def minirocket_predict(
     *,
     length_frames: int,
     seed: int,
+    standardizer: ChannelStandardizer | None = None,
 ) -> NDArray[np.int64]:
-    """Class indices from aeon's MiniRocket on the same standardised, padded inputs as the CNN."""
+    """Class indices from aeon's MiniRocket on standardised inputs padded to ``length_frames``.
+
+    ``standardizer`` None fits one on ``train``; the experiments pass the CNN's, so both see
+    the same inputs under every protocol.
+    """
     from aeon.classification.convolution_based import MiniRocketClassifier
 
-    standardizer = ChannelStandardizer.fit(train)
+    standardizer = standardizer or ChannelStandardizer.fit(train)
     train_x, _ = batch_channels_first([standardizer.transform(r.data) for r in train], length_frames=length_frames)
     test_x, _ = batch_channels_first([standardizer.transform(r.data) for r in test], length_frames=length_frames)
     classifier = MiniRocketClassifier(n_kernels=MINIROCKET_KERNELS, random_state=seed)

@@ -16,8 +16,9 @@ from intent.recordings import Recording, prefix_recording
 #: likelihood keeps rising as T falls, so an unbounded fit would sharpen without limit; no more
 #: than 2x sharpening is trusted.
 LOG_TEMPERATURE_BOUNDS = (-0.6931471805599453, 3.0)
-#: Prefix fractions an online model is calibrated on.
-PREFIX_FRACTIONS = (0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0)
+#: Prefix fractions an online model is calibrated on: down to the first seconds of a trial, where
+#: an online recogniser is used as much as anywhere.
+PREFIX_FRACTIONS = (0.02, 0.05, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0)
 
 
 def negative_log_likelihood(logits: NDArray[np.floating], true: ClassIndices, temperature: float) -> float:

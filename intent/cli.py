@@ -17,6 +17,15 @@ def _groups(text: str | None) -> list[str]:
     return [item.strip() for item in text.split(",") if item.strip()] if text else []
 
 
+def _checked_groups(option: str, text: str | None, recordings: list[Recording]) -> set[str]:
+    """The comma-separated groups of an option; every one must occur in the data."""
+    names = set(_groups(text))
+    present = {r.group for r in recordings}
+    if names - present:
+        raise SystemExit(f"{option} {sorted(names - present)} are not in the data; groups: {sorted(present)}")
+    return names
+
+
 def _load(paths: list[str], args: argparse.Namespace) -> list[Recording]:
     recordings: list[Recording] = []
     for path in paths:
@@ -34,12 +43,7 @@ def _train(args: argparse.Namespace) -> int:
     if args.threads:
         torch.set_num_threads(args.threads)
     recordings = _load(args.data, args)
-    excluded = set(_groups(args.exclude_groups))
-    unknown = sorted(excluded - {r.group for r in recordings})
-    if unknown:
-        raise SystemExit(
-            f"--exclude-groups {unknown} are not in the data; groups: {sorted({r.group for r in recordings})}"
-        )
+    excluded = _checked_groups("--exclude-groups", args.exclude_groups, recordings)
     recordings = [r for r in recordings if r.group not in excluded]
     labels, groups = [r.label for r in recordings], [r.group for r in recordings]
     if args.validation_groups:
@@ -98,7 +102,7 @@ def _evaluate(args: argparse.Namespace) -> int:
         torch.set_num_threads(args.threads)
     model = IntentModel.load(args.model)
     recordings = _load(args.data, args)
-    wanted = set(_groups(args.groups))
+    wanted = _checked_groups("--groups", args.groups, recordings)
     if wanted:
         recordings = [r for r in recordings if r.group in wanted]
         if not recordings:
@@ -131,15 +135,20 @@ def _evaluate(args: argparse.Namespace) -> int:
             f"  earliness {early.earliness:.3f}, decision accuracy {early.decision_accuracy:.3f}, "
             f"harmonic mean {early.harmonic_mean:.3f}, never sure {100 * early.unsure_fraction:.0f} %"
         )
-    (out / "scores.json").write_text(json.dumps(report, indent=1, default=_jsonable))
+    (out / "scores.json").write_text(json.dumps(_finite(report), indent=1, allow_nan=False))
     print(f"  wrote {out / 'scores.json'}, {plot}" + (f", {out / 'early.png'}" if "early" in report else ""))
     return 0
 
 
-def _jsonable(value: object) -> object:
+def _finite(value: object) -> object:
+    """JSON-ready: NaN and inf become null (JSON has no NaN), tuples lists."""
+    if isinstance(value, dict):
+        return {str(key): _finite(item) for key, item in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_finite(item) for item in value]
     if isinstance(value, float) and not math.isfinite(value):
         return None
-    return str(value)
+    return value
 
 
 def _experiments(args: argparse.Namespace) -> int:

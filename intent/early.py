@@ -70,14 +70,15 @@ def evaluate_early(
     for trial, recording in enumerate(test):
         recogniser.reset()
         frames = recording.data.shape[0]
-        checkpoints = {max(1, int(np.ceil(f * frames))): index for index, f in enumerate(fractions)}
+        checkpoints: dict[int, list[int]] = {}
+        for index, fraction in enumerate(fractions):
+            checkpoints.setdefault(max(1, int(np.ceil(fraction * frames))), []).append(index)
         decision = None
         for frame_index, frame in enumerate(recording.data, start=1):
             estimate = recogniser.update(frame)
             if decision is None and estimate.sure:
                 decision = (frame_index / frames, int(estimate.probabilities.argmax()))
-            index = checkpoints.get(frame_index)
-            if index is not None:
+            for index in checkpoints.get(frame_index, ()):
                 at_fraction[index, trial] = estimate.probabilities
         if decision is None:
             unsure += 1

@@ -6,10 +6,11 @@ plan executions of data 1 from their own channels. Protocols:
 
 * ``paper 80/10/10``, ``paper 70/15/15``, ``paper 60/20/20`` — as published: trials split at
   random (stratified by class), the standardiser fitted on all trials of the experiment (test
-  included), trials zero-padded to one length, the flatten-head CNN.
+  included), trials zero-padded to one length sized on all of them, the flatten-head CNN.
 * ``grouped`` — the honest one: whole recording blocks (data 2's trial k: tasks 1-6 recorded in
   succession; data 1's trial number) and whole operators (data 3) to one side only, 60/20/20 of the groups within each
-  data set, the standardiser fitted on the training trials only. Same network.
+  data set, the standardiser fitted and the padding length sized on the training trials only
+  (longer test trials are cropped). Same network.
 
 Every protocol runs over several seeds; tables give the mean macro-F1 with a 95 % t-interval.
 Beside the CNN, on the same splits: the duration-only control, and MiniRocket where aeon is
@@ -165,13 +166,16 @@ def run_experiment(
     recordings = experiment_recordings(experiment, sources)
     names = tuple(name for name, _ in experiment.classes)
     label_map = LabelMap(tuple(range(1, len(names) + 1)), names)
-    length = padded_length([r.data.shape[0] for r in recordings])
     leaked = ChannelStandardizer.fit(recordings)  # the paper's: statistics over all trials
+    leaked_length = padded_length([r.data.shape[0] for r in recordings])  # and padding sized on all
     training = training or TrainingConfig()
     results = []
     for protocol in protocols:
         for seed in seeds:
             train, validation, test = _split(protocol, recordings, seed).take(recordings)
+            grouped = protocol == GROUPED
+            standardizer = ChannelStandardizer.fit(train) if grouped else leaked
+            length = padded_length([r.data.shape[0] for r in train]) if grouped else leaked_length
             true = np.array([r.label - 1 for r in test])
             train_targets = np.array([r.label - 1 for r in train])
             for method in methods:
@@ -189,14 +193,16 @@ def run_experiment(
                         ),
                         training=TrainingConfig(**{**training.__dict__, "seed": seed, "min_prefix_fraction": 1.0}),
                         label_map=label_map,
-                        standardizer=None if protocol == GROUPED else leaked,
+                        standardizer=standardizer,
                         progress=False,
                     )
                     predicted = model.predict_proba(test).argmax(axis=1)
                 elif method == "duration_only":
                     predicted = duration_only_predict(train, train_targets, test)
                 else:
-                    predicted = minirocket_predict(train, train_targets, test, length_frames=length, seed=seed)
+                    predicted = minirocket_predict(
+                        train, train_targets, test, length_frames=length, seed=seed, standardizer=standardizer
+                    )
                 results.append(RunResult(experiment.name, protocol, method, seed, score(true, predicted, names)))
             if progress is not None:
                 progress()

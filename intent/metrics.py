@@ -22,7 +22,8 @@ class ClassificationScores:
     """Scores of one test set.
 
     Attributes:
-        macro_f1: unweighted mean of the per-class F1.
+        macro_f1: unweighted mean of the per-class F1 over the classes that occur in the truth or
+            the predictions (a class absent from both has no F1 to count).
         accuracy: fraction correct.
         per_class_f1: F1 of each class, (K,).
         confusion: counts, rows true class, columns predicted, (K, K).
@@ -46,16 +47,13 @@ class ClassificationScores:
 
 
 def score(true: ClassIndices, predicted: ClassIndices, class_names: Sequence[str]) -> ClassificationScores:
-    """Scores of class indices against the truth; every class counts, predicted or not."""
+    """Scores of class indices against the truth (per-class F1 and confusion over all K classes)."""
     classes = list(range(len(class_names)))
     true_array, predicted_array = np.asarray(true), np.asarray(predicted)
+    occurring = sorted(set(true_array.tolist()) | set(predicted_array.tolist()))
     per_class = f1_score(true_array, predicted_array, labels=classes, average=None, zero_division=0.0)
     return ClassificationScores(
-        macro_f1=float(
-            f1_score(
-                true_array, predicted_array, labels=sorted(set(true_array.tolist())), average="macro", zero_division=0.0
-            )
-        ),
+        macro_f1=float(f1_score(true_array, predicted_array, labels=occurring, average="macro", zero_division=0.0)),
         accuracy=float(np.mean(true_array == predicted_array)),
         per_class_f1=tuple(float(value) for value in per_class),
         confusion=tuple(

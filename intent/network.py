@@ -153,7 +153,9 @@ class IntentNet(nn.Module):
         if valid_frames is None:
             pooled = features.mean(dim=2)
         else:
-            count = torch.clamp(valid_frames // self.config.frames_per_feature, min=1)
+            if bool((valid_frames < self.config.frames_per_feature).any()):
+                raise ValueError(f"every trial needs at least {self.config.frames_per_feature} frames")
+            count = valid_frames // self.config.frames_per_feature
             mask = torch.arange(features.shape[2], device=frames.device)[None, :] < count[:, None]
             pooled = (features * mask[:, None, :]).sum(dim=2) / count[:, None]
         return self.dense(self.norm(pooled))

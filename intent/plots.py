@@ -10,10 +10,19 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.figure import Figure
 
 from intent.early import EarlyReport
 from intent.experiments import EXPERIMENTS, PROTOCOLS, RunResult
 from intent.metrics import ClassificationScores, mean_interval
+
+
+def _save(figure: Figure, path: Path) -> Path:
+    figure.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    figure.savefig(path, dpi=110)
+    plt.close(figure)
+    return path
 
 
 def plot_confusion(scores: ClassificationScores, path: Path, *, title: str) -> Path:
@@ -34,11 +43,7 @@ def plot_confusion(scores: ClassificationScores, path: Path, *, title: str) -> P
     axes.set_ylabel("true")
     axes.set_title(f"{title}\nmacro-F1 {scores.macro_f1:.2f}")
     figure.colorbar(image, ax=axes, fraction=0.046)
-    figure.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    figure.savefig(path, dpi=110)
-    plt.close(figure)
-    return path
+    return _save(figure, path)
 
 
 def plot_f1_by_experiment(results: Sequence[RunResult], path: Path) -> Path:
@@ -69,11 +74,7 @@ def plot_f1_by_experiment(results: Sequence[RunResult], path: Path) -> Path:
     axes.set_title("Intent CNN: E1-E8 under the paper's random splits and under grouped splits")
     axes.legend(fontsize=7, loc="lower left", ncol=2)
     axes.grid(axis="y", alpha=0.3)
-    figure.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    figure.savefig(path, dpi=110)
-    plt.close(figure)
-    return path
+    return _save(figure, path)
 
 
 def plot_early(report: EarlyReport, path: Path, *, title: str) -> Path:
@@ -96,8 +97,4 @@ def plot_early(report: EarlyReport, path: Path, *, title: str) -> Path:
     )
     axes.legend(fontsize=8, loc="center right")
     axes.grid(alpha=0.3)
-    figure.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    figure.savefig(path, dpi=110)
-    plt.close(figure)
-    return path
+    return _save(figure, path)

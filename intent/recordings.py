@@ -11,6 +11,11 @@ block, for grouped splits).
   extra columns ignored), labelled by file name: ``task<label>_...csv``.
 * **ROS bags** (ROS 1 ``.bag`` files, ROS 2 bag folders), read with ``rosbags``: a
   ``sensor_msgs/JointState`` topic, resampled to 100 Hz; the label comes from the bag's name.
+
+Outside the generated layout the group also comes from the name (:func:`group_from_name`):
+what is left besides ``task<N>`` and ``trial<N>`` names the operator (``task7_shaky_trial01``:
+``shaky``); with nothing left the trial number is the recording block (``task3_trial02``:
+``trial02``, shared by the tasks recorded in succession in that trial).
 """
 
 from __future__ import annotations
@@ -36,6 +41,7 @@ SAMPLE_RATE_HZ = 100.0
 #: Joint names a JointState message may use for the gripper's driving joint.
 GRIPPER_JOINT_ALIASES: tuple[str, ...] = ("gripper", "finger_joint", "finger_left", "robotiq_85_left_knuckle_joint")
 _LABEL = re.compile(r"task(\d+)", re.IGNORECASE)
+_TRIAL = re.compile(r"trial(\d+)", re.IGNORECASE)
 
 
 class RecordingError(ValueError):
@@ -74,6 +80,16 @@ def prefix_recording(recording: Recording, fraction: float, minimum_frames: int 
         raise ValueError(f"fraction must be in (0, 1], got {fraction}")
     keep = max(minimum_frames, math.ceil(fraction * recording.data.shape[0]))
     return dataclasses.replace(recording, data=recording.data[:keep])
+
+
+def group_from_name(name: str) -> str:
+    """The operator or recording block a file or bag name implies (see the module docstring)."""
+    stem = Path(name).name.split(".")[0]
+    trial = _TRIAL.search(stem)
+    rest = _TRIAL.sub("", _LABEL.sub("", stem)).strip("_- ")
+    if rest:
+        return re.sub(r"[_\- ]+", "_", rest)
+    return f"trial{int(trial.group(1)):02d}" if trial else stem
 
 
 def label_from_name(name: str) -> int:
@@ -132,7 +148,7 @@ def read_csv_recording(
     return Recording(
         data=_resample(table[:, 0], table[:, 1:], str(path)),
         label=label_from_name(path.name) if label is None else label,
-        group=group if group is not None else path.stem,
+        group=group if group is not None else group_from_name(path.name),
         name=path.name,
         task=task,
         channels=tuple(channels),
@@ -174,7 +190,7 @@ def read_bag_recording(path: Path, *, topic: str = "/joint_states", group: str |
     return Recording(
         data=_resample(np.asarray(times), np.asarray(rows), str(path)),
         label=label_from_name(path.name),
-        group=group if group is not None else path.stem,
+        group=group if group is not None else group_from_name(path.name),
         name=path.name,
     )
 

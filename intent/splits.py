@@ -54,8 +54,10 @@ def random_split(labels: Sequence[int], fractions: tuple[float, float, float], *
         members = rng.permutation([i for i, value in enumerate(labels) if value == label])
         n_val = max(1, round(fractions[1] * len(members)))
         n_test = max(1, round(fractions[2] * len(members))) if fractions[2] > 0 else 0
-        if len(members) < 3:
-            raise ValueError(f"label {label} has {len(members)} trials; a split needs at least 3")
+        if len(members) < n_val + n_test + 1:
+            raise ValueError(
+                f"label {label} has {len(members)} trials; these fractions need at least {n_val + n_test + 1}"
+            )
         parts[1] += members[:n_val].tolist()
         parts[2] += members[n_val : n_val + n_test].tolist()
         parts[0] += members[n_val + n_test :].tolist()

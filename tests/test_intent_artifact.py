@@ -39,7 +39,7 @@ class _Payload:
         return (print, ("arbitrary code ran",))
 
 
-def test_corrupt_foreign_and_unsafe_files_are_refused(tmp_path):
+def test_corrupt_foreign_and_unsafe_files_are_refused(tmp_path, capsys):
     with pytest.raises(ModelFileError, match="no such model file"):
         IntentModel.load(tmp_path / "missing.pt")
     garbage = tmp_path / "garbage.pt"
@@ -50,6 +50,7 @@ def test_corrupt_foreign_and_unsafe_files_are_refused(tmp_path):
     torch.save({"format": "glovebox-intent/1", "metadata": _Payload()}, unsafe)
     with pytest.raises(ModelFileError, match="not a glovebox intent model"):
         IntentModel.load(unsafe)
+    assert "arbitrary code ran" not in capsys.readouterr().out
     foreign = tmp_path / "foreign.pt"
     torch.save({"weights": torch.zeros(3)}, foreign)
     with pytest.raises(ModelFileError, match="format None"):
@@ -66,7 +67,9 @@ def test_a_failed_save_leaves_the_previous_file_intact(tmp_path, monkeypatch):
     path = random_model(seed=1).save(tmp_path / "model.pt")
     before = path.read_bytes()
 
-    def broken_save(*args, **kwargs):
+    def broken_save(payload, destination, *args, **kwargs):
+        with open(destination, "wb") as stream:  # a write that dies half way
+            stream.write(b"\x80\x02partial")
         raise OSError("disk full")
 
     monkeypatch.setattr(torch, "save", broken_save)

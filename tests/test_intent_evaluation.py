@@ -34,13 +34,31 @@ def test_grouped_splits_never_share_a_group_and_keep_every_class_in_training():
         assert {labels[i] for i in split.train} == {1, 2, 3}
 
 
+def test_grouped_splits_give_training_every_class_when_groups_hold_one_class():
+    # Data 3's case: each operator only did the grid survey (label 7); blocks hold tasks 1-2.
+    groups = [f"trial{i}" for i in range(6) for _ in range(2)] + [f"op{i}" for i in range(3)]
+    labels = [1, 2] * 6 + [7, 7, 7]
+    for seed in range(20):
+        split = grouped_split(labels, groups, (0.6, 0.2, 0.2), seed=seed)
+        assert {labels[i] for i in split.train} == {1, 2, 7}
+
+
 def test_split_errors_name_the_problem():
     with pytest.raises(ValueError, match="summing to 1"):
         random_split([1, 1, 1], (0.5, 0.2, 0.2), seed=0)
     with pytest.raises(ValueError, match="at least 3 groups"):
         grouped_split([1, 2], ["a", "b"], (0.6, 0.2, 0.2), seed=0)
+    with pytest.raises(ValueError, match="these fractions need at least 3"):
+        random_split([1, 1], (0.6, 0.2, 0.2), seed=0)
+    assert len(random_split([1, 1], (0.8, 0.2, 0.0), seed=0).validation) == 1
     with pytest.raises(ValueError, match=r"groups \['zed'\] are not in the data"):
         leave_groups_out(["a", "b"], ["zed"], [])
+
+
+def test_macro_f1_counts_classes_predicted_but_absent_from_the_truth():
+    scores = score([0, 0, 1, 1], [0, 2, 1, 1], ["a", "b", "c"])
+    assert scores.macro_f1 == pytest.approx(np.mean(scores.per_class_f1))
+    assert score([0, 1], [0, 1], ["a", "b", "c"]).macro_f1 == 1.0  # a class in neither has no F1
 
 
 def test_scores_count_every_class():

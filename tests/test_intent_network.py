@@ -67,6 +67,8 @@ def test_wrong_input_shapes_are_refused():
         net(torch.zeros(1, 23, 100))
     with pytest.raises(ValueError, match="at least 16 frames"):
         net(torch.zeros(1, 24, 8))
+    with pytest.raises(ValueError, match="every trial needs at least 16 frames"):
+        net(torch.zeros(2, 24, 64), torch.tensor([64, 10]))
 
 
 @pytest.mark.parametrize("length", [2, 15, 16, 101])

@@ -6,7 +6,13 @@ import numpy as np
 import pytest
 import torch
 
-from intent.calibration import LOG_TEMPERATURE_BOUNDS, PREFIX_FRACTIONS, calibrate, negative_log_likelihood
+from intent.calibration import (
+    LOG_TEMPERATURE_BOUNDS,
+    PREFIX_FRACTIONS,
+    calibrate,
+    fit_temperature,
+    negative_log_likelihood,
+)
 from intent.metrics import score
 from intent.network import IntentNetConfig
 from intent.recordings import prefix_recording, stack_channels
@@ -70,13 +76,14 @@ def test_the_flatten_head_is_sized_by_the_paper_padding_rule(small_data2):
     assert model.config.length_frames % 1000 == 0 and longest <= model.config.length_frames < longest + 1000
 
 
-def test_calibration_on_prefixes_lowers_the_validation_likelihood_loss(trained):
+def test_an_online_model_is_calibrated_on_prefixes_not_only_on_whole_trials(trained):
     model, _, _, validation, _ = trained
     prefixes = [prefix_recording(r, f, 16) for f in PREFIX_FRACTIONS for r in validation]
     logits, true = model.logits(prefixes), targets_of(model, prefixes)
     temperature = calibrate(model, validation)
     assert model.temperature == temperature
     assert np.exp(LOG_TEMPERATURE_BOUNDS[0]) - 1e-6 <= temperature <= np.exp(LOG_TEMPERATURE_BOUNDS[1]) + 1e-6
+    assert temperature == pytest.approx(fit_temperature(logits, true))
     assert negative_log_likelihood(logits, true, temperature) <= negative_log_likelihood(logits, true, 1.0) + 1e-9
 
 

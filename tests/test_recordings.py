@@ -6,7 +6,7 @@ from recording_files import write_bag, write_csv
 
 from glovebox_env.generation import generate
 from glovebox_env.physics import JOINT_STATE_CHANNELS
-from intent.recordings import JOINT_CHANNELS, RecordingError, label_from_name, load_recordings
+from intent.recordings import JOINT_CHANNELS, RecordingError, group_from_name, label_from_name, load_recordings
 
 T = 250
 
@@ -26,6 +26,20 @@ def test_generated_folders_load_with_labels_and_groups(tmp_path):
     assert len(recordings) == 6
     assert {r.label for r in recordings} == {7} and len({r.group for r in recordings}) == 6
     assert all(r.data.shape[1] == 24 and r.data.dtype == np.float32 for r in recordings)
+
+
+@pytest.mark.parametrize(
+    ("name", "group"),
+    [
+        ("task3_trial02.csv", "trial02"),
+        ("task7_shaky_trial01.csv", "shaky"),
+        ("task2_alice.csv", "alice"),
+        ("Task4-Trial5.bag", "trial05"),
+        ("task1.csv", "task1"),
+    ],
+)
+def test_the_group_comes_from_the_name(name, group):
+    assert group_from_name(name) == group
 
 
 def test_csv_folder_is_labelled_by_file_name_and_resampled_to_100_hz(tmp_path):
