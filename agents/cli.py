@@ -113,9 +113,17 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``glovebox`` command."""
-    args = build_parser().parse_args(argv)
-    return int(args.handler(args))
+    """Entry point of the ``glovebox`` command.
+
+    Bad input (unreadable recordings, a mismatched model file, invalid values) ends with a
+    one-line message naming the problem and exit status 2, not a traceback.
+    """
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.handler(args))
+    except (ValueError, OSError) as error:  # RecordingError, ModelFileError, ConfigurationError are ValueErrors
+        parser.exit(2, f"glovebox: error: {error}\n")
 
 
 if __name__ == "__main__":

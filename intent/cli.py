@@ -224,10 +224,12 @@ def add_intent_commands(commands: argparse._SubParsersAction[argparse.ArgumentPa
         "train",
         help="train an intent model on recordings",
         description=f"Train the intent CNN and write one model file (weights, standardiser, labels, channels, rate, "
-        f"calibrated temperature). {sources}. Validation: --validation-groups, else 20 %% of the groups "
-        f"(operators or recording blocks), else 20 %% of the trials.",
+        f"calibrated temperature). {sources}. Validation: --validation-groups, else 20 % of the groups "
+        f"(operators or recording blocks), else 20 % of the trials.",
     )
-    train.add_argument("--data", required=True, action="append", help="recordings (repeat to combine folders)")
+    train.add_argument(
+        "--data", required=True, action="append", metavar="DIR", help="recordings (repeat to combine folders)"
+    )
     train.add_argument("--out", required=True, help="model file to write (e.g. model.pt)")
     train.add_argument(
         "--head",
@@ -266,7 +268,9 @@ def add_intent_commands(commands: argparse._SubParsersAction[argparse.ArgumentPa
         f"Writes OUT/scores.json, OUT/confusion.png and OUT/early.png.",
     )
     evaluate.add_argument("--model", required=True, help="model file from `glovebox intent train`")
-    evaluate.add_argument("--data", required=True, action="append", help="recordings (repeat to combine folders)")
+    evaluate.add_argument(
+        "--data", required=True, action="append", metavar="DIR", help="recordings (repeat to combine folders)"
+    )
     evaluate.add_argument("--out", default="intent_evaluation", help="output folder (default intent_evaluation)")
     evaluate.add_argument(
         "--groups", default=None, help="comma-separated groups to evaluate on only (e.g. stretcher,shaky)"

@@ -18,6 +18,7 @@ import numpy as np
 import torch
 from numpy.typing import NDArray
 
+from intent.errors import IntentError
 from intent.network import IntentNet, IntentNetConfig
 from intent.preprocessing import batch_channels_first
 from intent.recordings import SAMPLE_RATE_HZ, Recording
@@ -26,7 +27,7 @@ from intent.standardizer import ChannelStandardizer
 ARTIFACT_FORMAT = "glovebox-intent/1"
 
 
-class ModelFileError(ValueError):
+class ModelFileError(IntentError):
     """A model file is missing, corrupt, of another format, or does not match the data."""
 
 

@@ -32,6 +32,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from intent.errors import IntentError
+
 RECORDED_JOINTS: tuple[str, ...] = (*(f"joint_{index}" for index in range(1, 8)), "gripper")
 #: The 24 channels, in model input order: 8 positions, 8 velocities, 8 efforts.
 JOINT_CHANNELS: tuple[str, ...] = tuple(
@@ -44,7 +46,7 @@ _LABEL = re.compile(r"task(\d+)", re.IGNORECASE)
 _TRIAL = re.compile(r"trial(\d+)", re.IGNORECASE)
 
 
-class RecordingError(ValueError):
+class RecordingError(IntentError):
     """A recording cannot be read: missing topic or channels, bad values, no label."""
 
 

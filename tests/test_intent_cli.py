@@ -79,3 +79,10 @@ def test_experiments_write_the_table_beside_the_paper(small_data2, tmp_path, cap
     assert (out / "f1_by_experiment.png").exists() and (out / "confusion_E1_grouped.png").exists()
     with pytest.raises(SystemExit, match="data3: missing"):
         main(["intent", "experiments", "--data", str(root), "--out", str(out), "--experiments", "E6", "--quiet"])
+
+
+def test_bad_input_ends_with_one_line_naming_the_problem(tmp_path, capsys):
+    with pytest.raises(SystemExit) as exit_info:
+        main(["intent", "evaluate", "--model", str(tmp_path / "none.pt"), "--data", str(tmp_path)])
+    assert exit_info.value.code == 2
+    assert capsys.readouterr().err.strip() == f"glovebox: error: {tmp_path / 'none.pt'}: no such model file"
