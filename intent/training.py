@@ -145,7 +145,7 @@ def train_intent_model(
                 fractions = rng.uniform(training.min_prefix_fraction, 1.0, size=len(trials))
                 trials = [
                     t[: max(net_config.frames_per_feature, math.ceil(f * len(t)))]
-                    for t, f in zip(trials, fractions, strict=False)
+                    for t, f in zip(trials, fractions, strict=True)
                 ]
             frames, valid = batch_channels_first(trials, length_frames=length)
             logits = net(torch.from_numpy(frames), torch.from_numpy(valid))
