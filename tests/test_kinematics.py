@@ -79,3 +79,60 @@ def test_bad_configurations_are_refused(arm):
         kinematics.tcp(np.zeros(6))
     with pytest.raises(ValueError, match="7 finite angles"):
         kinematics.tcp(np.array([0, 0, np.nan, 0, 0, 0, 0.0]))
+
+
+def _ik(arm):
+    from agents.differential_ik import DifferentialIK
+
+    _, kinematics = arm
+    return DifferentialIK(kinematics)
+
+
+def test_ik_reaches_poses_the_arm_can_take(arm):
+    _, kinematics = arm
+    ik = _ik(arm)
+    rng = np.random.default_rng(3)
+    home = ik.posture_rad
+    for _ in range(8):
+        # Within the joint ranges (with the IK's margin): poses the arm can take.
+        goal_q = np.clip(
+            home + rng.uniform(-0.5, 0.5, size=7), kinematics.lower_rad + 0.05, kinematics.upper_rad - 0.05
+        )
+        goal = kinematics.tcp(goal_q)
+        q, reached = ik.solve(
+            home, target_position_world_m=goal.position_world_m, target_rotation_world=goal.rotation_world
+        )
+        assert reached
+        state = kinematics.tcp(q)
+        assert np.linalg.norm(state.position_world_m - goal.position_world_m) <= 1e-4
+        assert np.linalg.norm(pin.log3(goal.rotation_world @ state.rotation_world.T)) <= 1e-3
+
+
+def test_ik_steps_respect_speed_and_position_limits(arm):
+    _, kinematics = arm
+    ik = _ik(arm)
+    q = ik.posture_rad.copy()
+    far = kinematics.tcp(ik.posture_rad + np.array([1.5, -1.2, 0.8, -0.6, -1.5, 1.2, 2.0]))
+    limit = kinematics.speed_limit_rad_s * ik.params.speed_fraction
+    for _ in range(300):
+        q, speed = ik.step(
+            q, target_position_world_m=far.position_world_m, target_rotation_world=far.rotation_world, dt_s=0.01
+        )
+        assert np.all(np.abs(speed) <= limit + 1e-9)
+        assert np.all(q >= kinematics.lower_rad) and np.all(q <= kinematics.upper_rad)
+    # The target asks joint_4 for -2.87 rad, past its -2.58 limit: it stops at the margin.
+    margin = ik.params.limit_margin_rad
+    assert margin - 1e-9 <= q[3] - kinematics.lower_rad[3] <= margin + 0.02
+
+
+def test_the_posture_task_stays_out_of_the_tcp_motion(arm):
+    _, kinematics = arm
+    ik = _ik(arm)
+    q = ik.posture_rad + np.array([0.3, -0.2, 0.2, 0.3, -0.3, 0.2, 0.1])
+    here = kinematics.tcp(q)
+    next_q, speed = ik.step(
+        q, target_position_world_m=here.position_world_m, target_rotation_world=here.rotation_world, dt_s=0.01
+    )
+    assert np.linalg.norm(speed) > 0.05  # the posture pull moves the joints ...
+    moved = kinematics.tcp(next_q)
+    assert np.linalg.norm(moved.position_world_m - here.position_world_m) < 1e-6  # ... not the TCP
