@@ -112,11 +112,6 @@ class IntentModel:
         """(N, K) calibrated class probabilities."""
         return softmax(self.logits(recordings) / self.temperature)
 
-    def predict_labels(self, recordings: Sequence[Recording]) -> NDArray[np.int64]:
-        """(N,) predicted task labels (not class indices)."""
-        classes = self.predict_proba(recordings).argmax(axis=1)
-        return np.asarray(self.label_map.labels, dtype=np.int64)[classes]
-
     # --- the artifact -------------------------------------------------------------------------
 
     def save(self, path: str | Path) -> Path:
