@@ -1,0 +1,127 @@
+"""The autocompleter: smooth legs within limits, plans from the scene, finishes every task."""
+
+import math
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import glovebox_env  # noqa: F401
+from agents.completer import TaskCompleter
+from agents.completion_plans import PLANNERS, plan_rest
+from agents.kinematics import ArmKinematics
+from agents.scene_state import SceneState
+from agents.trajectory import TrajectoryLimits, TrajectoryPlanner, UnreachablePlanError
+from glovebox_env.errors import ConfigurationError
+from glovebox_env.operators import NAMED_PERSONAS, HumanOperator
+from glovebox_env.plans import TOOL_DOWN_QUAT, Waypoint
+
+REST = np.array([0, 0, 0, 0, 0, 0, -1.0, -1.0, 1.0])
+
+
+@pytest.fixture(scope="module")
+def kinematics():
+    env = gym.make("Glovebox-v0")
+    yield ArmKinematics(env.unwrapped.physics)
+    env.close()
+
+
+def _reset(task, seed=0):
+    env = gym.make("Glovebox-v0", task=task)
+    observation, info = env.reset(seed=seed)
+    return env, env.unwrapped, observation, info
+
+
+def test_legs_are_continuous_and_keep_the_cartesian_limits(kinematics):
+    env, core, observation, _ = _reset("post_out")
+    limits = TrajectoryLimits()
+    legs = TrajectoryPlanner(kinematics, limits=limits).plan(
+        plan_rest("post_out", SceneState.from_env(core)),
+        start_position_world_m=tuple(observation["ee_pose"][:3]),
+        start_quat_world=tuple(observation["ee_pose"][3:]),
+        joint_position_rad=core.physics.arm_qpos(),
+    )
+    dt = 0.002
+    previous = None
+    for leg in legs:
+        times = np.arange(0.0, leg.duration_s + dt / 2, dt)
+        positions = np.array([leg.pose_at(t)[0] for t in times])
+        np.testing.assert_allclose(positions[-1], leg.waypoint.position_world_m, atol=1e-9)
+        if previous is not None:
+            np.testing.assert_allclose(positions[0], previous, atol=1e-9)
+        speed = np.linalg.norm(np.diff(positions, axis=0), axis=1) / dt
+        assert speed.max() <= limits.max_speed_m_s * 1.01
+        assert speed[0] < 1e-3 and speed[-1] < 1e-3  # rest to rest: smooth at the keyframes
+        acceleration = np.abs(np.diff(speed)) / dt
+        assert acceleration.max() <= limits.max_acceleration_m_s2 * 1.05
+        previous = positions[-1]
+    env.close()
+
+
+def test_an_unreachable_waypoint_is_refused(kinematics):
+    env, core, observation, _ = _reset("post_in")
+    planner = TrajectoryPlanner(kinematics)
+    with pytest.raises(UnreachablePlanError, match="out of reach"):
+        planner.plan(
+            [Waypoint((1.5, 0.0, 0.4), TOOL_DOWN_QUAT, 0.0)],
+            start_position_world_m=tuple(observation["ee_pose"][:3]),
+            start_quat_world=tuple(observation["ee_pose"][3:]),
+            joint_position_rad=core.physics.arm_qpos(),
+        )
+    env.close()
+
+
+def test_unknown_task_lists_the_completers():
+    with pytest.raises(ConfigurationError, match="post_in"):
+        plan_rest("juggle", None)  # type: ignore[arg-type]
+
+
+def test_plans_skip_what_is_done():
+    env, core, _, _ = _reset("place_floor")  # starts with the canister held
+    plan = plan_rest("place_floor", SceneState.from_env(core))
+    assert plan[0].gripper_closure == 1.0  # no re-grasp of a held canister
+    assert (
+        math.hypot(
+            plan[1].position_world_m[0] - core.task.place_xy[0], plan[1].position_world_m[1] - core.task.place_xy[1]
+        )
+        < 1e-9
+    )
+    env.close()
+
+
+def _hand_over(task, kinematics, *, after_steps, seed):
+    """An operator works for ``after_steps`` steps, then rests while the completer finishes."""
+    env, core, observation, info = _reset(task, seed)
+    operator = HumanOperator(
+        persona=NAMED_PERSONAS["brisk"],
+        waypoints=core.task.nominal_plan(core.physics),
+        master_params=core.master_params,
+        dt_s=core.dt,
+        rng=np.random.default_rng(seed),
+    )
+    completer = TaskCompleter(kinematics)
+    peak_contact = 0.0
+    for step in range(6000):
+        if step < after_steps:
+            action = operator.act(observation)
+        else:
+            if step == after_steps:
+                completer.start(core, task)
+            core.set_assist(
+                completer.command(core, blend_weight=1.0, contact_force_n=info["max_unsafe_contact_force_n"])
+            )
+            action = REST
+        observation, _, terminated, truncated, info = env.step(action)
+        peak_contact = max(peak_contact, info["max_unsafe_contact_force_n"])
+        if terminated or truncated or completer.failure:
+            break
+    env.close()
+    return info, completer, peak_contact
+
+
+@pytest.mark.parametrize("task", sorted(PLANNERS))
+def test_the_completer_finishes_each_task_after_a_handover(task, kinematics):
+    info, completer, peak_contact = _hand_over(task, kinematics, after_steps=250, seed=3)
+    assert completer.failure is None
+    assert info["success"], f"{task}: phase {info['phase']}"
+    assert peak_contact <= completer.params.contact_force_cap_n
