@@ -13,7 +13,7 @@ holds still and the arbiter hands back to the operator.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -41,7 +41,7 @@ class CompleterParams:
         arrival_timeout_s: longest wait at a leg's end for the TCP to arrive [s].
     """
 
-    limits: TrajectoryLimits = TrajectoryLimits()
+    limits: TrajectoryLimits = field(default_factory=TrajectoryLimits)
     contact_force_cap_n: float = DEFAULT_CONTACT_FORCE_CAP_N
     arrival_timeout_s: float = ARRIVAL_TIMEOUT_S
 
