@@ -115,19 +115,28 @@ class TaskCompleter:
         position, orientation = leg.pose_at(self._elapsed_s)
         return position, orientation, leg.waypoint.gripper_closure
 
-    def command(self, env: GloveboxEnv, *, blend_weight: float, contact_force_n: float) -> AssistCommand:
-        """Advance the plan by one env step; the command to set before the next ``env.step``.
+    def heading_world_m(self, env: GloveboxEnv) -> np.ndarray:
+        """From the TCP to the waypoint the assist is driving to [m], (3,); zeros when idle."""
+        if not self.active:
+            return np.zeros(3)
+        return np.asarray(self.legs[self.leg_index].waypoint.position_world_m) - env.physics.tcp_position_view
+
+    def command(
+        self, env: GloveboxEnv, *, blend_weight: float, contact_force_n: float, advance: bool = True
+    ) -> AssistCommand:
+        """The command to set before the next ``env.step``, advancing the plan by one step.
 
         Args:
             env: the unwrapped env (its TCP tells whether the arm has arrived).
             blend_weight: the arbiter's weight for this step, 0 to 1.
             contact_force_n: the largest glovebox contact force of the last step [N].
+            advance: move along the plan (False while the arbiter lets go: hold the target).
         """
         if not self.legs:
             raise RuntimeError("TaskCompleter.command before start()")
         if contact_force_n > self.params.contact_force_cap_n and self.failure is None:
             self.failure = f"contact {contact_force_n:.0f} N > cap {self.params.contact_force_cap_n:.0f} N"
-        if self.active:
+        if self.active and advance:
             self._advance(env, env.dt * blend_weight)
         position, orientation, gripper = self.target()
         if self.failure is not None:

@@ -43,6 +43,11 @@ class FeedbackGains:
         tracking_rot_deadband_rad: rotational error that is not rendered [rad].
         joint_limit_margin_rad: distance to a joint limit where resistance starts [rad].
         joint_limit_stiffness_nm_per_rad: joint-space spring inside that margin [N m/rad].
+        guidance_stiffness_n_per_m: while an assist drives, spring pulling the handle towards
+            the assist's target, times the blend weight [N/m of slave displacement].
+        guidance_max_force_n: cap of that guidance force [N] (a cue, not a drag).
+        guidance_slew_n_per_s: fastest change of the guidance force [N/s], so it fades in and
+            out without a jump at engage, release or override.
     """
 
     workspace_stiffness_n_per_m: float = 1500.0
@@ -52,6 +57,9 @@ class FeedbackGains:
     tracking_rot_deadband_rad: float = 0.05
     joint_limit_margin_rad: float = 0.2
     joint_limit_stiffness_nm_per_rad: float = 40.0
+    guidance_stiffness_n_per_m: float = 40.0
+    guidance_max_force_n: float = 3.0
+    guidance_slew_n_per_s: float = 30.0
 
     def __post_init__(self) -> None:
         require_positive(self, allow_zero=True)
@@ -200,6 +208,7 @@ class FeedbackRenderer:
         tcp_quat_world: VectorLike,
         joint_limit_force_world_n: VectorLike | None,
         inhibited: bool,
+        guidance_force_world_n: VectorLike | None = None,
     ) -> tuple[float, ...]:
         """The wrench [N, N m] applied to the handle, master frame, 6-tuple.
 
@@ -214,6 +223,7 @@ class FeedbackRenderer:
             joint_limit_force_world_n: TCP force equivalent to the joint-limit torque [N], (3,),
                 or None when no joint is inside its margin.
             inhibited: render nothing (dead-man released, or inhibited indexing).
+            guidance_force_world_n: the assist's guidance force [N], (3,), or None.
         """
         if inhibited:
             self.wrench_master = _NO_WRENCH
@@ -247,6 +257,9 @@ class FeedbackRenderer:
         if joint_limit_force_world_n is not None:
             jx, jy, jz = joint_limit_force_world_n
             fx, fy, fz = fx + jx, fy + jy, fz + jz
+        if guidance_force_world_n is not None:
+            gx, gy, gz = guidance_force_world_n
+            fx, fy, fz = fx + gx, fy + gy, fz + gz
         force, force_saturated = self._force_limiter.apply((fx, fy, fz))
         torque, torque_saturated = self._torque_limiter.apply((tx, ty, tz))
         self.saturated = force_saturated or torque_saturated

@@ -25,6 +25,7 @@ from glovebox_env.spatial import (
     ZERO3,
     Quat,
     Vec3,
+    clamp_norm,
     quat,
     quat_slerp,
     rotate_world,
@@ -89,6 +90,12 @@ class TeleopLoop:
         )
         self.assist: AssistCommand | None = None
         self.assist_weight = 0.0
+        self._guidance_gain = feedback_gains.guidance_stiffness_n_per_m
+        self._guidance_cap_n = feedback_gains.guidance_max_force_n
+        self._guidance_step_n = feedback_gains.guidance_slew_n_per_s * self.haptic_dt_s
+        #: The guidance force rendered this tick, world frame [N].
+        self.guidance_force_world_n: Vec3 = ZERO3
+        self._operator_position: Vec3 = ZERO3
         self._assist_position: Vec3 = ZERO3
         self._assist_quat: Quat = IDENTITY_QUAT
         self._gripper_closure = 0.0
@@ -114,6 +121,7 @@ class TeleopLoop:
         self.renderer.reset()
         self.assist = None
         self.assist_weight = 0.0
+        self.guidance_force_world_n = ZERO3
         opening = float(physics.data.ctrl[physics.gripper_actuator_index])
         self._gripper_closure = 1.0 - opening / GRIPPER_OPENING_MAX_M
         self.desired_position_world_m, self.desired_quat_world = target
@@ -151,10 +159,24 @@ class TeleopLoop:
             self._tick()
             physics.step(n_physics)
 
+    def _update_guidance(self) -> Vec3 | None:
+        """Slew the guidance force towards the spring on (assist - operator target) x weight."""
+        goal = ZERO3
+        if self.assist_weight > 0.0:
+            ax, ay, az = self._assist_position
+            ox, oy, oz = self._operator_position
+            k = self._guidance_gain * self.assist_weight
+            goal = clamp_norm((k * (ax - ox), k * (ay - oy), k * (az - oz)), self._guidance_cap_n)
+        gx, gy, gz = self.guidance_force_world_n
+        dx, dy, dz = clamp_norm((goal[0] - gx, goal[1] - gy, goal[2] - gz), self._guidance_step_n)
+        self.guidance_force_world_n = (gx + dx, gy + dy, gz + dz)
+        return self.guidance_force_world_n
+
     def _tick(self) -> None:
         physics = self.physics
         master = self.master
         controller = self.controller
+        guiding = self.assist_weight > 0.0 or self.guidance_force_world_n != ZERO3
         feedback = self.renderer.render(
             contact_wrench_world=physics.wrist_wrench_world_tuple(),
             workspace_excess_world_m=master.workspace_excess_world_m if master.workspace_clamped else None,
@@ -164,6 +186,7 @@ class TeleopLoop:
             tcp_quat_world=physics.tcp_quat_view.tolist(),
             joint_limit_force_world_n=self.joint_limits.force_world(physics.qpos_view[:7].tolist()),
             inhibited=master.feedback_inhibited,
+            guidance_force_world_n=self._update_guidance() if guiding else None,
         )
         handle = self.handle
         handle.tick(feedback)
@@ -175,6 +198,7 @@ class TeleopLoop:
             self.desired_position_world_m, self.desired_quat_world = target
             gripper = self._gripper_closure
         else:
+            self._operator_position = target[0]
             gripper = self._blend(target[0], target[1], self._gripper_closure)
         controller.command(
             desired_position_world_m=self.desired_position_world_m,
