@@ -169,7 +169,8 @@ class Arbiter:
                 self.task = self.task_names[candidate]
                 self._engaged_class = candidate
                 self._opposing = 0
-                self.weight = min(1.0, p.ramp_up_per_s * self.dt_s)
+                # From the weight a release may have left: the blend never jumps.
+                self.weight = min(1.0, self.weight + p.ramp_up_per_s * self.dt_s)
                 return Decision(self.weight, self.task, ArbiterEvent.ENGAGE)
             # Not engaged: a weight left from a release ramps down.
             self.weight = max(0.0, self.weight - p.ramp_down_per_s * self.dt_s)

@@ -12,6 +12,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from agents.assist_cli import add_assist_commands
 from intent.cli import add_intent_commands
 
 
@@ -109,6 +110,7 @@ def build_parser() -> argparse.ArgumentParser:
     generate.add_argument("--quiet", action="store_true", help="no progress bar")
     generate.set_defaults(handler=_generate)
     add_intent_commands(commands)
+    add_assist_commands(commands)
     return parser
 
 

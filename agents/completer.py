@@ -3,7 +3,9 @@
 Per env step :meth:`TaskCompleter.command` gives the :class:`~glovebox_env.assist.AssistCommand`
 for the next step: the pose on the current leg's minimum-jerk profile and the waypoint's gripper
 state, at the blend weight the arbiter chose. The profile's clock runs at the blend weight, so
-while the weight ramps up the assist's target does not run ahead of the blended arm. A leg ends
+while the weight ramps up the assist's target does not run ahead of the blended arm, and while
+it ramps down on a release the target slows with it instead of stopping dead (a sudden stop
+would jolt a carried load and the force the operator feels). A leg ends
 once its time is up and the TCP is within the waypoint's tolerance (waiting for the arm when it
 lags), then the waypoint's dwell is held. The contact guard stops the completer when a contact
 with the glovebox (walls, panel, glove ports) exceeds ``contact_force_cap_n``: the arm then
@@ -121,22 +123,19 @@ class TaskCompleter:
             return np.zeros(3)
         return np.asarray(self.legs[self.leg_index].waypoint.position_world_m) - env.physics.tcp_position_view
 
-    def command(
-        self, env: GloveboxEnv, *, blend_weight: float, contact_force_n: float, advance: bool = True
-    ) -> AssistCommand:
+    def command(self, env: GloveboxEnv, *, blend_weight: float, contact_force_n: float) -> AssistCommand:
         """The command to set before the next ``env.step``, advancing the plan by one step.
 
         Args:
             env: the unwrapped env (its TCP tells whether the arm has arrived).
             blend_weight: the arbiter's weight for this step, 0 to 1.
             contact_force_n: the largest glovebox contact force of the last step [N].
-            advance: move along the plan (False while the arbiter lets go: hold the target).
         """
         if not self.legs:
             raise RuntimeError("TaskCompleter.command before start()")
         if contact_force_n > self.params.contact_force_cap_n and self.failure is None:
             self.failure = f"contact {contact_force_n:.0f} N > cap {self.params.contact_force_cap_n:.0f} N"
-        if self.active and advance:
+        if self.active:
             self._advance(env, env.dt * blend_weight)
         position, orientation, gripper = self.target()
         if self.failure is not None:

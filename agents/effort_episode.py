@@ -185,7 +185,6 @@ def run_episode(
                         core,
                         blend_weight=decision.blend_weight,
                         contact_force_n=float(info["max_unsafe_contact_force_n"]),
-                        advance=arbiter.engaged,
                     )
                 )
             else:

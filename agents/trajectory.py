@@ -10,7 +10,9 @@ orientation along the great arc. Its duration is the shortest that keeps
 * every joint's speed, as a minimum-jerk profile of its whole travel over the leg, under
   ``joint_speed_fraction`` of its Gen3 speed limit, with the joint path predicted by the
   Pinocchio IK along the leg (which also keeps every joint inside its range: a leg the IK
-  cannot follow within 5 mm is refused as unreachable).
+  cannot follow within ``UNREACHABLE_M`` is refused as unreachable; closer misses are left to
+  the arm, since the local IK stops a few millimetres short against a joint limit that the
+  impedance-controlled arm slides along).
 
 The joint term uses each joint's total travel, not its local peak rate: where a straight leg
 passes near a wrist singularity (turning the tool down from the home pose does) two wrist
@@ -36,6 +38,8 @@ from glovebox_env.spatial import FloatArray, Quat, Vec3, quat_error_world, quat_
 MIN_JERK_PEAK_SPEED = 1.875
 #: Peak acceleration of a minimum-jerk leg per unit distance and squared duration (10 / sqrt 3).
 MIN_JERK_PEAK_ACCELERATION = 5.7735
+#: IK miss beyond which a leg counts as out of reach [m].
+UNREACHABLE_M = 0.03
 
 
 class UnreachablePlanError(ConfigurationError):
@@ -123,7 +127,9 @@ class TrajectoryPlanner:
         # No posture pull: the minimum-norm joint motion, which is what the slave's Cartesian
         # impedance (with its weak null-space posture) does; a pull towards the start posture
         # can pin the prediction against a joint limit the real arm goes round.
-        ik = DifferentialIK(self.kinematics, params=IkParams(speed_fraction=1.0, posture_gain_per_s=0.0))
+        ik = DifferentialIK(
+            self.kinematics, params=IkParams(speed_fraction=1.0, posture_gain_per_s=0.0, limit_margin_rad=0.0)
+        )
         q = np.asarray(joint_position_rad, dtype=float)
         position, orientation = start_position_world_m, start_quat_world
         legs = []
@@ -164,7 +170,7 @@ class TrajectoryPlanner:
             )
             if not reached:
                 error, _ = ik.task_error(q_next, np.asarray(position), quat_to_matrix(orientation))
-                if np.linalg.norm(error[:3]) > 5e-3:
+                if np.linalg.norm(error[:3]) > UNREACHABLE_M:
                     raise UnreachablePlanError(
                         f"waypoint {index} {leg.waypoint.position_world_m} is out of reach within the joint ranges "
                         f"(IK stops {np.linalg.norm(error[:3]) * 1000:.0f} mm short)"

@@ -90,6 +90,7 @@ class TeleopLoop:
         )
         self.assist: AssistCommand | None = None
         self.assist_weight = 0.0
+        self._releasing = False
         self._guidance_gain = feedback_gains.guidance_stiffness_n_per_m
         self._guidance_cap_n = feedback_gains.guidance_max_force_n
         self._guidance_step_n = feedback_gains.guidance_slew_n_per_s * self.haptic_dt_s
@@ -206,6 +207,15 @@ class TeleopLoop:
             gripper_closure=gripper,
         )
 
+    def _reanchor_operator(self) -> tuple[Vec3, Quat]:
+        """Re-anchor the operator's mapping at the current desired target; the new operator target."""
+        self.master.reanchor(
+            target_position_world_m=self.desired_position_world_m, target_quat_world=self.desired_quat_world
+        )
+        anchored = (self.master.target_position_world_m, self.master.target_quat_world)
+        self._delay.reset(anchored)
+        return anchored
+
     def _blend(self, operator_position: Vec3, operator_quat: Quat, operator_gripper: float) -> float:
         """Set the desired target from operator and assist; returns the gripper closure."""
         command = self.assist
@@ -213,16 +223,19 @@ class TeleopLoop:
         if weight == 0.0:
             if self.assist_weight > 0.0:
                 # The assist let go: re-anchor the operator's mapping where the target is now.
-                self.master.reanchor(
-                    target_position_world_m=self.desired_position_world_m, target_quat_world=self.desired_quat_world
-                )
-                anchored = (self.master.target_position_world_m, self.master.target_quat_world)
-                self._delay.reset(anchored)
-                operator_position, operator_quat = anchored
+                operator_position, operator_quat = self._reanchor_operator()
             self.assist_weight = 0.0
+            self._releasing = False
             self.desired_position_world_m = operator_position
             self.desired_quat_world = operator_quat
             return operator_gripper
+        if weight < self.assist_weight and not self._releasing:
+            # The assist starts letting go: the operator takes over from where the target is,
+            # so the falling weight never pulls the arm back to where the operator's target was.
+            self._releasing = True
+            operator_position, operator_quat = self._reanchor_operator()
+        elif weight > self.assist_weight:
+            self._releasing = False
         assert command is not None
         if self.assist_weight == 0.0:
             self._assist_position = self.controller.commanded_position_world_m
