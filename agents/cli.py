@@ -1,7 +1,9 @@
 """The ``glovebox`` command line.
 
-``glovebox demo`` runs the main job: for now a teleoperated episode driven by a scripted master
-motion, printing a summary and writing a plot (and a camera snapshot where OpenGL works).
+``glovebox demo`` runs the main job: simulated operators with and without the intent-driven
+autocompletion on a representative subset of the effort study, printing the table and writing
+plots and, where OpenGL works, a GIF of an assisted episode. ``glovebox teleop-demo`` is the
+plain teleoperation episode (a scripted master motion with clutching).
 """
 
 from __future__ import annotations
@@ -15,8 +17,50 @@ from pathlib import Path
 from agents.assist_cli import add_assist_commands
 from intent.cli import add_intent_commands
 
+#: The demo's subset of the study: a carry, a probe insertion and the grid survey, by a held-out
+#: operator, under every condition.
+DEMO_TASKS = ("place_floor", "return_sensor", "grid_survey")
+DEMO_PERSONAS = ("stretcher",)
+
 
 def _demo(args: argparse.Namespace) -> int:
+    from agents.effort_episode import CONDITIONS
+    from agents.effort_study import StudyPlan, markdown_table, run_study, write_results
+    from agents.shipped import SHIPPED_ARBITER_PATH, SHIPPED_MODEL_PATH
+    from agents.study_plots import plot_effort
+    from agents.threshold_tuning import load_arbiter_params
+
+    plan = StudyPlan(
+        tasks=DEMO_TASKS,
+        personas=DEMO_PERSONAS,
+        conditions=CONDITIONS,
+        seeds=(args.seed,),
+        model_path=SHIPPED_MODEL_PATH,
+        arbiter=load_arbiter_params(SHIPPED_ARBITER_PATH),
+    )
+    results = run_study(plan, workers=args.workers, progress=not args.quiet)
+    out = Path(args.out)
+    paths = write_results(results, out)
+    plot = plot_effort(results, out / "effort.png")
+    print("Glovebox shared-autonomy demo: held-out operator 'stretcher', shipped intent model")
+    print(markdown_table(results))
+    print(f"\ntable {paths['summary_md']}, plot {plot}")
+    video = _child(
+        [
+            sys.executable,
+            "-m",
+            "agents.assisted_video",
+            str(out / "assisted_place_floor.gif"),
+            "--seed",
+            str(args.seed),
+        ],
+        out / "assisted_place_floor.gif",
+    )
+    print(f"assisted episode video {video}")
+    return 0 if all(result.success for result in results if result.condition != "unassisted") else 1
+
+
+def _teleop_demo(args: argparse.Namespace) -> int:
     from glovebox_env.demo import run_teleop_demo
     from glovebox_env.plotting import plot_episode
 
@@ -34,7 +78,11 @@ def _demo(args: argparse.Namespace) -> int:
 
 def _snapshot(path: Path, *, seed: int) -> str:
     """Render the start state's front-camera frame in a child process; its path, or why not."""
-    command = [sys.executable, "-m", "glovebox_env.snapshot", str(path), "--seed", str(seed)]
+    return _child([sys.executable, "-m", "glovebox_env.snapshot", str(path), "--seed", str(seed)], path)
+
+
+def _child(command: list[str], path: Path) -> str:
+    """Run a rendering child process; the file it wrote, or why it could not."""
     result = subprocess.run(command, capture_output=True, text=True, timeout=300)
     if result.returncode == 0:
         return str(path)
@@ -72,15 +120,29 @@ def build_parser() -> argparse.ArgumentParser:
     commands = parser.add_subparsers(dest="command", required=True)
     demo = commands.add_parser(
         "demo",
+        help="the main job: operators with and without intent-driven autocompletion, effort table and plots",
+        description="Run a held-out simulated operator on place_floor, return_sensor and grid_survey unassisted, "
+        "with the shipped intent model driving the autocompleter, and with the true task given (oracle); "
+        "print the effort table and write OUT/summary.md, OUT/summary.csv, OUT/episodes.csv, OUT/effort.png "
+        "and, where OpenGL works, OUT/assisted_place_floor.gif. Exit status 1 if an assisted episode failed.",
+    )
+    demo.add_argument("--out", default="glovebox_demo", help="output folder (default: glovebox_demo)")
+    demo.add_argument("--seed", type=int, default=0, help="episode seed (default: 0)")
+    demo.add_argument("--workers", type=int, default=2, help="processes (default: 2)")
+    demo.add_argument("--quiet", action="store_true", help="no progress bar")
+    demo.set_defaults(handler=_demo)
+
+    teleop_demo = commands.add_parser(
+        "teleop-demo",
         help="run a scripted teleoperated episode and write its plot",
         description="Drive Glovebox-v0 through the haptic master (with clutching) to move the canister from "
         "the port tray to the floor; print a summary, write OUT/teleop_episode.png and, where OpenGL "
         "works, OUT/front_camera.png. Exit status 1 if the episode failed.",
     )
-    demo.add_argument("--out", default="glovebox_demo", help="output folder (default: glovebox_demo)")
-    demo.add_argument("--seed", type=int, default=0, help="episode seed (default: 0)")
-    demo.add_argument("--quiet", action="store_true", help="no progress bar")
-    demo.set_defaults(handler=_demo)
+    teleop_demo.add_argument("--out", default="glovebox_demo", help="output folder (default: glovebox_demo)")
+    teleop_demo.add_argument("--seed", type=int, default=0, help="episode seed (default: 0)")
+    teleop_demo.add_argument("--quiet", action="store_true", help="no progress bar")
+    teleop_demo.set_defaults(handler=_teleop_demo)
 
     generate = commands.add_parser(
         "generate",

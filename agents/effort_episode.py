@@ -120,15 +120,21 @@ def run_episode(
     intent: IntentSource | None = None,
     arbiter_params: ArbiterParams | None = None,
     limit_s: float = EPISODE_LIMIT_S,
+    frames_out: list[np.ndarray] | None = None,
+    frame_every: int = 10,
 ) -> EpisodeMetrics:
     """Run one episode.
 
     ``intent`` is required for the ``intent`` condition (and gives the class names for
-    ``oracle``); ``kinematics`` is built from the env when not given.
+    ``oracle``); ``kinematics`` is built from the env when not given. With ``frames_out`` the
+    front camera's frames (every ``frame_every`` steps, 320 x 240 RGB) are appended to it.
     """
     if condition not in CONDITIONS:
         raise ConfigurationError(f"unknown condition {condition!r}; conditions: {CONDITIONS}")
-    env = gym.make("Glovebox-v0", task=task)
+    if frames_out is None:
+        env = gym.make("Glovebox-v0", task=task)
+    else:
+        env = gym.make("Glovebox-v0", task=task, render_mode="rgb_array", width=320, height=240)
     core = env.unwrapped
     assert isinstance(core, GloveboxEnv)
     observation, info = env.reset(seed=seed)
@@ -157,7 +163,9 @@ def run_episode(
     action = np.zeros(9)
     probabilities = None if source is None else source.update(observation["joint_state"])
     assist_task: str | None = None
-    for _ in range(round(limit_s / dt)):
+    for step in range(round(limit_s / dt)):
+        if frames_out is not None and step % frame_every == 0:
+            frames_out.append(np.asarray(env.render()))
         if arbiter is not None and completer is not None and probabilities is not None:
             decision = arbiter.update(
                 probabilities,

@@ -1,6 +1,7 @@
 """The main job: the scripted teleoperation demo and the ``glovebox demo`` command."""
 
 import numpy as np
+import pytest
 
 from agents.cli import main
 from glovebox_env.demo import run_teleop_demo
@@ -26,8 +27,19 @@ def test_plot_is_written(tmp_path):
 
 
 def test_cli_demo_prints_a_summary_and_writes_the_plot(tmp_path, capsys):
-    status = main(["demo", "--out", str(tmp_path), "--quiet"])
+    status = main(["teleop-demo", "--out", str(tmp_path), "--quiet"])
     output = capsys.readouterr().out
     assert status == 0
     assert "success                True" in output and "clutch presses" in output
     assert (tmp_path / "teleop_episode.png").exists()
+
+
+@pytest.mark.slow
+def test_the_main_demo_runs_the_study_subset_and_writes_its_outputs(tmp_path, capsys):
+    status = main(["demo", "--out", str(tmp_path), "--quiet", "--workers", "2"])
+    output = capsys.readouterr().out
+    assert status == 0
+    for task in ("place_floor", "return_sensor", "grid_survey"):
+        assert f"| {task} | intent |" in output and f"| {task} | oracle |" in output
+    assert (tmp_path / "effort.png").exists() and (tmp_path / "summary.csv").exists()
+    assert "assisted episode video" in output
