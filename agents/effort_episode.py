@@ -187,6 +187,8 @@ def run_episode(
                     completer.failure = "unreachable plan"
             elif decision.event is ArbiterEvent.OVERRIDE:
                 overrides += 1
+            elif decision.event is ArbiterEvent.RELEASE:
+                core.reanchor_operator()
             if decision.blend_weight > 0.0 and completer.legs:
                 core.set_assist(
                     completer.command(

@@ -267,6 +267,14 @@ class GloveboxEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         """
         self.teleop.set_assist(command)
 
+    def reanchor_operator(self) -> None:
+        """Re-anchor the master at the current target (call when an assist starts handing back).
+
+        With a falling blend weight the arm then moves from where it is towards wherever the
+        operator now drives it, instead of back to where the operator's target was left.
+        """
+        self.teleop.reanchor_operator()
+
     def render(self) -> np.ndarray | None:
         if self.render_mode == "rgb_array":
             return self._renderer.render_rgb()

@@ -90,7 +90,6 @@ class TeleopLoop:
         )
         self.assist: AssistCommand | None = None
         self.assist_weight = 0.0
-        self._releasing = False
         self._guidance_gain = feedback_gains.guidance_stiffness_n_per_m
         self._guidance_cap_n = feedback_gains.guidance_max_force_n
         self._guidance_step_n = feedback_gains.guidance_slew_n_per_s * self.haptic_dt_s
@@ -207,8 +206,13 @@ class TeleopLoop:
             gripper_closure=gripper,
         )
 
-    def _reanchor_operator(self) -> tuple[Vec3, Quat]:
-        """Re-anchor the operator's mapping at the current desired target; the new operator target."""
+    def reanchor_operator(self) -> tuple[Vec3, Quat]:
+        """Re-anchor the operator's mapping at the current desired target; the new operator target.
+
+        Call when an assist starts handing back with a falling weight: the operator then takes
+        over from where the target is, so the blend never drags the arm back to where the
+        operator's target was left.
+        """
         self.master.reanchor(
             target_position_world_m=self.desired_position_world_m, target_quat_world=self.desired_quat_world
         )
@@ -223,19 +227,11 @@ class TeleopLoop:
         if weight == 0.0:
             if self.assist_weight > 0.0:
                 # The assist let go: re-anchor the operator's mapping where the target is now.
-                operator_position, operator_quat = self._reanchor_operator()
+                operator_position, operator_quat = self.reanchor_operator()
             self.assist_weight = 0.0
-            self._releasing = False
             self.desired_position_world_m = operator_position
             self.desired_quat_world = operator_quat
             return operator_gripper
-        if weight < self.assist_weight and not self._releasing:
-            # The assist starts letting go: the operator takes over from where the target is,
-            # so the falling weight never pulls the arm back to where the operator's target was.
-            self._releasing = True
-            operator_position, operator_quat = self._reanchor_operator()
-        elif weight > self.assist_weight:
-            self._releasing = False
         assert command is not None
         if self.assist_weight == 0.0:
             self._assist_position = self.controller.commanded_position_world_m

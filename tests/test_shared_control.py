@@ -53,6 +53,8 @@ def test_no_jump_in_target_or_rendered_force_at_engage_release_and_override(kine
         )
         if decision.event is ArbiterEvent.ENGAGE:
             completer.start(core, decision.task)
+        elif decision.event is ArbiterEvent.RELEASE:
+            core.reanchor_operator()
         if decision.blend_weight > 0.0:
             core.set_assist(completer.command(core, blend_weight=decision.blend_weight, contact_force_n=0.0))
         else:
