@@ -36,19 +36,10 @@ class AssistedOperator:
         self.env = env
         self.task = task
         self.rng = rng
-        self.person = self._person(env.task.nominal_plan(env.physics))
+        self.person = HumanOperator.for_env(env, persona=persona, rng=rng)
         self.resting = False
         self._noticed_s = 0.0
         self._trigger = -1.0
-
-    def _person(self, waypoints: list) -> HumanOperator:
-        return HumanOperator(
-            persona=self.persona,
-            waypoints=waypoints,
-            master_params=self.env.master_params,
-            dt_s=self.env.dt,
-            rng=self.rng,
-        )
 
     def act(self, observation: dict[str, np.ndarray], *, assist_task: str | None) -> np.ndarray:
         """The action for this step, given the task the assist shows (None: not assisting)."""
@@ -66,7 +57,12 @@ class AssistedOperator:
             if self.resting:
                 # The assist let go: plan the rest from the scene as it is now.
                 self.resting = False
-                self.person = self._person(plan_rest(self.task, SceneState.from_env(self.env)))
+                self.person = HumanOperator.for_env(
+                    self.env,
+                    persona=self.persona,
+                    rng=self.rng,
+                    waypoints=plan_rest(self.task, SceneState.from_env(self.env)),
+                )
         action = self.person.act(observation)
         self._trigger = float(action[ACTION_GRIPPER])
         return action

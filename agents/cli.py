@@ -151,21 +151,22 @@ def build_parser() -> argparse.ArgumentParser:
         "tasks 1-6: end-effector pose, wrist wrench, joint torques, finger positions), data2 (one "
         "operator, tasks 1-6 in succession, a file per task), data3 (grid survey by the six named "
         "operators), operators (all seven tasks by each named operator, each from its own start state: for "
-        "leave-one-operator-out and held-out-operator evaluation). Writes OUT/task{label}_trial{NN}.csv "
-        "(data3, operators: task{label}_{persona}_trial{NN}.csv) with a "
+        "leave-one-operator-out and held-out-operator evaluation), sampled (TRIALS operators drawn from the persona "
+        "distribution, sampled01, sampled02, ..., each doing every task once: operator variety for training). Writes OUT/task{label}_trial{NN}.csv "
+        "(data3, operators, sampled: task{label}_{persona}_trial{NN}.csv) with a "
         "time_s column and the named channels, and OUT/manifest.csv. Files are written atomically; a "
         "rerun resumes without duplicates.",
     )
     generate.add_argument(
-        "--preset", required=True, choices=["data1", "data2", "data3", "operators"], help="which data set"
+        "--preset", required=True, choices=["data1", "data2", "data3", "operators", "sampled"], help="which data set"
     )
     generate.add_argument("--out", required=True, help="output folder")
     generate.add_argument(
         "--trials",
         type=int,
         default=None,
-        help="trials per task (data3: per operator; operators: per operator and task); default 20 (data1, "
-        "data2), 4 (data3), 3 (operators)",
+        help="trials per task (data3: per operator; operators: per operator and task; sampled: operators); "
+        "default 20 (data1, data2), 4 (data3), 3 (operators), 12 (sampled)",
     )
     generate.add_argument("--seed", type=int, default=0, help="base seed (default 0)")
     generate.add_argument("--workers", type=int, default=1, help="processes (default 1)")

@@ -76,13 +76,7 @@ def record_stream(*, model: IntentModel, task: str, persona: Persona, seed: int)
     core = env.unwrapped
     assert isinstance(core, GloveboxEnv)
     observation, _ = env.reset(seed=seed)
-    operator = HumanOperator(
-        persona=persona,
-        waypoints=core.task.nominal_plan(core.physics),
-        master_params=core.master_params,
-        dt_s=core.dt,
-        rng=np.random.default_rng(seed),
-    )
+    operator = HumanOperator.for_env(core, persona=persona, rng=np.random.default_rng(seed))
     rows = []
     for _ in range(env.spec.max_episode_steps if env.spec and env.spec.max_episode_steps else 12000):
         observation, _, terminated, truncated, _ = env.step(operator.act(observation))

@@ -27,13 +27,7 @@ def episode(job: tuple[str, str, int]) -> tuple[str, str, bool, float, int, bool
     env = gym.make("Glovebox-v0", task=task)
     observation, _ = env.reset(seed=seed)
     core = env.unwrapped
-    operator = HumanOperator(
-        persona=NAMED_PERSONAS[persona],
-        waypoints=core.task.nominal_plan(core.physics),
-        master_params=core.master_params,
-        dt_s=core.dt,
-        rng=np.random.default_rng(seed),
-    )
+    operator = HumanOperator.for_env(core, persona=NAMED_PERSONAS[persona], rng=np.random.default_rng(seed))
     unsafe = False
     for _ in range(env.spec.max_episode_steps):
         observation, _, terminated, truncated, info = env.step(operator.act(observation))

@@ -35,13 +35,16 @@ from tqdm import tqdm
 from glovebox_env.assist import AssistCommand
 from glovebox_env.env import GloveboxEnv
 from glovebox_env.errors import ConfigurationError
-from glovebox_env.operators import NAMED_PERSONAS, HumanOperator
+from glovebox_env.operators import NAMED_PERSONAS, HumanOperator, Persona, sample_persona
 from glovebox_env.physics import JOINT_STATE_CHANNELS
 from glovebox_env.plans import Waypoint
 from glovebox_env.tasks import TASK_CLASSES
 
-PRESETS = ("data1", "data2", "data3", "operators")
-DEFAULT_TRIALS = {"data1": 20, "data2": 20, "data3": 4, "operators": 3}
+PRESETS = ("data1", "data2", "data3", "operators", "sampled")
+DEFAULT_TRIALS = {"data1": 20, "data2": 20, "data3": 4, "operators": 3, "sampled": 12}
+#: Persona ``sampledNN`` is drawn with seed SAMPLED_PERSONA_SEED + NN (the validation operators
+#: of the arbiter's tuning use another seed, so the two never coincide).
+SAMPLED_PERSONA_SEED = 5000
 MANIFEST = "manifest.csv"
 MANIFEST_COLUMNS = ("file", "label", "task", "persona", "seed", "duration_s", "success", "clutch_count")
 DATA1_CHANNELS: tuple[str, ...] = (
@@ -75,6 +78,16 @@ class RecordedFile:
     manifest: dict[str, object]
 
 
+def persona_named(name: str) -> Persona:
+    """A named persona, or ``sampledNN``: the NN-th persona drawn from the persona distribution."""
+    if name in NAMED_PERSONAS:
+        return NAMED_PERSONAS[name]
+    if name.startswith("sampled") and name[len("sampled") :].isdigit():
+        index = int(name[len("sampled") :])
+        return sample_persona(np.random.default_rng(SAMPLED_PERSONA_SEED + index), name=name)
+    raise ConfigurationError(f"unknown persona {name!r}; named personas: {sorted(NAMED_PERSONAS)}, or sampledNN")
+
+
 def trial_specs(preset: str, *, trials: int, seed: int) -> list[TrialSpec]:
     """The trials a preset asks for, in a fixed order (seeds ``seed``, ``seed + 1``, ...)."""
     if preset not in PRESETS:
@@ -96,6 +109,15 @@ def trial_specs(preset: str, *, trials: int, seed: int) -> list[TrialSpec]:
                 for trial in range(1, trials + 1):
                     seed_offset = 1000 * persona_index + 100 * task_class.label + trial
                     specs.append(TrialSpec(preset, trial, seed + seed_offset, persona, task))
+    elif preset == "sampled":
+        # ``trials`` operators drawn from the persona distribution, each doing every task once:
+        # operator variety for training, beyond the named personas.
+        for index in range(1, trials + 1):
+            for task, task_class in TASK_CLASSES.items():
+                if task_class.label >= 1:
+                    specs.append(
+                        TrialSpec(preset, 1, seed + 100 * index + task_class.label, f"sampled{index:02d}", task)
+                    )
     elif preset == "data2":
         specs = [TrialSpec(preset, trial, seed + trial, "steady", "sequence") for trial in range(1, trials + 1)]
     else:
@@ -109,7 +131,7 @@ def trial_specs(preset: str, *, trials: int, seed: int) -> list[TrialSpec]:
 
 def _file_name(spec: TrialSpec, task: str) -> str:
     label = TASK_CLASSES[task].label
-    if spec.preset in ("data3", "operators"):
+    if spec.preset in ("data3", "operators", "sampled"):
         return f"task{label}_{spec.persona}_trial{spec.trial:02d}.csv"
     return f"task{label}_trial{spec.trial:02d}.csv"
 
@@ -166,16 +188,10 @@ def run_trial(spec: TrialSpec) -> list[RecordedFile]:
             rows.append(row(observation, info["time_s"]))
         segments.append((current, rows, info))
     else:
-        persona = NAMED_PERSONAS[spec.persona]
+        persona = persona_named(spec.persona)
 
         def operator() -> HumanOperator:
-            return HumanOperator(
-                persona=persona,
-                waypoints=core.task.nominal_plan(core.physics),
-                master_params=core.master_params,
-                dt_s=core.dt,
-                rng=rng,
-            )
+            return HumanOperator.for_env(core, persona=persona, rng=rng)
 
         person = operator()
         for _ in range(env.spec.max_episode_steps if env.spec and env.spec.max_episode_steps else 12000):

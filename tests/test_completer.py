@@ -92,13 +92,7 @@ def test_plans_skip_what_is_done():
 def _hand_over(task, kinematics, *, after_steps, seed):
     """An operator works for ``after_steps`` steps, then rests while the completer finishes."""
     env, core, observation, info = _reset(task, seed)
-    operator = HumanOperator(
-        persona=NAMED_PERSONAS["brisk"],
-        waypoints=core.task.nominal_plan(core.physics),
-        master_params=core.master_params,
-        dt_s=core.dt,
-        rng=np.random.default_rng(seed),
-    )
+    operator = HumanOperator.for_env(core, persona=NAMED_PERSONAS["brisk"], rng=np.random.default_rng(seed))
     completer = TaskCompleter(kinematics)
     peak_contact = 0.0
     for step in range(6000):

@@ -90,3 +90,17 @@ def test_bad_arguments_and_foreign_manifests_are_rejected(tmp_path):
 def test_cli_generate(tmp_path, capsys):
     assert main(["generate", "--preset", "data1", "--out", str(tmp_path), "--trials", "1", "--quiet"]) == 0
     assert "6 files in" in capsys.readouterr().out
+
+
+def test_the_sampled_preset_draws_fixed_new_operators_for_every_task():
+    from glovebox_env.generation import persona_named
+    from glovebox_env.operators import NAMED_PERSONAS
+
+    specs = trial_specs("sampled", trials=2, seed=0)
+    assert len(specs) == 14 and {spec.persona for spec in specs} == {"sampled01", "sampled02"}
+    assert len({spec.seed for spec in specs}) == 14
+    first, again, second = persona_named("sampled01"), persona_named("sampled01"), persona_named("sampled02")
+    assert first == again and first != second and first.name == "sampled01"
+    assert all(first != persona for persona in NAMED_PERSONAS.values())
+    with pytest.raises(ConfigurationError, match="unknown persona"):
+        persona_named("nobody")

@@ -22,6 +22,7 @@ from __future__ import annotations
 import enum
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -30,6 +31,9 @@ from glovebox_env.operators.persona import Persona
 from glovebox_env.operators.reindexing import heading_out, recentred
 from glovebox_env.plans import Waypoint
 from glovebox_env.spatial import FloatArray, quat_error_world, rotate_world, rotvec_from_quat
+
+if TYPE_CHECKING:
+    from glovebox_env.env import GloveboxEnv
 
 ACTION_CLUTCH = 6
 ACTION_GRIPPER = 7
@@ -110,6 +114,26 @@ class HumanOperator:
         self._reach: _Reach | None = None
         self._dwell_left_s = 0.0
         self._aim_off = True
+
+    @classmethod
+    def for_env(
+        cls,
+        env: GloveboxEnv,
+        *,
+        persona: Persona,
+        rng: np.random.Generator,
+        waypoints: list[Waypoint] | None = None,
+    ) -> HumanOperator:
+        """A person at ``env`` (the unwrapped Glovebox-v0, reset): its device and step, and the
+        current task's nominal plan from the scene unless ``waypoints`` are given.
+        """
+        return cls(
+            persona=persona,
+            waypoints=env.task.nominal_plan(env.physics) if waypoints is None else waypoints,
+            master_params=env.master_params,
+            dt_s=env.dt,
+            rng=rng,
+        )
 
     @property
     def done(self) -> bool:
