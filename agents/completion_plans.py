@@ -72,11 +72,23 @@ def _grasp(state: SceneState, object_position: Vec3, grasp_height_m: float, appr
     return plan
 
 
-def _place(xy: tuple[float, float], place_z_m: float, retreat_z_m: float) -> list[Waypoint]:
-    """With the object held: above ``xy``, down to ``place_z_m``, let go, straight up."""
+def _place(
+    xy: tuple[float, float], place_z_m: float, retreat_z_m: float, *, start_m: Vec3 | None = None
+) -> list[Waypoint]:
+    """With the object held: above ``xy``, down to ``place_z_m``, let go, straight up.
+
+    ``start_m``: where the TCP is when this part begins, if known; already above ``xy`` on the
+    way down, it goes straight on down instead of back up first.
+    """
     x, y = xy
+    on_the_way_down = (
+        start_m is not None
+        and math.hypot(start_m[0] - x, start_m[1] - y) < ABOVE_RADIUS_M
+        and place_z_m - 0.005 < start_m[2] < retreat_z_m + 0.03
+    )
+    above = [] if on_the_way_down else [_down((x, y, retreat_z_m), 1.0)]
     return [
-        _down((x, y, retreat_z_m), 1.0),
+        *above,
         _down((x, y, place_z_m), 1.0, dwell_s=0.3, tolerance_m=0.005),
         _down((x, y, place_z_m), 0.0, dwell_s=0.6),
         _down((x, y, retreat_z_m), 0.0),
@@ -103,9 +115,9 @@ def plan_post_in(state: SceneState) -> list[Waypoint]:
 
 def plan_place_floor(state: SceneState) -> list[Waypoint]:
     """2. Set the canister down upright at the place point and let go (re-grasping it if dropped)."""
-    plan = [] if state.held == "canister" else _canister_grasp(state, 0.30)
-    place_z = CANISTER_GRASP_HEIGHT_M + 0.005
-    return plan + _place(state.place_xy_m, place_z, 0.28)
+    if state.held == "canister":
+        return _place(state.place_xy_m, CANISTER_GRASP_HEIGHT_M + 0.005, 0.28, start_m=state.tcp_position_world_m)
+    return _canister_grasp(state, 0.30) + _place(state.place_xy_m, CANISTER_GRASP_HEIGHT_M + 0.005, 0.28)
 
 
 def plan_grasp_sensor(state: SceneState) -> list[Waypoint]:
@@ -127,7 +139,8 @@ def plan_return_sensor(state: SceneState) -> list[Waypoint]:
     if tcp_x > FRONT_VIA_NEEDED_X_M:
         plan.append(_down(FRONT_VIA_M, 1.0, tolerance_m=0.03))
     hx, hy, hz = state.facts.holder_slot_m
-    return plan + _place((hx, hy), hz + PROBE_GRASP_HEIGHT_M + 0.004, PROBE_TRAVEL_HEIGHT_M)
+    start = state.tcp_position_world_m if not plan else None
+    return plan + _place((hx, hy), hz + PROBE_GRASP_HEIGHT_M + 0.004, PROBE_TRAVEL_HEIGHT_M, start_m=start)
 
 
 def plan_post_out(state: SceneState) -> list[Waypoint]:

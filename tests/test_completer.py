@@ -1,5 +1,6 @@
 """The autocompleter: smooth legs within limits, plans from the scene, finishes every task."""
 
+import dataclasses
 import math
 
 import gymnasium as gym
@@ -78,7 +79,8 @@ def test_unknown_task_lists_the_completers():
 
 def test_plans_skip_what_is_done():
     env, core, _, _ = _reset("place_floor")  # starts with the canister held
-    plan = plan_rest("place_floor", SceneState.from_env(core))
+    state = SceneState.from_env(core)
+    plan = plan_rest("place_floor", state)
     assert plan[0].gripper_closure == 1.0  # no re-grasp of a held canister
     assert (
         math.hypot(
@@ -86,6 +88,11 @@ def test_plans_skip_what_is_done():
         )
         < 1e-9
     )
+    # Handed over on the way down above the place point: straight on down, not back up first.
+    px, py = state.place_xy_m
+    lower = dataclasses.replace(state, tcp_position_world_m=(px + 0.005, py, 0.20))
+    descent = plan_rest("place_floor", lower)[0]
+    assert descent.position_world_m[2] < 0.2 and descent.gripper_closure == 1.0
     env.close()
 
 

@@ -124,8 +124,10 @@ class HumanOperator:
         rng: np.random.Generator,
         waypoints: list[Waypoint] | None = None,
     ) -> HumanOperator:
-        """A person at ``env`` (the unwrapped Glovebox-v0, reset): its device and step, and the
-        current task's nominal plan from the scene unless ``waypoints`` are given.
+        """A person at ``env`` (the unwrapped Glovebox-v0, reset).
+
+        It uses the env's device and step, and the current task's nominal plan from the scene
+        unless ``waypoints`` are given.
         """
         return cls(
             persona=persona,
