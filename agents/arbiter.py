@@ -46,7 +46,9 @@ class ArbiterParams:
         override_speed_m_s: operator hand speed (slave scale) that can override [m/s].
         override_cosine: cosine between the operator's motion and the assist's heading below
             which the operator opposes the assist.
-        override_steps: steps of opposing motion that trigger an override.
+        override_steps: steps of opposing motion that trigger an override; 0.4 s, longer than an
+            operator's reaction delay (0.15-0.35 s), so the motion a person is still finishing
+            when the assist takes over is not taken for a refusal.
     """
 
     on_threshold: float = 0.9
@@ -57,7 +59,7 @@ class ArbiterParams:
     ramp_down_per_s: float = 2.0
     override_speed_m_s: float = 0.04
     override_cosine: float = 0.0
-    override_steps: int = 8
+    override_steps: int = 40
 
     def __post_init__(self) -> None:
         if not 0.0 < self.off_threshold < self.on_threshold <= 1.0:

@@ -81,7 +81,8 @@ def test_opposing_the_assist_overrides_at_once_and_blocks_that_task():
     arbiter = _engaged()
     against = -0.2 * AHEAD / np.linalg.norm(AHEAD)
     events = [
-        arbiter.update(_sure(0), operator_velocity_world_m_s=against, assist_heading_world_m=AHEAD) for _ in range(8)
+        arbiter.update(_sure(0), operator_velocity_world_m_s=against, assist_heading_world_m=AHEAD)
+        for _ in range(arbiter.params.override_steps)
     ]
     assert events[-1].event is ArbiterEvent.OVERRIDE and events[-1].blend_weight == 0.0
     assert all(e.event is ArbiterEvent.NONE for e in events[:-1])

@@ -43,7 +43,7 @@ def test_no_jump_in_target_or_rendered_force_at_engage_release_and_override(kine
     desired, forces, events = [], [], []
     action = REST.copy()
     for step, name in enumerate(script):
-        opposing = 280 <= step < 300  # the operator pushes against the assist: an override
+        opposing = 280 <= step < 330  # the operator pushes against the assist: an override
         velocity = -0.1 * completer.heading_world_m(core) / max(1e-9, np.linalg.norm(completer.heading_world_m(core)))
         decision = arbiter.update(
             _one_hot(name),
