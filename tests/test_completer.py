@@ -8,16 +8,15 @@ import numpy as np
 import pytest
 
 import glovebox_env  # noqa: F401
-from agents.completer import TaskCompleter
+from agents.completer import DEFAULT_CONTACT_FORCE_CAP_N
 from agents.completion_plans import PLANNERS, plan_rest
+from agents.handover import run_handover
 from agents.kinematics import ArmKinematics
 from agents.scene_state import SceneState
 from agents.trajectory import TrajectoryLimits, TrajectoryPlanner, UnreachablePlanError
 from glovebox_env.errors import ConfigurationError
-from glovebox_env.operators import NAMED_PERSONAS, HumanOperator
+from glovebox_env.operators import NAMED_PERSONAS
 from glovebox_env.plans import TOOL_DOWN_QUAT, Waypoint
-
-REST = np.array([0, 0, 0, 0, 0, 0, -1.0, -1.0, 1.0])
 
 
 @pytest.fixture(scope="module")
@@ -96,33 +95,23 @@ def test_plans_skip_what_is_done():
     env.close()
 
 
-def _hand_over(task, kinematics, *, after_steps, seed):
-    """An operator works for ``after_steps`` steps, then rests while the completer finishes."""
-    env, core, observation, info = _reset(task, seed)
-    operator = HumanOperator.for_env(core, persona=NAMED_PERSONAS["brisk"], rng=np.random.default_rng(seed))
-    completer = TaskCompleter(kinematics)
-    peak_contact = 0.0
-    for step in range(6000):
-        if step < after_steps:
-            action = operator.act(observation)
-        else:
-            if step == after_steps:
-                completer.start(core, task)
-            core.set_assist(
-                completer.command(core, blend_weight=1.0, contact_force_n=info["max_unsafe_contact_force_n"])
-            )
-            action = REST
-        observation, _, terminated, truncated, info = env.step(action)
-        peak_contact = max(peak_contact, info["max_unsafe_contact_force_n"])
-        if terminated or truncated or completer.failure:
-            break
-    env.close()
-    return info, completer, peak_contact
-
-
 @pytest.mark.parametrize("task", sorted(PLANNERS))
 def test_the_completer_finishes_each_task_after_a_handover(task, kinematics):
-    info, completer, peak_contact = _hand_over(task, kinematics, after_steps=250, seed=3)
-    assert completer.failure is None
-    assert info["success"], f"{task}: phase {info['phase']}"
-    assert peak_contact <= completer.params.contact_force_cap_n
+    result = run_handover(task=task, persona=NAMED_PERSONAS["brisk"], handover_s=2.5, seed=3, kinematics=kinematics)
+    assert result.handed_over and result.failure is None
+    assert result.success, task
+    assert result.peak_contact_force_n <= DEFAULT_CONTACT_FORCE_CAP_N
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("task", sorted(PLANNERS))
+def test_autonomous_success_from_handovers_across_operators_and_times(task, kinematics):
+    """Every named operator, handing over at 1, 4 and 8 s: at least 98 % finish."""
+    results = [
+        run_handover(task=task, persona=persona, handover_s=handover_s, seed=seed, kinematics=kinematics)
+        for persona in NAMED_PERSONAS.values()
+        for handover_s, seed in ((1.0, 0), (4.0, 1), (8.0, 2))
+    ]
+    rate = sum(result.success for result in results) / len(results)
+    assert rate >= 0.98, [(r.failure, r.completion_time_s) for r in results if not r.success]
+    assert max(result.peak_contact_force_n for result in results) <= DEFAULT_CONTACT_FORCE_CAP_N
