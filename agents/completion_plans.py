@@ -44,8 +44,9 @@ CELL_DWELL_S = 0.15
 #: Canister survey: rings at these detector heights [m], eight stations per ring.
 SURVEY_RING_HEIGHTS_M = (0.10, 0.065, 0.03)
 SURVEY_STATIONS = 8
-#: x beyond which the probe must come back through the front via to reach the holder [m].
-FRONT_VIA_NEEDED_X_M = FRONT_VIA_M[0] + 0.05
+#: Closer than this (horizontally) to the holder, the probe goes straight there; from further
+#: away it goes through the front via, as straight across the elbow meets the back wall [m].
+HOLDER_DIRECT_RADIUS_M = 0.12
 
 
 def _down(position: Vec3, closure: float, *, dwell_s: float = 0.0, tolerance_m: float = 0.01) -> Waypoint:
@@ -130,15 +131,15 @@ def plan_grasp_sensor(state: SceneState) -> list[Waypoint]:
 
 def plan_return_sensor(state: SceneState) -> list[Waypoint]:
     """5. Bring the held probe back to the holder, lower it into the cup, let go, rise."""
+    hx, hy, hz = state.facts.holder_slot_m
     if state.held != "probe":
         plan = _grasp(state, state.probe_position_world_m, PROBE_GRASP_HEIGHT_M, PROBE_TRAVEL_HEIGHT_M)
-        tcp_x = state.probe_position_world_m[0]
+        from_xy = state.probe_position_world_m
     else:
         plan = _rise_to(state, 0.30, 1.0)
-        tcp_x = state.tcp_position_world_m[0]
-    if tcp_x > FRONT_VIA_NEEDED_X_M:
+        from_xy = state.tcp_position_world_m
+    if math.hypot(from_xy[0] - hx, from_xy[1] - hy) > HOLDER_DIRECT_RADIUS_M:
         plan.append(_down(FRONT_VIA_M, 1.0, tolerance_m=0.03))
-    hx, hy, hz = state.facts.holder_slot_m
     start = state.tcp_position_world_m if not plan else None
     return plan + _place((hx, hy), hz + PROBE_GRASP_HEIGHT_M + 0.004, PROBE_TRAVEL_HEIGHT_M, start_m=start)
 

@@ -33,6 +33,10 @@ class IkResult(NamedTuple):
     success: bool
 
 
+#: Largest joint step per IK iteration [rad].
+MAX_STEP_RAD = 0.1
+
+
 def solve_tcp_ik(
     physics: GloveboxPhysics,
     *,
@@ -78,6 +82,12 @@ def solve_tcp_ik(
             jacobian = np.vstack((jacp[:, :7], jacr[:, :7]))
             error = np.concatenate((position_error, rotation_error))
             step = jacobian.T @ np.linalg.solve(jacobian @ jacobian.T + damping**2 * np.eye(6), error)
+            # Small steps follow the solution branch continuous with the start posture; a full
+            # Newton step from far away lands on an arbitrary branch (wrist flipped, joints
+            # wound by a turn), and start states would differ in posture from seed to seed.
+            step_norm = float(np.linalg.norm(step))
+            if step_norm > MAX_STEP_RAD:
+                step *= MAX_STEP_RAD / step_norm
             q = np.clip(q + step, lower - 10.0 * ~physics.arm_joint_limited, upper + 10.0 * ~physics.arm_joint_limited)
         data.qpos[:7] = q
         mujoco.mj_kinematics(model, data)

@@ -72,6 +72,21 @@ def start_arm_near_home(physics: GloveboxPhysics, rng: np.random.Generator, *, j
     physics.set_arm_qpos(GEN3_HOME_QPOS_RAD + rng.normal(0.0, joint_noise_rad, size=7))
 
 
+def tool_down_posture(physics: GloveboxPhysics) -> np.ndarray:
+    """The arm's posture with the tool turned down at the reorientation point, reached from home.
+
+    Holding starts are solved from here, so every seed starts on the same branch an operator's
+    arm is on after turning the tool down (7,) [rad].
+    """
+    result = solve_tcp_ik(
+        physics,
+        target_position_world_m=np.asarray(REORIENT_POINT_M),
+        target_quat_world=np.asarray(TOOL_DOWN_QUAT),
+        restarts=0,
+    )
+    return result.joint_position_rad
+
+
 def start_holding(
     physics: GloveboxPhysics,
     *,
@@ -88,7 +103,10 @@ def start_holding(
     physics settles for ``settle_s`` so the grip takes the load.
     """
     result = solve_tcp_ik(
-        physics, target_position_world_m=np.asarray(tcp_position_world_m), target_quat_world=np.asarray(TOOL_DOWN_QUAT)
+        physics,
+        target_position_world_m=np.asarray(tcp_position_world_m),
+        target_quat_world=np.asarray(TOOL_DOWN_QUAT),
+        initial_rad=tool_down_posture(physics),
     )
     if not result.success:
         raise RuntimeError(f"no arm pose holds the {body} at {tcp_position_world_m}: {result}")
