@@ -1,9 +1,12 @@
 """The intent model and arbiter parameters shipped with the package (used by default).
 
-Reproduce them (docs/assist.md): ``glovebox generate --preset operators --out data/operators
---workers 2``; ``glovebox intent train --data data/operators --exclude-groups stretcher,shaky
---out agents/data/intent_model.pt --seed 0``; ``glovebox tune-arbiter --model
-agents/data/intent_model.pt --out agents/data/arbiter.json``.
+Reproduce them (docs/assist.md)::
+
+    glovebox generate --preset operators --out data/operators --workers 2
+    glovebox generate --preset sampled --trials 48 --out data/sampled --workers 2
+    glovebox intent train --data data/operators --data data/sampled --exclude-groups stretcher,shaky \
+        --min-prefix-s 0.5 --seed 0 --threads 2 --out agents/data/intent_model.pt
+    glovebox tune-arbiter --model agents/data/intent_model.pt --out agents/data/arbiter.json
 """
 
 from __future__ import annotations
@@ -11,7 +14,8 @@ from __future__ import annotations
 from pathlib import Path
 
 DATA_DIR = Path(__file__).resolve().parent / "data"
-#: The intent CNN trained on the training personas (stretcher and shaky held out).
+#: The intent CNN trained on the training personas and 48 sampled operators (the held-out
+#: personas stretcher and shaky excluded), on timed prefixes from 0.5 s.
 SHIPPED_MODEL_PATH = DATA_DIR / "intent_model.pt"
 #: Arbiter thresholds chosen for that model on sampled validation operators.
 SHIPPED_ARBITER_PATH = DATA_DIR / "arbiter.json"

@@ -3,11 +3,13 @@
 Validation operators are personas sampled from the persona distribution with a fixed seed:
 neither the training personas the intent model saw nor the held-out ones the study tests on.
 Each does every task unassisted while the online recogniser runs; until the assist engages,
-that probability stream is exactly what the arbiter sees, so the engage rule (on-threshold,
-margin, k consecutive decisions) can be replayed on it for every candidate setting. The choice:
-the setting with the shortest mean time to a correct engagement among those whose wrong
-engagements stay at or below ``max_wrong_rate``; a stream with no engagement counts its whole
-duration as latency (no help is the slowest help).
+that probability stream is exactly what the arbiter sees, so the arbiter (on-threshold, margin,
+k consecutive decisions, and its releases) can be replayed on it for every candidate setting,
+counting every engagement over the whole stream, not only the first: a setting that engages
+right and then, as the probabilities wobble, lets go and engages on another task is wrong.
+The choice: the setting with the shortest mean time to a correct engagement among those whose
+wrong streams stay at or below ``max_wrong_rate``; a stream with no correct engagement counts
+its whole duration as latency (no help is the slowest help).
 """
 
 from __future__ import annotations
@@ -25,7 +27,7 @@ from numpy.typing import NDArray
 from tqdm import tqdm
 
 import glovebox_env  # noqa: F401
-from agents.arbiter import ArbiterParams
+from agents.arbiter import Arbiter, ArbiterEvent, ArbiterParams
 from glovebox_env.env import GloveboxEnv
 from glovebox_env.errors import ConfigurationError
 from glovebox_env.operators import HumanOperator, sample_persona
@@ -87,24 +89,22 @@ def record_stream(*, model: IntentModel, task: str, persona: Persona, seed: int)
     return ProbabilityStream(task, persona.name, names.index(task), np.asarray(rows), core.dt)
 
 
-def first_engagement(
-    probabilities: NDArray[np.floating], *, on_threshold: float, margin: float, consecutive: int
-) -> tuple[int, int] | None:
-    """(step, class) at which the engage rule first fires on a stream (T, K), else None."""
-    ordered = np.sort(probabilities, axis=1)
-    top, runner_up = ordered[:, -1], ordered[:, -2]
-    best = probabilities.argmax(axis=1)
-    passing = (top >= on_threshold) & (top - runner_up >= margin)
-    streak, previous = 0, -1
-    for step in range(len(best)):
-        if passing[step]:
-            streak = streak + 1 if best[step] == previous else 1
-            previous = int(best[step])
-            if streak >= consecutive:
-                return step, previous
-        else:
-            streak, previous = 0, -1
-    return None
+def replay_engagements(
+    probabilities: NDArray[np.floating], *, task_names: tuple[str, ...], params: ArbiterParams, dt_s: float
+) -> list[tuple[int, int]]:
+    """(step, class) of every engagement the arbiter makes on a stream (T, K).
+
+    The stream is of an operator working alone; the real :class:`~agents.arbiter.Arbiter`
+    releases and re-engages as the probabilities move (the operator's hand still: no override).
+    """
+    arbiter = Arbiter(task_names=task_names, params=params, dt_s=dt_s)
+    still = np.zeros(3)
+    engagements = []
+    for step, row in enumerate(probabilities):
+        decision = arbiter.update(row, operator_velocity_world_m_s=still, assist_heading_world_m=still)
+        if decision.event is ArbiterEvent.ENGAGE:
+            engagements.append((step, task_names.index(str(decision.task))))
+    return engagements
 
 
 @dataclass(frozen=True)
@@ -119,25 +119,36 @@ class SweepRow:
     mean_latency_s: float
 
 
-def sweep(streams: Sequence[ProbabilityStream]) -> list[SweepRow]:
-    """Replay every candidate setting on every stream."""
+def sweep(streams: Sequence[ProbabilityStream], *, task_names: tuple[str, ...]) -> list[SweepRow]:
+    """Replay every candidate setting on every stream.
+
+    A stream counts as wrong when any engagement on it is on another task, as engaged when
+    one is on its task; its latency is the time to the first engagement on its task (the whole
+    stream when there is none).
+    """
     if not streams:
         raise ConfigurationError("no validation streams to choose thresholds on")
     rows = []
     for on, margin, consecutive in itertools.product(ON_THRESHOLDS, MARGINS, CONSECUTIVE):
+        params = ArbiterParams(
+            on_threshold=on, margin=margin, consecutive=consecutive, off_threshold=_off_threshold(on)
+        )
         wrong = engaged = 0
         latencies = []
         for stream in streams:
-            hit = first_engagement(stream.probabilities, on_threshold=on, margin=margin, consecutive=consecutive)
-            if hit is not None and hit[1] == stream.true_class:
-                engaged += 1
-                latencies.append((hit[0] + 1) * stream.dt_s)
-            else:
-                wrong += hit is not None
-                latencies.append(len(stream.probabilities) * stream.dt_s)
+            hits = replay_engagements(stream.probabilities, task_names=task_names, params=params, dt_s=stream.dt_s)
+            right = [step for step, index in hits if index == stream.true_class]
+            wrong += any(index != stream.true_class for _, index in hits)
+            engaged += bool(right)
+            latencies.append(((right[0] + 1) if right else len(stream.probabilities)) * stream.dt_s)
         count = len(streams)
         rows.append(SweepRow(on, margin, consecutive, wrong / count, engaged / count, float(np.mean(latencies))))
     return rows
+
+
+def _off_threshold(on_threshold: float) -> float:
+    """The release threshold that goes with an on-threshold: the default, or 0.1 below it."""
+    return min(ArbiterParams().off_threshold, on_threshold - 0.1)
 
 
 def choose(rows: Sequence[SweepRow], *, max_wrong_rate: float) -> SweepRow:
@@ -163,13 +174,13 @@ def tune_thresholds(
         record_stream(model=model, task=task, persona=persona, seed=seed)
         for task, persona, seed in tqdm(jobs, desc="validation episodes", disable=not progress)
     ]
-    rows = sweep(streams)
+    rows = sweep(streams, task_names=tuple(model.label_map.names))
     best = choose(rows, max_wrong_rate=max_wrong_rate)
     params = ArbiterParams(
         on_threshold=best.on_threshold,
         margin=best.margin,
         consecutive=best.consecutive,
-        off_threshold=min(ArbiterParams().off_threshold, best.on_threshold - 0.1),
+        off_threshold=_off_threshold(best.on_threshold),
     )
     return params, rows, best
 

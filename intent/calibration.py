@@ -10,7 +10,7 @@ from scipy.optimize import minimize_scalar
 
 from intent.metrics import ClassIndices
 from intent.model import IntentModel
-from intent.recordings import Recording, prefix_recording
+from intent.recordings import Recording, prefix_recording, prefix_recording_s
 
 #: Search range for log T: T from 0.5 to about 20. With a validation set classified perfectly the
 #: likelihood keeps rising as T falls, so an unbounded fit would sharpen without limit; no more
@@ -19,6 +19,8 @@ LOG_TEMPERATURE_BOUNDS = (-0.6931471805599453, 3.0)
 #: Prefix fractions an online model is calibrated on: down to the first seconds of a trial, where
 #: an online recogniser is used as much as anywhere.
 PREFIX_FRACTIONS = (0.02, 0.05, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0)
+#: Prefix lengths [s] for calibrating a model trained on timed prefixes (shorter trials whole).
+PREFIX_TIMES_S = (0.5, 1.0, 2.0, 3.0, 4.0, 6.0, 8.0, 12.0, 16.0, 24.0, 32.0, 48.0)
 
 
 def negative_log_likelihood(logits: NDArray[np.floating], true: ClassIndices, temperature: float) -> float:
@@ -42,16 +44,25 @@ def fit_temperature(logits: NDArray[np.floating], true: ClassIndices) -> float:
 
 
 def calibrate(
-    model: IntentModel, validation: Sequence[Recording], *, fractions: Sequence[float] = PREFIX_FRACTIONS
+    model: IntentModel,
+    validation: Sequence[Recording],
+    *,
+    fractions: Sequence[float] = PREFIX_FRACTIONS,
+    times_s: Sequence[float] | None = None,
 ) -> float:
     """Fit and set ``model.temperature`` on validation trials; returns it.
 
     An ``"average"``-head model is used online on prefixes, so it is calibrated on causal
     prefixes of every validation trial (the fractions given), not only on whole trials: whole
     trials alone are easy, and would teach it a confidence it does not have early on.
+    ``times_s``: calibrate on the first so many seconds instead (for timed-prefix training).
     """
-    cut = fractions if model.config.head == "average" else (1.0,)
-    trials = [prefix_recording(r, f, model.config.frames_per_feature) for f in cut for r in validation]
+    minimum = model.config.frames_per_feature
+    if model.config.head == "average" and times_s is not None:
+        trials = [prefix_recording_s(r, seconds, minimum) for seconds in times_s for r in validation]
+    else:
+        cut = fractions if model.config.head == "average" else (1.0,)
+        trials = [prefix_recording(r, f, minimum) for f in cut for r in validation]
     true = np.array([model.label_map.index_of(r.label) for r in trials])
     model.temperature = fit_temperature(model.logits(trials), true)
     return model.temperature

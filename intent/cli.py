@@ -34,7 +34,7 @@ def _load(paths: list[str], args: argparse.Namespace) -> list[Recording]:
 
 
 def _train(args: argparse.Namespace) -> int:
-    from intent.calibration import calibrate
+    from intent.calibration import PREFIX_TIMES_S, calibrate
     from intent.metrics import score
     from intent.network import IntentNetConfig
     from intent.splits import grouped_split, leave_groups_out, random_split
@@ -67,11 +67,13 @@ def _train(args: argparse.Namespace) -> int:
         train,
         validation,
         net_config=net_config,
-        training=TrainingConfig(epochs=args.epochs, seed=args.seed, min_prefix_fraction=args.min_prefix),
+        training=TrainingConfig(
+            epochs=args.epochs, seed=args.seed, min_prefix_fraction=args.min_prefix, min_prefix_s=args.min_prefix_s
+        ),
         label_map=label_map,
         progress=not args.quiet,
     )
-    calibrate(model, validation)
+    calibrate(model, validation, times_s=PREFIX_TIMES_S if args.min_prefix_s is not None else None)
     validation_scores = score(
         targets_of(model, validation), model.predict_proba(validation).argmax(axis=1), label_map.names
     )
@@ -243,6 +245,13 @@ def add_intent_commands(commands: argparse._SubParsersAction[argparse.ArgumentPa
         type=float,
         default=0.2,
         help="train on causal prefixes of at least this fraction (average head; default 0.2; 1 = full trials)",
+    )
+    train.add_argument(
+        "--min-prefix-s",
+        type=float,
+        default=None,
+        help="train (and calibrate) on the first L seconds of each trial instead, L from this to the longest trial: "
+        "what an online recogniser sees, whatever the task (average head; replaces --min-prefix)",
     )
     train.add_argument("--seed", type=int, default=0, help="seed (default 0)")
     train.add_argument("--validation-groups", default=None, help="comma-separated groups to validate on")

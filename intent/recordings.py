@@ -84,6 +84,14 @@ def prefix_recording(recording: Recording, fraction: float, minimum_frames: int 
     return dataclasses.replace(recording, data=recording.data[:keep])
 
 
+def prefix_recording_s(recording: Recording, seconds: float, minimum_frames: int = 1) -> Recording:
+    """The first ``seconds`` of a recording (whole if shorter; at least ``minimum_frames``)."""
+    if not seconds > 0.0:
+        raise ValueError(f"seconds must be > 0, got {seconds}")
+    frames = recording.data.shape[0] if math.isinf(seconds) else math.ceil(seconds * SAMPLE_RATE_HZ)
+    return dataclasses.replace(recording, data=recording.data[: max(minimum_frames, frames)])
+
+
 def group_from_name(name: str) -> str:
     """The operator or recording block a file or bag name implies (see the module docstring)."""
     stem = Path(name).name.split(".")[0]

@@ -21,11 +21,14 @@ from tqdm import tqdm
 from intent.model import IntentModel, LabelMap
 from intent.network import IntentNet, IntentNetConfig
 from intent.preprocessing import batch_channels_first, padded_length
-from intent.recordings import SAMPLE_RATE_HZ, Recording, prefix_recording
+from intent.recordings import SAMPLE_RATE_HZ, Recording, prefix_recording, prefix_recording_s
 from intent.standardizer import ChannelStandardizer
 
 #: Prefix fractions the validation loss is averaged over when training on prefixes.
 VALIDATION_FRACTIONS = (0.25, 0.5, 0.75, 1.0)
+#: Prefix lengths [s] the validation loss is averaged over when training on timed prefixes
+#: (a trial shorter than a length counts whole).
+VALIDATION_TIMES_S = (1.0, 2.0, 4.0, 8.0, 16.0, math.inf)
 
 
 @dataclass(frozen=True)
@@ -44,6 +47,12 @@ class TrainingConfig:
             causal prefix of at least this fraction of it, so the model learns partial
             trajectories (1.0: full trials only). Validation then averages over prefixes of
             :data:`VALIDATION_FRACTIONS`.
+        min_prefix_s: ``"average"`` head only; when set, replaces ``min_prefix_fraction``: each
+            training trial is cut to the first L seconds, L drawn uniformly from this to the
+            longest training trial (a shorter trial counts whole), and validation averages over
+            :data:`VALIDATION_TIMES_S`. This is what an online recogniser sees after L seconds
+            whatever the task; fractions would give short tasks all the short prefixes, and the
+            model would learn that anything seen briefly is a short task.
     """
 
     epochs: int = 80
@@ -53,12 +62,15 @@ class TrainingConfig:
     patience: int = 12
     seed: int = 0
     min_prefix_fraction: float = 0.2
+    min_prefix_s: float | None = None
 
     def __post_init__(self) -> None:
         if self.epochs < 1 or self.batch_size < 1 or self.patience < 1:
             raise ValueError("epochs, batch_size and patience must be >= 1")
         if not 0.0 < self.min_prefix_fraction <= 1.0:
             raise ValueError(f"min_prefix_fraction must be in (0, 1], got {self.min_prefix_fraction}")
+        if self.min_prefix_s is not None and not self.min_prefix_s > 0.0:
+            raise ValueError(f"min_prefix_s must be > 0, got {self.min_prefix_s}")
 
 
 @dataclass
@@ -121,8 +133,10 @@ def train_intent_model(
     model = IntentModel(net, standardizer, label_map, tuple(channels), SAMPLE_RATE_HZ)
     train_frames = [standardizer.transform(r.data) for r in train]
     train_targets = np.array([label_map.index_of(r.label) for r in train])
-    prefixes = net_config.head == "average" and training.min_prefix_fraction < 1.0
-    validation_set = _validation_batches(model, validation, prefixes=prefixes)
+    timed = net_config.head == "average" and training.min_prefix_s is not None
+    prefixes = net_config.head == "average" and (timed or training.min_prefix_fraction < 1.0)
+    validation_set = _validation_batches(model, validation, prefixes=prefixes, timed=timed)
+    longest_frames = max(len(t) for t in train_frames)
     counts = np.bincount(train_targets, minlength=len(label_map.labels)).astype(np.float64)
     # Inverse-frequency class weights: E7 / E8 pit 120 trials against 24.
     weights = torch.tensor(counts.sum() / np.maximum(counts, 1.0) / len(counts), dtype=torch.float32)
@@ -141,7 +155,12 @@ def train_intent_model(
             if len(picked) < 2 and len(order) > 1:
                 continue  # batch norm needs two samples
             trials = [train_frames[i] for i in picked]
-            if prefixes:
+            if timed:
+                assert training.min_prefix_s is not None
+                shortest = max(net_config.frames_per_feature, math.ceil(training.min_prefix_s * SAMPLE_RATE_HZ))
+                lengths = rng.integers(shortest, max(shortest, longest_frames) + 1, size=len(trials))
+                trials = [t[:keep] for t, keep in zip(trials, lengths, strict=True)]
+            elif prefixes:
                 fractions = rng.uniform(training.min_prefix_fraction, 1.0, size=len(trials))
                 trials = [
                     t[: max(net_config.frames_per_feature, math.ceil(f * len(t)))]
@@ -176,13 +195,17 @@ def train_intent_model(
 
 
 def _validation_batches(
-    model: IntentModel, validation: Sequence[Recording], *, prefixes: bool
+    model: IntentModel, validation: Sequence[Recording], *, prefixes: bool, timed: bool = False
 ) -> list[tuple[torch.Tensor, torch.Tensor, torch.Tensor]]:
-    fractions = VALIDATION_FRACTIONS if prefixes else (1.0,)
     targets = torch.tensor([model.label_map.index_of(r.label) for r in validation])
+    minimum = model.config.frames_per_feature
+    if timed:
+        cuts = [[prefix_recording_s(r, seconds, minimum) for r in validation] for seconds in VALIDATION_TIMES_S]
+    else:
+        fractions = VALIDATION_FRACTIONS if prefixes else (1.0,)
+        cuts = [[prefix_recording(r, fraction, minimum) for r in validation] for fraction in fractions]
     batches = []
-    for fraction in fractions:
-        cut = [prefix_recording(r, fraction, model.config.frames_per_feature) for r in validation]
+    for cut in cuts:
         frames, valid = model.inputs(cut)
         batches.append((frames, valid, targets))
     return batches

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from agents.arbiter import Arbiter, ArbiterEvent, ArbiterParams, engage_candidate
-from agents.threshold_tuning import ProbabilityStream, choose, first_engagement, sweep
+from agents.threshold_tuning import ProbabilityStream, choose, replay_engagements, sweep
 from glovebox_env.errors import ConfigurationError
 
 NAMES = ("post_in", "place_floor", "grid_survey")
@@ -113,7 +113,14 @@ def test_threshold_sweep_prefers_fast_settings_without_wrong_engagements():
     probabilities = np.tile(_sure(1, 0.96), (200, 1))
     probabilities[40:] = _sure(0, 0.97)
     streams = [ProbabilityStream("post_in", "validation1", 0, probabilities.astype(np.float32), 0.01)]
-    assert first_engagement(probabilities, on_threshold=0.9, margin=0.5, consecutive=30) == (29, 1)
-    assert first_engagement(probabilities, on_threshold=0.9, margin=0.5, consecutive=60) == (99, 0)
-    chosen = choose(sweep(streams), max_wrong_rate=0.0)
+
+    def replay(consecutive):
+        params = ArbiterParams(on_threshold=0.9, margin=0.5, consecutive=consecutive)
+        return replay_engagements(probabilities, task_names=NAMES, params=params, dt_s=0.01)
+
+    # k = 30 engages on the wrong class, releases when the favourite changes (step 40), then
+    # engages right after 30 more agreeing decisions.
+    assert replay(30) == [(29, 1), (70, 0)]
+    assert replay(60) == [(99, 0)]
+    chosen = choose(sweep(streams, task_names=NAMES), max_wrong_rate=0.0)
     assert chosen.wrong_rate == 0.0 and chosen.consecutive > 40

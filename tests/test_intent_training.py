@@ -9,13 +9,14 @@ import torch
 from intent.calibration import (
     LOG_TEMPERATURE_BOUNDS,
     PREFIX_FRACTIONS,
+    PREFIX_TIMES_S,
     calibrate,
     fit_temperature,
     negative_log_likelihood,
 )
 from intent.metrics import score
 from intent.network import IntentNetConfig
-from intent.recordings import prefix_recording, stack_channels
+from intent.recordings import prefix_recording, prefix_recording_s, stack_channels
 from intent.standardizer import ChannelStandardizer
 from intent.training import TrainingConfig, targets_of, train_intent_model
 
@@ -96,3 +97,32 @@ def test_bad_training_inputs_name_the_problem(small_data2):
         train_intent_model(only_1 + [r for r in recordings if r.label == 2][:1], recordings, progress=False)
     with pytest.raises(ValueError, match="min_prefix_fraction"):
         TrainingConfig(min_prefix_fraction=0.0)
+
+
+def test_timed_prefixes_cut_by_seconds_whatever_the_trial_length(small_data2):
+    _, recordings = small_data2
+    recording = recordings[0]
+    assert prefix_recording_s(recording, 1.0).data.shape[0] == 100
+    assert prefix_recording_s(recording, 0.005, 16).data.shape[0] == 16
+    assert prefix_recording_s(recording, 1e6).data.shape[0] == recording.data.shape[0]
+    assert prefix_recording_s(recording, float("inf")).data.shape[0] == recording.data.shape[0]
+    np.testing.assert_array_equal(prefix_recording_s(recording, 2.0).data, recording.data[:200])
+    with pytest.raises(ValueError, match="seconds"):
+        prefix_recording_s(recording, 0.0)
+    with pytest.raises(ValueError, match="min_prefix_s"):
+        TrainingConfig(min_prefix_s=-1.0)
+
+
+def test_a_model_trained_on_timed_prefixes_learns_and_is_calibrated_on_them(small_data2):
+    _, recordings = small_data2
+    train = _by_trial(recordings, {"trial01", "trial02"})
+    validation = _by_trial(recordings, {"trial03"})
+    test = _by_trial(recordings, {"trial04"})
+    model, _ = train_intent_model(
+        train, validation, training=dataclasses.replace(FAST, min_prefix_s=0.5), progress=False
+    )
+    scores = score(targets_of(model, test), model.predict_proba(test).argmax(axis=1), model.label_map.names)
+    assert scores.macro_f1 >= 0.8
+    prefixes = [prefix_recording_s(r, seconds, 16) for seconds in PREFIX_TIMES_S for r in validation]
+    logits, true = model.logits(prefixes), targets_of(model, prefixes)
+    assert calibrate(model, validation, times_s=PREFIX_TIMES_S) == pytest.approx(fit_temperature(logits, true))
