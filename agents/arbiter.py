@@ -6,8 +6,12 @@ decision) and the operator's hand motion, and sets the blend weight of the assis
 * engage on task T when T's probability is at least ``on_threshold`` and beats the runner-up by
   ``margin``, for ``consecutive`` decisions in a row;
 * while engaged the weight rises at ``ramp_up_per_s`` to 1; it falls at ``ramp_down_per_s`` to
-  0 once the arbiter releases: when T's probability drops below ``off_threshold``, when another
-  task becomes the recognised one, or when the completer has finished or stopped;
+  0 once the arbiter releases: when T's probability drops below ``off_threshold`` or another
+  task becomes the recognised one while the operator's hand moves (faster than
+  ``active_speed_m_s``), or when the completer has finished or stopped. With the hand at rest
+  the recogniser reads the assist's own motion in the arm's signals, and early in an episode it
+  can then talk itself out of a correct takeover (a probe carried round the canister looks like
+  a probe carried back to its holder); that is no evidence about the operator;
 * an override releases at once (weight 0 in one step): the operator's hand moves faster than
   ``override_speed_m_s`` against the assist's heading (the way from the TCP to the waypoint the
   assist is driving to; cosine below ``override_cosine``) for ``override_steps`` steps. The
@@ -15,9 +19,8 @@ decision) and the operator's hand motion, and sets the blend weight of the assis
   preferred another task for ``consecutive`` decisions, so the assist does not grab back what
   the operator just refused.
 
-Once engaged the arbiter keeps its task even though the arm's signals (what the recogniser
-sees) now come from the assist; that is why the operator's override, not the recogniser,
-is what ends a wrong takeover. Thresholds are chosen on validation operators
+So once engaged the operator's own hand is the evidence that counts: its override ends a wrong
+takeover. Thresholds are chosen on validation operators
 (:mod:`agents.threshold_tuning`).
 """
 
@@ -49,6 +52,8 @@ class ArbiterParams:
         override_steps: steps of opposing motion that trigger an override; 0.4 s, longer than an
             operator's reaction delay (0.15-0.35 s), so the motion a person is still finishing
             when the assist takes over is not taken for a refusal.
+        active_speed_m_s: operator hand speed above which the recogniser's doubts may release
+            the assist [m/s].
     """
 
     on_threshold: float = 0.9
@@ -60,6 +65,7 @@ class ArbiterParams:
     override_speed_m_s: float = 0.04
     override_cosine: float = 0.0
     override_steps: int = 40
+    active_speed_m_s: float = 0.01
 
     def __post_init__(self) -> None:
         if not 0.0 < self.off_threshold < self.on_threshold <= 1.0:
@@ -68,8 +74,12 @@ class ArbiterParams:
             )
         if not (0.0 <= self.margin < 1.0 and self.consecutive >= 1 and self.override_steps >= 1):
             raise ConfigurationError(f"bad margin / consecutive / override_steps in {self}")
-        if not (self.ramp_up_per_s > 0.0 and self.ramp_down_per_s > 0.0 and self.override_speed_m_s > 0.0):
-            raise ConfigurationError(f"ramps and override speed must be positive in {self}")
+        if not (
+            self.ramp_up_per_s > 0.0
+            and self.ramp_down_per_s > 0.0
+            and self.override_speed_m_s > self.active_speed_m_s >= 0.0
+        ):
+            raise ConfigurationError(f"ramps must be positive and override_speed > active_speed >= 0 in {self}")
 
 
 class ArbiterEvent(enum.Enum):
@@ -183,7 +193,11 @@ class Arbiter:
             self._unblock_streak = 0
             return self._release(ArbiterEvent.OVERRIDE, immediate=True)
         engaged_probability = float(probabilities[self._engaged_class])
-        if assist_done or engaged_probability < p.off_threshold or top != self._engaged_class:
+        doubted = engaged_probability < p.off_threshold or top != self._engaged_class
+        # With the operator's hand at rest the arm's signals are the assist's own motion: what
+        # the recogniser reads then says nothing about the operator, so it cannot end the assist.
+        operator_active = float(np.linalg.norm(operator_velocity_world_m_s)) > p.active_speed_m_s
+        if assist_done or (doubted and operator_active):
             return self._release(ArbiterEvent.RELEASE, immediate=False)
         self.weight = min(1.0, self.weight + p.ramp_up_per_s * self.dt_s)
         return Decision(self.weight, self.task, ArbiterEvent.NONE)

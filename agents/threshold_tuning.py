@@ -95,13 +95,14 @@ def replay_engagements(
     """(step, class) of every engagement the arbiter makes on a stream (T, K).
 
     The stream is of an operator working alone; the real :class:`~agents.arbiter.Arbiter`
-    releases and re-engages as the probabilities move (the operator's hand still: no override).
+    releases and re-engages as the probabilities move (the operator's hand active, moving with
+    the assist's heading: no override).
     """
     arbiter = Arbiter(task_names=task_names, params=params, dt_s=dt_s)
-    still = np.zeros(3)
+    moving = np.array([2.0 * params.active_speed_m_s + 1e-3, 0.0, 0.0])
     engagements = []
     for step, row in enumerate(probabilities):
-        decision = arbiter.update(row, operator_velocity_world_m_s=still, assist_heading_world_m=still)
+        decision = arbiter.update(row, operator_velocity_world_m_s=moving, assist_heading_world_m=moving)
         if decision.event is ArbiterEvent.ENGAGE:
             engagements.append((step, task_names.index(str(decision.task))))
     return engagements

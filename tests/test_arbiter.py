@@ -62,7 +62,8 @@ def _engaged():
 
 def test_release_below_the_off_threshold_ramps_down():
     arbiter = _engaged()
-    decision = arbiter.update(_sure(0, p=0.45), operator_velocity_world_m_s=STILL, assist_heading_world_m=AHEAD)
+    # The operator's hand moves (with the assist): the recogniser's doubt counts.
+    decision = arbiter.update(_sure(0, p=0.45), operator_velocity_world_m_s=AHEAD, assist_heading_world_m=AHEAD)
     assert decision.event is ArbiterEvent.RELEASE and 0.0 < decision.blend_weight < 1.0
     weights = [
         arbiter.update(_sure(0, p=0.45), operator_velocity_world_m_s=STILL, assist_heading_world_m=AHEAD).blend_weight
@@ -73,8 +74,18 @@ def test_release_below_the_off_threshold_ramps_down():
 
 def test_a_change_of_recognised_task_releases():
     arbiter = _engaged()
-    decision = arbiter.update(_sure(1), operator_velocity_world_m_s=STILL, assist_heading_world_m=AHEAD)
+    decision = arbiter.update(_sure(1), operator_velocity_world_m_s=AHEAD, assist_heading_world_m=AHEAD)
     assert decision.event is ArbiterEvent.RELEASE and decision.task == "post_in"
+
+
+def test_with_the_operator_at_rest_the_recogniser_cannot_end_the_assist():
+    # The arm's signals are then the assist's own motion: no evidence about the operator.
+    arbiter = _engaged()
+    for probabilities in (_sure(1), _sure(0, p=0.3)):
+        decision = arbiter.update(probabilities, operator_velocity_world_m_s=STILL, assist_heading_world_m=AHEAD)
+        assert decision.event is ArbiterEvent.NONE and decision.blend_weight == 1.0
+    done = arbiter.update(_sure(0), operator_velocity_world_m_s=STILL, assist_heading_world_m=AHEAD, assist_done=True)
+    assert done.event is ArbiterEvent.RELEASE
 
 
 def test_opposing_the_assist_overrides_at_once_and_blocks_that_task():

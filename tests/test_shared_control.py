@@ -44,10 +44,13 @@ def test_no_jump_in_target_or_rendered_force_at_engage_release_and_override(kine
     action = REST.copy()
     for step, name in enumerate(script):
         opposing = 280 <= step < 330  # the operator pushes against the assist: an override
-        velocity = -0.1 * completer.heading_world_m(core) / max(1e-9, np.linalg.norm(completer.heading_world_m(core)))
+        # While the recogniser is unsure the hand moves gently along (the doubt then counts).
+        along = name is None
+        direction = completer.heading_world_m(core) / max(1e-9, np.linalg.norm(completer.heading_world_m(core)))
+        velocity = -0.1 * direction if opposing else 0.02 * direction if along else np.zeros(3)
         decision = arbiter.update(
             _one_hot(name),
-            operator_velocity_world_m_s=velocity if opposing else np.zeros(3),
+            operator_velocity_world_m_s=velocity,
             assist_heading_world_m=completer.heading_world_m(core),
             assist_done=completer.finished,
         )
@@ -60,8 +63,7 @@ def test_no_jump_in_target_or_rendered_force_at_engage_release_and_override(kine
         else:
             core.set_assist(None)
         action = REST.copy()
-        if opposing:
-            action[:3] = np.clip(velocity / core.master_params.max_handle_speed_m_s, -1, 1)
+        action[:3] = np.clip(velocity / core.master_params.max_handle_speed_m_s, -1, 1)
         observation, _, terminated, _, _ = env.step(action)
         desired.append(np.array(core.teleop.desired_position_world_m))
         forces.append(observation["feedback_wrench"][:3].copy())
