@@ -17,11 +17,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 import glovebox_env  # noqa: F401  (registers Glovebox-v0)
-from agents.arbiter import Arbiter, ArbiterEvent, ArbiterParams, hand_velocity_world
+from agents.arbiter import ArbiterParams
 from agents.assisted_operator import AssistedOperator
-from agents.completer import TaskCompleter
+from agents.effort_meter import EffortMeter
 from agents.kinematics import ArmKinematics
-from agents.trajectory import UnreachablePlanError
+from agents.rule_assist import RuleAssist
 from glovebox_env.env import GloveboxEnv
 from glovebox_env.errors import ConfigurationError
 from glovebox_env.operators.persona import Persona
@@ -106,10 +106,6 @@ class EpisodeMetrics:
         return asdict(self)
 
 
-def _angle(quat_a: NDArray[np.floating], quat_b: NDArray[np.floating]) -> float:
-    return 2.0 * math.acos(min(1.0, abs(float(quat_a @ quat_b))))
-
-
 def run_episode(
     *,
     task: str,
@@ -147,102 +143,89 @@ def run_episode(
     elif condition == "oracle":
         names = intent.task_names if intent is not None else (task,)
         source = OracleSource(task_names=names, task=task)
-    arbiter = completer = None
+    assist: RuleAssist | None = None
+    probabilities = None
     if source is not None:
         source.reset()
-        arbiter = Arbiter(task_names=source.task_names, params=arbiter_params or ArbiterParams(), dt_s=core.dt)
-        completer = TaskCompleter(kinematics or ArmKinematics(core.physics))
-    params = core.master_params
-    dt = core.dt
-    handle_previous = observation["master_pose"].copy()
-    path = rotation = clutched = active = work = 0.0
-    latency = math.nan
-    engagements = wrong = overrides = contact_events = 0
-    peak_contact = 0.0
-    in_contact = False
+        assist = RuleAssist(
+            task_names=source.task_names,
+            kinematics=kinematics or ArmKinematics(core.physics),
+            arbiter_params=arbiter_params or ArbiterParams(),
+            dt_s=core.dt,
+        )
+        assist.reset(true_task=task)
+        probabilities = source.update(observation["joint_state"])
+    meter = EffortMeter(
+        handle_pose=observation["master_pose"],
+        max_handle_speed_m_s=core.master_params.max_handle_speed_m_s,
+        dt_s=core.dt,
+    )
     action = np.zeros(9)
-    probabilities = None if source is None else source.update(observation["joint_state"])
-    assist_task: str | None = None
-    for step in range(round(limit_s / dt)):
+    for step in range(round(limit_s / core.dt)):
         if frames_out is not None and step % frame_every == 0:
             frames_out.append(np.asarray(env.render()))
-        if arbiter is not None and completer is not None and probabilities is not None:
-            decision = arbiter.update(
-                probabilities,
-                operator_velocity_world_m_s=hand_velocity_world(
-                    action, max_handle_speed_m_s=params.max_handle_speed_m_s, motion_scale=params.motion_scale
-                ),
-                assist_heading_world_m=completer.heading_world_m(core),
-                assist_done=completer.finished or completer.failure is not None,
-            )
-            if decision.event is ArbiterEvent.ENGAGE:
-                engagements += 1
-                if decision.task != task:
-                    wrong += 1
-                elif math.isnan(latency):
-                    latency = float(info["time_s"])
-                try:
-                    completer.start(core, str(decision.task))
-                except UnreachablePlanError:
-                    completer.failure = "unreachable plan"
-            elif decision.event is ArbiterEvent.OVERRIDE:
-                overrides += 1
-            elif decision.event is ArbiterEvent.RELEASE:
-                core.reanchor_operator()
-            if decision.blend_weight > 0.0 and completer.legs:
-                core.set_assist(
-                    completer.command(
-                        core,
-                        blend_weight=decision.blend_weight,
-                        contact_force_n=float(info["max_unsafe_contact_force_n"]),
-                    )
+        if assist is not None and probabilities is not None:
+            core.set_assist(
+                assist.decide(
+                    core,
+                    probabilities,
+                    operator_action=action,
+                    contact_force_n=float(info["max_unsafe_contact_force_n"]),
+                    time_s=float(info["time_s"]),
                 )
-            else:
-                core.set_assist(None)
-            assist_task = decision.task if arbiter.engaged else None
-        action = operator.act(observation, assist_task=assist_task)
+            )
+        action = operator.act(observation, assist_task=None if assist is None else assist.assist_task)
         observation, _, terminated, truncated, info = env.step(action)
         if source is not None:
             probabilities = source.update(observation["joint_state"])
-        handle = observation["master_pose"]
-        path += float(np.linalg.norm(handle[:3] - handle_previous[:3]))
-        rotation += _angle(handle[3:], handle_previous[3:])
-        handle_previous = handle.copy()
-        if info["clutch_engaged"]:
-            clutched += dt
-        moving = bool(np.any(action[:6] != 0.0)) or action[6] > 0.0
-        if moving:
-            active += dt
-            # Work against the rendered force: hand velocity opposite the force on the handle.
-            hand_velocity = np.clip(action[:3], -1.0, 1.0) * params.max_handle_speed_m_s
-            work += max(0.0, -float(observation["feedback_wrench"][:3] @ hand_velocity)) * dt
-        force = float(info["max_unsafe_contact_force_n"])
-        peak_contact = max(peak_contact, force)
-        touching = int(info["unsafe_contact_count"]) > 0
-        contact_events += int(touching and not in_contact)
-        in_contact = touching
+        meter.update(action, observation, info)
         if terminated or truncated:
             break
     env.close()
+    return episode_metrics(
+        task=task, persona=persona.name, condition=condition, seed=seed, info=info, meter=meter, assist=assist
+    )
+
+
+class AssistCounters(Protocol):
+    """What an assist counted over an episode (see :class:`~agents.rule_assist.RuleAssist`)."""
+
+    engagements: int
+    wrong_takeovers: int
+    overrides: int
+    takeover_latency_s: float
+
+
+def episode_metrics(
+    *,
+    task: str,
+    persona: str,
+    condition: str,
+    seed: int,
+    info: dict,
+    meter: EffortMeter,
+    assist: AssistCounters | None,
+) -> EpisodeMetrics:
+    """The metrics of a finished episode from its last ``info``, its meter and its assist."""
     return EpisodeMetrics(
         task=task,
-        persona=persona.name,
+        persona=persona,
         condition=condition,
         seed=seed,
         success=bool(info["success"]),
         completion_time_s=float(info["time_s"]),
-        master_path_m=path,
-        master_rotation_rad=rotation,
+        master_path_m=meter.path_m,
+        master_rotation_rad=meter.rotation_rad,
         clutch_count=int(info["clutch_count"]),
-        clutched_time_s=clutched,
-        active_time_s=active,
-        work_against_feedback_j=work,
-        takeover_latency_s=latency,
-        engagements=engagements,
-        wrong_takeovers=wrong,
-        overrides=overrides,
-        peak_contact_force_n=peak_contact,
-        contact_events=contact_events,
+        clutched_time_s=meter.clutched_s,
+        active_time_s=meter.active_s,
+        work_against_feedback_j=meter.work_j,
+        takeover_latency_s=math.nan if assist is None else assist.takeover_latency_s,
+        engagements=0 if assist is None else assist.engagements,
+        wrong_takeovers=0 if assist is None else assist.wrong_takeovers,
+        overrides=0 if assist is None else assist.overrides,
+        peak_contact_force_n=meter.peak_contact_force_n,
+        contact_events=meter.contact_events,
         survey_coverage=float(info.get("survey_coverage", math.nan)),
         hotspot_error_m=float(info.get("hotspot_error_m", math.nan)),
     )
