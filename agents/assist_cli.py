@@ -1,4 +1,8 @@
-"""``glovebox evaluate`` (the operator-effort study) and ``glovebox tune-arbiter``."""
+"""The assist's commands: ``evaluate``, ``tune-arbiter`` and ``train-assist``.
+
+``glovebox evaluate`` runs the operator-effort study, ``glovebox tune-arbiter`` chooses the
+arbiter's thresholds, ``glovebox train-assist`` trains a learned assist.
+"""
 
 from __future__ import annotations
 
@@ -6,7 +10,7 @@ import argparse
 import json
 from pathlib import Path
 
-from agents.effort_episode import CONDITIONS
+from agents.effort_episode import CONDITIONS, STUDY_CONDITIONS
 from glovebox_env.operators import HELD_OUT_PERSONAS
 
 SEVEN_TASKS = ("post_in", "place_floor", "grasp_sensor", "radiation_survey", "return_sensor", "post_out", "grid_survey")
@@ -25,24 +29,42 @@ def _evaluate(args: argparse.Namespace) -> int:
 
     arbiter_path = Path(args.arbiter) if args.arbiter else SHIPPED_ARBITER_PATH
     arbiter = load_arbiter_params(arbiter_path) if arbiter_path.exists() or args.arbiter else ArbiterParams()
+    tasks, conditions = args.tasks, args.conditions
+    if args.assist:
+        from agents.learned_assist import LearnedAssistPolicy
+
+        policy = LearnedAssistPolicy.load(args.assist)
+        # With a learned assist the study defaults to the task it was trained on, all conditions.
+        tasks = tasks or policy.task
+        conditions = conditions or ",".join(CONDITIONS)
+        print(f"learned assist: {policy.algo.upper()} {policy.mode} on {policy.task} from {args.assist}")
     plan = StudyPlan(
-        tasks=_names(args.tasks),
+        tasks=_names(tasks or ",".join(SEVEN_TASKS)),
         personas=_names(args.personas),
-        conditions=_names(args.conditions),
+        conditions=_names(conditions or ",".join(STUDY_CONDITIONS)),
         seeds=tuple(range(args.seed, args.seed + args.seeds)),
         model_path=Path(args.model) if args.model else SHIPPED_MODEL_PATH,
         arbiter=arbiter,
+        assist_path=Path(args.assist) if args.assist else None,
     )
     results = run_study(plan, workers=args.workers, progress=not args.quiet)
     out = Path(args.out)
     paths = write_results(results, out)
     plot = plot_effort(results, out / "effort.png")
     print(markdown_table(results))
-    if "intent" in plan.conditions and "unassisted" in plan.conditions:
-        goal = goal_check(results)
-        (out / "goal.json").write_text(json.dumps(goal, indent=2) + "\n")
+    goals = {
+        condition: goal_check(results, condition=condition)
+        for condition in ("intent", "learned")
+        if condition in plan.conditions and "unassisted" in plan.conditions
+    }
+    if goals:
+        (out / "goal.json").write_text(json.dumps(goals.get("intent", goals.get("learned")), indent=2) + "\n")
+    if "learned" in goals:
+        (out / "goal_learned.json").write_text(json.dumps(goals["learned"], indent=2) + "\n")
+    names = {"intent": "intent + autocompletion", "learned": "learned assist"}
+    for condition, goal in goals.items():
         print(
-            f"\nintent + autocompletion vs unassisted, mean over tasks: master path {goal['master_path_m_change_pct']:+.0f} %, "
+            f"\n{names[condition]} vs unassisted, mean over tasks: master path {goal['master_path_m_change_pct']:+.0f} %, "
             f"clutches {goal['clutch_count_change_pct']:+.0f} %; success {goal['success_rate']:.2f} "
             f"(unassisted {goal['unassisted_success_rate']:.2f}); wrong takeovers {goal['wrong_takeover_rate']:.3f} "
             f"per episode; contacts {goal['contact_events']:.2f} (unassisted {goal['unassisted_contact_events']:.2f})"
@@ -82,8 +104,38 @@ def _tune(args: argparse.Namespace) -> int:
     return 0
 
 
+def _train(args: argparse.Namespace) -> int:
+    from agents.assist_curves import evaluations
+    from agents.assist_training import AssistTrainingConfig, train_assist
+
+    config = AssistTrainingConfig(
+        algo=args.algo,
+        task=args.task,
+        mode=args.mode,
+        steps=args.steps,
+        n_envs=args.n_envs,
+        seed=args.seed,
+        eval_every_steps=args.eval_every,
+        checkpoint_every_steps=args.checkpoint_every,
+        decision_period_steps=args.decision_period,
+        model_path=args.model,
+        arbiter_path=args.arbiter,
+        threads=args.threads,
+    )
+    out = train_assist(config, Path(args.out), progress=not args.quiet, overwrite=args.overwrite)
+    steps, returns, success = evaluations(out)
+    if len(steps):
+        print(
+            f"held-out evaluation at {int(steps[-1])} steps: mean return {returns[-1]:.2f}, success {success[-1]:.2f}"
+        )
+    print(
+        f"wrote {out}/policy.zip, settings.json, normalization.npz, learning_curve.png; TensorBoard: {out}/tensorboard"
+    )
+    return 0
+
+
 def add_assist_commands(commands: argparse._SubParsersAction) -> None:
-    """Add ``evaluate`` and ``tune-arbiter`` to the ``glovebox`` parser."""
+    """Add ``evaluate``, ``tune-arbiter`` and ``train-assist`` to the ``glovebox`` parser."""
     evaluate = commands.add_parser(
         "evaluate",
         help="the operator-effort study: unassisted vs intent + autocompletion vs oracle",
@@ -94,11 +146,19 @@ def add_assist_commands(commands: argparse._SubParsersAction) -> None:
     )
     evaluate.add_argument("--model", help="intent model (.pt) for the intent condition; default: the shipped one")
     evaluate.add_argument("--arbiter", help="arbiter parameters (JSON from tune-arbiter); default: the shipped ones")
-    evaluate.add_argument("--tasks", default=",".join(SEVEN_TASKS), help="comma-separated tasks (default: all seven)")
+    evaluate.add_argument(
+        "--tasks", help="comma-separated tasks (default: all seven; with --assist, the task it was trained on)"
+    )
     evaluate.add_argument(
         "--personas", default=",".join(HELD_OUT_PERSONAS), help="comma-separated personas (default: the held-out ones)"
     )
-    evaluate.add_argument("--conditions", default=",".join(CONDITIONS), help=f"subset of {','.join(CONDITIONS)}")
+    evaluate.add_argument(
+        "--conditions",
+        help=f"subset of {','.join(CONDITIONS)} (default: {','.join(STUDY_CONDITIONS)}, and learned with --assist)",
+    )
+    evaluate.add_argument(
+        "--assist", help="a train-assist folder: adds the learned assist as the study's 'learned' condition"
+    )
     evaluate.add_argument("--seeds", type=int, default=3, help="episodes per task, persona and condition (default 3)")
     evaluate.add_argument("--seed", type=int, default=0, help="first seed (default 0)")
     evaluate.add_argument("--workers", type=int, default=1, help="processes (default 1)")
@@ -120,3 +180,34 @@ def add_assist_commands(commands: argparse._SubParsersAction) -> None:
     tune.add_argument("--max-wrong-rate", type=float, default=0.01, help="wrong-engagement budget (default 0.01)")
     tune.add_argument("--quiet", action="store_true", help="no progress bar")
     tune.set_defaults(handler=_tune)
+
+    train = commands.add_parser(
+        "train-assist",
+        help="train a learned assist on GloveboxAssist-v0 with PPO or SAC",
+        description="A simulated operator (a training persona per episode) does TASK while the policy acts on the "
+        "assist channel: directly, or as a residual correction of the rule-based assist. Writes OUT/policy.zip, "
+        "OUT/normalization.npz, OUT/settings.json, checkpoints, the held-out evaluations, TensorBoard logs and "
+        "OUT/learning_curve.png; run the result with `glovebox evaluate --assist OUT`.",
+    )
+    train.add_argument("--algo", choices=("ppo", "sac"), default="ppo", help="algorithm (default ppo)")
+    train.add_argument("--task", default="grid_survey", help="the operator's task (default grid_survey)")
+    train.add_argument("--mode", choices=("residual", "direct"), default="residual", help="default residual")
+    train.add_argument("--steps", type=int, default=100_000, help="env steps (assist decisions; default 100000)")
+    train.add_argument("--out", required=True, help="output folder")
+    train.add_argument("--n-envs", type=int, default=1, help="parallel envs, SubprocVecEnv above 1 (default 1)")
+    train.add_argument("--seed", type=int, default=0, help="seed (default 0)")
+    train.add_argument(
+        "--eval-every", type=int, default=5_000, help="env steps between held-out evaluations (default 5000)"
+    )
+    train.add_argument(
+        "--checkpoint-every", type=int, default=20_000, help="env steps between checkpoints (default 20000)"
+    )
+    train.add_argument(
+        "--decision-period", type=int, default=10, help="control steps (10 ms) per decision (default 10)"
+    )
+    train.add_argument("--model", help="intent model (.pt); default: the shipped one")
+    train.add_argument("--arbiter", help="arbiter parameters (JSON); default: the shipped ones")
+    train.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")
+    train.add_argument("--overwrite", action="store_true", help="replace a policy already in OUT")
+    train.add_argument("--quiet", action="store_true", help="no progress bar")
+    train.set_defaults(handler=_train)

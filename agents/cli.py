@@ -24,7 +24,7 @@ DEMO_PERSONAS = ("stretcher",)
 
 
 def _demo(args: argparse.Namespace) -> int:
-    from agents.effort_episode import CONDITIONS
+    from agents.effort_episode import STUDY_CONDITIONS
     from agents.effort_study import StudyPlan, markdown_table, run_study, write_results
     from agents.shipped import SHIPPED_ARBITER_PATH, SHIPPED_MODEL_PATH
     from agents.study_plots import plot_effort
@@ -33,7 +33,7 @@ def _demo(args: argparse.Namespace) -> int:
     plan = StudyPlan(
         tasks=DEMO_TASKS,
         personas=DEMO_PERSONAS,
-        conditions=CONDITIONS,
+        conditions=STUDY_CONDITIONS,
         seeds=(args.seed,),
         model_path=SHIPPED_MODEL_PATH,
         arbiter=load_arbiter_params(SHIPPED_ARBITER_PATH),

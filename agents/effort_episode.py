@@ -27,7 +27,10 @@ from glovebox_env.errors import ConfigurationError
 from glovebox_env.operators.persona import Persona
 from intent.online import OnlineRecognizer
 
-CONDITIONS = ("unassisted", "intent", "oracle")
+#: The rule-based study's conditions; ``learned`` (a trained assist, :mod:`agents.learned_assist`)
+#: joins them where a policy is given.
+STUDY_CONDITIONS = ("unassisted", "intent", "oracle")
+CONDITIONS = (*STUDY_CONDITIONS, "learned")
 #: Longest study episode [s]: unassisted tasks take 5-40 s.
 EPISODE_LIMIT_S = 90.0
 
@@ -125,8 +128,10 @@ def run_episode(
     ``oracle``); ``kinematics`` is built from the env when not given. With ``frames_out`` the
     front camera's frames (every ``frame_every`` steps, 320 x 240 RGB) are appended to it.
     """
-    if condition not in CONDITIONS:
-        raise ConfigurationError(f"unknown condition {condition!r}; conditions: {CONDITIONS}")
+    if condition not in STUDY_CONDITIONS:
+        raise ConfigurationError(
+            f"run_episode runs {STUDY_CONDITIONS}, got {condition!r} (learned: agents.learned_assist.run_learned_episode)"
+        )
     if frames_out is None:
         env = gym.make("Glovebox-v0", task=task)
     else:
@@ -190,10 +195,17 @@ def run_episode(
 class AssistCounters(Protocol):
     """What an assist counted over an episode (see :class:`~agents.rule_assist.RuleAssist`)."""
 
-    engagements: int
-    wrong_takeovers: int
-    overrides: int
-    takeover_latency_s: float
+    @property
+    def engagements(self) -> int: ...
+
+    @property
+    def wrong_takeovers(self) -> int: ...
+
+    @property
+    def overrides(self) -> int: ...
+
+    @property
+    def takeover_latency_s(self) -> float: ...
 
 
 def episode_metrics(

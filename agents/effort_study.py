@@ -18,8 +18,9 @@ import numpy as np
 from tqdm import tqdm
 
 from agents.arbiter import ArbiterParams
-from agents.effort_episode import CONDITIONS, EpisodeMetrics, RecognizerSource, run_episode
+from agents.effort_episode import CONDITIONS, EPISODE_LIMIT_S, EpisodeMetrics, RecognizerSource, run_episode
 from agents.kinematics import ArmKinematics
+from agents.learned_assist import LearnedAssistPolicy, run_learned_episode
 from glovebox_env.errors import ConfigurationError
 from glovebox_env.operators import NAMED_PERSONAS
 from glovebox_env.operators.persona import Persona
@@ -61,6 +62,7 @@ class StudyPlan:
         seeds: episode seeds (each task x persona x condition runs every seed).
         model_path: the intent model (needed for ``intent``; its class names for ``oracle``).
         arbiter: the arbiter's parameters.
+        assist_path: a ``train-assist`` folder (needed for ``learned``).
     """
 
     tasks: tuple[str, ...]
@@ -69,6 +71,7 @@ class StudyPlan:
     seeds: tuple[int, ...]
     model_path: Path | None
     arbiter: ArbiterParams
+    assist_path: Path | None = None
 
     def __post_init__(self) -> None:
         unknown = [name for name in self.personas if name not in NAMED_PERSONAS]
@@ -79,6 +82,8 @@ class StudyPlan:
             raise ConfigurationError(f"unknown conditions {bad}; conditions: {list(CONDITIONS)}")
         if "intent" in self.conditions and self.model_path is None:
             raise ConfigurationError("the intent condition needs --model")
+        if "learned" in self.conditions and self.assist_path is None:
+            raise ConfigurationError("the learned condition needs --assist (a train-assist folder)")
         if not (self.tasks and self.personas and self.conditions and self.seeds):
             raise ConfigurationError("the study needs at least one task, persona, condition and seed")
 
@@ -95,17 +100,22 @@ class StudyPlan:
 _WORKER: dict[str, object] = {}
 
 
-def _init_worker(model_path: Path | None, arbiter: ArbiterParams) -> None:
+def _init_worker(model_path: Path | None, arbiter: ArbiterParams, assist_path: Path | None = None) -> None:
     import torch
 
     torch.set_num_threads(1)
     _WORKER["kinematics"] = ArmKinematics(GloveboxPhysics())
     _WORKER["intent"] = None if model_path is None else RecognizerSource(OnlineRecognizer(IntentModel.load(model_path)))
     _WORKER["arbiter"] = arbiter
+    _WORKER["assist"] = None if assist_path is None else LearnedAssistPolicy.load(assist_path)
 
 
 def _run_job(job: tuple[str, str, str, int]) -> EpisodeMetrics:
     task, persona, condition, seed = job
+    if condition == "learned":
+        policy = _WORKER["assist"]
+        assert isinstance(policy, LearnedAssistPolicy)
+        return run_learned_episode(policy=policy, task=task, persona=persona, seed=seed, limit_s=EPISODE_LIMIT_S)
     persona_params: Persona = NAMED_PERSONAS[persona]
     return run_episode(
         task=task,
@@ -120,6 +130,12 @@ def _run_job(job: tuple[str, str, str, int]) -> EpisodeMetrics:
 
 def run_study(plan: StudyPlan, *, workers: int = 1, progress: bool = True) -> list[EpisodeMetrics]:
     """Run every episode of ``plan``; results in the plan's job order."""
+    if plan.assist_path is not None and "learned" in plan.conditions:
+        policy = LearnedAssistPolicy.load(plan.assist_path)  # fail here, once, on a bad folder
+        if policy.mode == "direct" and any(task != policy.task for task in plan.tasks):
+            raise ConfigurationError(
+                f"the direct assist in {plan.assist_path} was trained for {policy.task!r} only; study tasks {plan.tasks}"
+            )
     if plan.model_path is not None:
         model = IntentModel.load(plan.model_path)  # fail here, once, on a bad file
         missing = [task for task in plan.tasks if task not in model.label_map.names]
@@ -129,12 +145,14 @@ def run_study(plan: StudyPlan, *, workers: int = 1, progress: bool = True) -> li
     bar = tqdm(total=len(jobs), desc="effort study", unit="episode", disable=not progress)
     results: list[EpisodeMetrics] = []
     if workers <= 1:
-        _init_worker(plan.model_path, plan.arbiter)
+        _init_worker(plan.model_path, plan.arbiter, plan.assist_path)
         for job in jobs:
             results.append(_run_job(job))
             bar.update()
     else:
-        with get_context("spawn").Pool(workers, _init_worker, (plan.model_path, plan.arbiter)) as pool:
+        with get_context("spawn").Pool(
+            workers, _init_worker, (plan.model_path, plan.arbiter, plan.assist_path)
+        ) as pool:
             for metrics in pool.imap(_run_job, jobs):
                 results.append(metrics)
                 bar.update()

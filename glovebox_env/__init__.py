@@ -1,6 +1,7 @@
 """The glovebox world: MuJoCo physics, the Gen3 arm, the haptic master and ``Glovebox-v0``.
 
-``import glovebox_env`` registers ``Glovebox-v0`` with Gymnasium.
+``import glovebox_env`` registers ``Glovebox-v0`` with Gymnasium, and ``GloveboxAssist-v0``
+(the copilot's view for learning assist policies, :mod:`agents.assist_env`).
 """
 
 from gymnasium.envs.registration import register, registry
@@ -21,6 +22,9 @@ MAX_EPISODE_STEPS = 12000
 
 if "Glovebox-v0" not in registry:
     register(id="Glovebox-v0", entry_point="glovebox_env.env:GloveboxEnv", max_episode_steps=MAX_EPISODE_STEPS)
+if "GloveboxAssist-v0" not in registry:
+    # The env truncates at its own limit_s; its module loads on gym.make.
+    register(id="GloveboxAssist-v0", entry_point="agents.assist_env:GloveboxAssistEnv")
 
 __all__ = [
     "MAX_EPISODE_STEPS",
