@@ -12,9 +12,10 @@ the task, and the operator is shown it.
 
 ``residual`` (action (4,) in [-1, 1]): a correction of the rule-based assist (arbiter and
 Pinocchio completer, :class:`~agents.rule_assist.RuleAssist`). ``a[0:3]`` offsets the completer's
-target, world frame, x 3 cm (the offset moves at most 0.1 m/s); ``a[3]`` gates the arbiter's
-weight: the gate follows min(1, 1 + a) (open for a >= 0, closed at -1) at the same ramp rates,
-and the blend weight is the arbiter's times the gate (so an override still drops it at once).
+target, world frame, x 3 cm (the offset moves at most 0.05 m/s; the completer then judges its
+arrival at a waypoint against the corrected point); ``a[3]`` gates the arbiter's weight: the gate
+follows clip(2 + 2a, 0, 1) (open for a >= -0.5, closed at -1) at the same ramp rates, and the
+blend weight is the arbiter's times the gate (so an override still drops it at once).
 The zero action is the rule-based assist itself. The operator is shown the arbiter's task while
 the gate is at least half open.
 
@@ -58,7 +59,7 @@ class AssistActionLimits:
     max_speed_m_s: float = 0.2
     max_lead_m: float = 0.05
     max_offset_m: float = 0.03
-    max_offset_rate_m_s: float = 0.1
+    max_offset_rate_m_s: float = 0.05
     weight_rise_per_s: float = ArbiterParams.ramp_up_per_s
     weight_fall_per_s: float = ArbiterParams.ramp_down_per_s
 
@@ -215,29 +216,30 @@ class ResidualAssist:
         time_s: float,
     ) -> AssistCommand | None:
         """The rule assist's command for the next env step, corrected by the policy's action."""
+        wanted = self.action[:3] * self.limits.max_offset_m
+        step = self.limits.max_offset_rate_m_s * self.dt_s
+        self.offset_m = self.offset_m + np.clip(wanted - self.offset_m, -step, step)
         base = self.rule.decide(
-            env, probabilities, operator_action=operator_action, contact_force_n=contact_force_n, time_s=time_s
+            env,
+            probabilities,
+            operator_action=operator_action,
+            contact_force_n=contact_force_n,
+            time_s=time_s,
+            target_offset_m=self.offset_m if np.any(self.offset_m) else None,
         )
         self.rule_weight = 0.0 if base is None else base.blend_weight
-        set_point = min(1.0, 1.0 + float(self.action[3]))
+        set_point = min(1.0, max(0.0, 2.0 + 2.0 * float(self.action[3])))
         self.gate = _slew(self.gate, set_point, rise=self._rise, fall=self._fall)
         # A share of the arbiter's weight: its override and its release lead.
         self.weight = weight = self.rule_weight * self.gate
         self._release.watch(env, weight)
-        wanted = self.action[:3] * self.limits.max_offset_m
-        step = self.limits.max_offset_rate_m_s * self.dt_s
-        self.offset_m = self.offset_m + np.clip(wanted - self.offset_m, -step, step)
         if base is None or weight <= 0.0:
             return None
-        if weight == base.blend_weight and not np.any(self.offset_m):
-            return base  # uncorrected: the rule's own command, bit for bit
-        position = base.target_position_world_m
-        if position is not None:
-            # The teleop loop bounds the target to the workspace, as it does the rule's.
-            position = position + self.offset_m
+        if weight == base.blend_weight:
+            return base  # ungated: the rule's own command (with the offset), bit for bit
         return AssistCommand(
             blend_weight=weight,
-            target_position_world_m=position,
+            target_position_world_m=base.target_position_world_m,
             target_quat_world=base.target_quat_world,
             gripper_closure=base.gripper_closure,
         )

@@ -104,9 +104,11 @@ def algorithm_kwargs(config: AssistTrainingConfig) -> dict[str, Any]:
     """Hyperparameters: SB3's defaults, with rollouts and buffers sized to the budget.
 
     PPO: 512-step rollouts per env (about two grid-survey episodes at 10 Hz), minibatch 64,
-    gamma 0.99 (a 10 s horizon at 10 Hz decisions), an initial action spread of e^-1 = 0.37 (so
-    the residual starts near the rule-based assist, its zero action); SAC: a buffer of the whole
-    budget, learning from 1000 steps (or half a tiny budget).
+    gamma 0.99 (a 10 s horizon at 10 Hz decisions), an initial action spread of e^-2.3 = 0.1
+    for the residual (it starts near the rule-based assist, its zero action: a jittering offset
+    drags the resting operator's handle through the guidance force, which the effort terms
+    charge) and e^-0.5 = 0.61 for the direct mode; SAC: a buffer of the whole budget, learning from 1000 steps (or half a
+    tiny budget).
     """
     if config.algo == "ppo":
         n_steps = max(16, min(512, config.steps // config.n_envs))
@@ -117,7 +119,7 @@ def algorithm_kwargs(config: AssistTrainingConfig) -> dict[str, Any]:
             "gamma": 0.99,
             "gae_lambda": 0.95,
             "ent_coef": 0.0,
-            "policy_kwargs": {"log_std_init": -1.0},
+            "policy_kwargs": {"log_std_init": -2.3 if config.mode == "residual" else -0.5},
         }
     return {
         "buffer_size": max(1_000, config.steps),

@@ -123,21 +123,32 @@ class TaskCompleter:
             return np.zeros(3)
         return np.asarray(self.legs[self.leg_index].waypoint.position_world_m) - env.physics.tcp_position_view
 
-    def command(self, env: GloveboxEnv, *, blend_weight: float, contact_force_n: float) -> AssistCommand:
+    def command(
+        self,
+        env: GloveboxEnv,
+        *,
+        blend_weight: float,
+        contact_force_n: float,
+        target_offset_m: np.ndarray | None = None,
+    ) -> AssistCommand:
         """The command to set before the next ``env.step``, advancing the plan by one step.
 
         Args:
             env: the unwrapped env (its TCP tells whether the arm has arrived).
             blend_weight: the arbiter's weight for this step, 0 to 1.
             contact_force_n: the largest glovebox contact force of the last step [N].
+            target_offset_m: a correction added to the planned target, world frame [m], (3,);
+                arrival at a waypoint is then judged against the corrected point.
         """
         if not self.legs:
             raise RuntimeError("TaskCompleter.command before start()")
         if contact_force_n > self.params.contact_force_cap_n and self.failure is None:
             self.failure = f"contact {contact_force_n:.0f} N > cap {self.params.contact_force_cap_n:.0f} N"
         if self.active:
-            self._advance(env, env.dt * blend_weight)
+            self._advance(env, env.dt * blend_weight, target_offset_m)
         position, orientation, gripper = self.target()
+        if target_offset_m is not None:
+            position = vec3(np.asarray(position) + target_offset_m)
         if self.failure is not None:
             # Hold the arm where it is driven now: nothing more is commanded.
             controller = env.teleop.controller
@@ -149,14 +160,17 @@ class TaskCompleter:
             gripper_closure=gripper,
         )
 
-    def _advance(self, env: GloveboxEnv, dt_s: float) -> None:
+    def _advance(self, env: GloveboxEnv, dt_s: float, target_offset_m: np.ndarray | None) -> None:
         leg = self.legs[self.leg_index]
         if self._elapsed_s < leg.duration_s:
             self._elapsed_s = min(leg.duration_s, self._elapsed_s + dt_s)
             return
         waypoint = leg.waypoint
+        goal = waypoint.position_world_m
+        if target_offset_m is not None:
+            goal = vec3(np.asarray(goal) + target_offset_m)
         tcp = env.physics.tcp_position_view
-        if math.dist(waypoint.position_world_m, (float(tcp[0]), float(tcp[1]), float(tcp[2]))) > waypoint.tolerance_m:
+        if math.dist(goal, (float(tcp[0]), float(tcp[1]), float(tcp[2]))) > waypoint.tolerance_m:
             self._waited_s += dt_s
             if self._waited_s > self.params.arrival_timeout_s:
                 self.failure = f"arrival timeout at waypoint {self.leg_index}"

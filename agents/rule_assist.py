@@ -57,6 +57,7 @@ class RuleAssist:
         operator_action: NDArray[np.floating],
         contact_force_n: float,
         time_s: float,
+        target_offset_m: NDArray[np.floating] | None = None,
     ) -> AssistCommand | None:
         """The assist command for the next env step (None: the operator alone).
 
@@ -66,6 +67,7 @@ class RuleAssist:
             operator_action: the operator's action of the last step, (9,).
             contact_force_n: the largest glovebox contact force of the last step [N].
             time_s: the env's time [s].
+            target_offset_m: a correction of the completer's target, world frame [m], (3,).
         """
         params = env.master_params
         completer = self.completer
@@ -93,5 +95,10 @@ class RuleAssist:
             env.reanchor_operator()
         self.assist_task = decision.task if self.arbiter.engaged else None
         if decision.blend_weight > 0.0 and completer.legs:
-            return completer.command(env, blend_weight=decision.blend_weight, contact_force_n=contact_force_n)
+            return completer.command(
+                env,
+                blend_weight=decision.blend_weight,
+                contact_force_n=contact_force_n,
+                target_offset_m=None if target_offset_m is None else np.asarray(target_offset_m, dtype=float),
+            )
         return None
