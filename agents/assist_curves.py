@@ -89,6 +89,7 @@ def write_learning_curve(out: Path, *, references: dict[str, float] | None = Non
         writer.writerows(
             ("eval", int(s), float(r), float(k)) for s, r, k in zip(eval_steps, eval_returns, eval_success, strict=True)
         )
+        writer.writerows((f"reference:{name}", "", value, "") for name, value in (references or {}).items())
     figure, axis = plt.subplots(figsize=(7.0, 4.0))
     if len(train_returns):
         window = min(RUNNING_MEAN_EPISODES, len(train_returns))

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -36,14 +37,17 @@ def plot_effort(results: Sequence[EpisodeMetrics], path: Path) -> Path:
             means = np.array([np.nan if c is None else c.mean for c in cells])
             low = np.array([np.nan if c is None else c.mean - c.low for c in cells])
             high = np.array([np.nan if c is None else c.high - c.mean for c in cells])
-            axis.bar(
-                x + (index - (len(conditions) - 1) / 2) * width,
-                means,
-                width,
-                yerr=[low, high],
-                capsize=2,
-                label=condition,
-            )
+            with warnings.catch_warnings():
+                # matplotlib's error-bar check converts a one-task (1,) row to a scalar.
+                warnings.filterwarnings("ignore", "Conversion of an array with ndim > 0", DeprecationWarning)
+                axis.bar(
+                    x + (index - (len(conditions) - 1) / 2) * width,
+                    means,
+                    width,
+                    yerr=np.vstack([low, high]),
+                    capsize=2,
+                    label=condition,
+                )
         axis.set_ylabel(label)
         axis.set_xticks(x, tasks, rotation=20, fontsize=8)
         axis.grid(axis="y", alpha=0.3)

@@ -1,0 +1,139 @@
+"""Learned assists: tiny-budget PPO and SAC training end to end, save/load, bad folders, the study condition."""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from agents.assist_env import GloveboxAssistEnv
+from agents.assist_training import AssistTrainingConfig, save_policy, train_assist
+from agents.cli import main
+from agents.learned_assist import LearnedAssistPolicy
+from glovebox_env.errors import ConfigurationError
+
+#: Short episodes keep the tiny runs (and their held-out evaluations) to seconds.
+TINY_LIMIT_S = 3.0
+
+
+def _tiny_config(algo: str) -> AssistTrainingConfig:
+    return AssistTrainingConfig(
+        algo=algo, task="grid_survey", steps=64, eval_every_steps=32, checkpoint_every_steps=32, limit_s=TINY_LIMIT_S
+    )
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+    root = tmp_path_factory.mktemp("assists")
+    return {algo: train_assist(_tiny_config(algo), root / algo, progress=False) for algo in ("ppo", "sac")}
+
+
+@pytest.mark.parametrize("algo", ["ppo", "sac"])
+def test_tiny_training_writes_a_complete_folder(trained: dict[str, Path], algo: str) -> None:
+    out = trained[algo]
+    for name in ("policy.zip", "normalization.npz", "vecnormalize.pkl", "settings.json", "best/best_model.zip"):
+        assert (out / name).is_file(), name
+    assert sorted(path.name for path in (out / "checkpoints").glob(f"{algo}_*_steps.zip"))
+    assert list((out / "tensorboard").rglob("events.out.tfevents.*"))
+    settings = json.loads((out / "settings.json").read_text())
+    assert settings["algo"] == algo and settings["trained_steps"] >= 64
+    assert settings["env"]["task"] == "grid_survey" and settings["env"]["mode"] == "residual"
+    assert set(settings["env"]["personas"]) == {"steady", "brisk", "cautious", "clutch_happy"}
+    assert set(settings["reference_returns"]) == {"unassisted", "rule-based"}
+    evaluations = np.load(out / "eval" / "evaluations.npz")
+    assert evaluations["results"].shape == (2, 4)  # at 32 and 64 steps, 2 held-out personas x 2 seeds
+    with (out / "learning_curve.csv").open() as stream:
+        sources = [row["source"] for row in csv.DictReader(stream)]
+    assert sources.count("eval") == 2 and "reference:rule-based" in sources
+    assert (out / "learning_curve.png").stat().st_size > 0
+
+
+@pytest.mark.parametrize("algo", ["ppo", "sac"])
+def test_save_then_load_gives_identical_deterministic_actions(tmp_path: Path, algo: str) -> None:
+    from stable_baselines3 import PPO, SAC
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    kwargs = {"task": "grid_survey", "limit_s": TINY_LIMIT_S}
+    venv = VecNormalize(DummyVecEnv([lambda: GloveboxAssistEnv(**kwargs)]))
+    if algo == "ppo":
+        model = PPO("MlpPolicy", venv, n_steps=16, batch_size=16, seed=0, device="cpu")
+    else:
+        model = SAC("MlpPolicy", venv, learning_starts=8, batch_size=8, buffer_size=100, seed=0, device="cpu")
+    model.learn(total_timesteps=32)
+    env = GloveboxAssistEnv(**kwargs)
+    observations = []
+    for seed in range(3):
+        observation, _ = env.reset(seed=seed)
+        observations.append(observation)
+        observations.append(env.step(np.full(4, 0.2))[0])
+    before = [model.predict(venv.normalize_obs(obs), deterministic=True)[0] for obs in observations]
+    save_policy(model=model, venv=venv, out=tmp_path, settings={"algo": algo, "env": kwargs})
+    loaded = LearnedAssistPolicy.load(tmp_path)
+    after = [loaded.act(obs) for obs in observations]
+    np.testing.assert_array_equal(np.array(before), np.array(after))
+    assert np.ptp(np.array(after), axis=0).max() > 0.0  # the actions depend on the observation
+    assert loaded.make_env().limit_s == TINY_LIMIT_S  # the env settings travel with the policy
+
+
+def test_bad_folders_are_named_and_nothing_is_overwritten(trained: dict[str, Path], tmp_path: Path) -> None:
+    source = trained["ppo"]
+    with pytest.raises(ConfigurationError, match="settings.json is missing"):
+        LearnedAssistPolicy.load(tmp_path)
+    broken = tmp_path / "broken"
+    broken.mkdir()
+    for name in ("settings.json", "normalization.npz"):
+        (broken / name).write_bytes((source / name).read_bytes())
+    (broken / "policy.zip").write_bytes((source / "policy.zip").read_bytes()[:200])
+    with pytest.raises(ConfigurationError, match=r"policy\.zip is not a readable PPO model"):
+        LearnedAssistPolicy.load(broken)
+    (broken / "policy.zip").write_bytes((source / "policy.zip").read_bytes())
+    np.savez(broken / "normalization.npz", mean=np.zeros(5), var=np.ones(5), clip_obs=10.0, epsilon=1e-8)
+    with pytest.raises(ConfigurationError, match="statistics for a"):
+        LearnedAssistPolicy.load(broken)
+    (broken / "settings.json").write_text("{not json")
+    with pytest.raises(ConfigurationError, match="not a train-assist settings file"):
+        LearnedAssistPolicy.load(broken)
+    kept = (source / "policy.zip").read_bytes()
+    with pytest.raises(ConfigurationError, match="already holds a trained policy"):
+        train_assist(_tiny_config("ppo"), source, progress=False)
+    assert (source / "policy.zip").read_bytes() == kept
+
+
+def test_evaluate_runs_the_learned_assist_as_a_study_condition(trained: dict[str, Path], tmp_path: Path) -> None:
+    out = tmp_path / "study"
+    code = main(
+        [
+            "evaluate",
+            "--assist",
+            str(trained["ppo"]),
+            "--tasks",
+            "place_floor",
+            "--personas",
+            "stretcher",
+            "--conditions",
+            "unassisted,learned",
+            "--seeds",
+            "1",
+            "--out",
+            str(out),
+            "--quiet",
+        ]
+    )
+    assert code == 0
+    with (out / "episodes.csv").open() as stream:
+        rows = {row["condition"]: row for row in csv.DictReader(stream)}
+    assert set(rows) == {"unassisted", "learned"}
+    assert rows["learned"]["task"] == "place_floor" and rows["learned"]["persona"] == "stretcher"
+    assert float(rows["learned"]["completion_time_s"]) > 0.0
+    goal = json.loads((out / "goal_learned.json").read_text())
+    assert 0.0 <= goal["success_rate"] <= 1.0
+
+
+def test_learned_condition_without_a_policy_is_refused(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit) as exit_info:
+        main(["evaluate", "--conditions", "learned", "--tasks", "place_floor", "--out", str(tmp_path), "--quiet"])
+    assert exit_info.value.code == 2
+    assert "needs --assist" in capsys.readouterr().err
