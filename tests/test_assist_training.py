@@ -80,7 +80,7 @@ def test_save_then_load_gives_identical_deterministic_actions(tmp_path: Path, al
 
 def test_bad_folders_are_named_and_nothing_is_overwritten(trained: dict[str, Path], tmp_path: Path) -> None:
     source = trained["ppo"]
-    with pytest.raises(ConfigurationError, match="settings.json is missing"):
+    with pytest.raises(ConfigurationError, match=r"settings\.json is missing"):
         LearnedAssistPolicy.load(tmp_path)
     broken = tmp_path / "broken"
     broken.mkdir()
