@@ -99,32 +99,47 @@ class _ReleaseWatch:
         self._weight = weight
 
 
-class DirectAssist:
-    """The ``direct`` mode (module docstring); counts its claims like the rule assist's engagements."""
+class _LearnedChannel:
+    """What both modes share: the held action, the weight's ramp rates and the release watch."""
 
-    mode = "direct"
+    mode = ""
 
-    def __init__(self, *, task: str, limits: AssistActionLimits, dt_s: float) -> None:
-        self.task = task
+    def __init__(self, *, limits: AssistActionLimits, dt_s: float) -> None:
         self.limits = limits
         self.dt_s = dt_s
         self._rise = limits.weight_rise_per_s * dt_s
         self._fall = limits.weight_fall_per_s * dt_s
         self._release = _ReleaseWatch()
+        self.weight = 0.0
+        self.action = np.zeros(ACTION_SIZES[self.mode])
+
+    def _reset_channel(self) -> None:
+        self._release.reset()
+        self.weight = 0.0
+        self.action = np.zeros(ACTION_SIZES[self.mode])
+
+    def set_action(self, action: NDArray[np.floating]) -> None:
+        """Hold the policy's action (clipped to [-1, 1]) until the next decision."""
+        self.action = np.clip(np.asarray(action, dtype=float), -1.0, 1.0)
+
+
+class DirectAssist(_LearnedChannel):
+    """The ``direct`` mode (module docstring); counts its claims like the rule assist's engagements."""
+
+    mode = "direct"
+
+    def __init__(self, *, task: str, limits: AssistActionLimits, dt_s: float) -> None:
+        super().__init__(limits=limits, dt_s=dt_s)
+        self.task = task
         self.reset(true_task=task)
 
     def reset(self, *, true_task: str) -> None:
-        self._release.reset()
-        self.weight = 0.0
+        self._reset_channel()
         self.true_task = true_task
-        self.action = np.zeros(ACTION_SIZES["direct"])
         self.assist_task: str | None = None
         self._target_m: NDArray[np.float64] | None = None
         self.engagements = self.wrong_takeovers = self.overrides = 0
         self.takeover_latency_s = math.nan
-
-    def set_action(self, action: NDArray[np.floating]) -> None:
-        self.action = np.clip(np.asarray(action, dtype=float), -1.0, 1.0)
 
     def command(self, env: GloveboxEnv, *, time_s: float, **_: object) -> AssistCommand | None:
         """The command for the next env step."""
@@ -158,27 +173,21 @@ class DirectAssist:
         )
 
 
-class ResidualAssist:
+class ResidualAssist(_LearnedChannel):
     """The ``residual`` mode (module docstring) on top of a :class:`RuleAssist`."""
 
     mode = "residual"
 
     def __init__(self, *, rule: RuleAssist, limits: AssistActionLimits, dt_s: float) -> None:
+        super().__init__(limits=limits, dt_s=dt_s)
         self.rule = rule
-        self.limits = limits
-        self.dt_s = dt_s
-        self._rise = limits.weight_rise_per_s * dt_s
-        self._fall = limits.weight_fall_per_s * dt_s
-        self._release = _ReleaseWatch()
         self.reset(true_task=None)
 
     def reset(self, *, true_task: str | None) -> None:
+        self._reset_channel()
         self.rule.reset(true_task=true_task)
-        self._release.reset()
         #: The gate as it stands: it follows the policy's set point at the ramp rates.
         self.gate = 1.0
-        self.weight = 0.0
-        self.action = np.zeros(ACTION_SIZES["residual"])
         self.offset_m = np.zeros(3)
         self.rule_weight = 0.0
 
@@ -202,9 +211,6 @@ class ResidualAssist:
     @property
     def assist_task(self) -> str | None:
         return self.rule.assist_task if self.gate >= CLAIM_WEIGHT else None
-
-    def set_action(self, action: NDArray[np.floating]) -> None:
-        self.action = np.clip(np.asarray(action, dtype=float), -1.0, 1.0)
 
     def command(
         self,

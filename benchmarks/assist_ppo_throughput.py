@@ -1,0 +1,70 @@
+"""PPO training throughput on GloveboxAssist-v0 against PPO on Gymnasium's Pusher-v5, same run.
+
+Both train SB3's PPO (MlpPolicy, SB3's default hyperparameters: 2048-step rollouts, minibatch
+64, 10 epochs) on one env in a DummyVecEnv, on CPU, one torch thread, for the same number of
+env steps; throughput is env steps per wall-clock second of ``model.learn`` (rollouts and
+updates together). The two are timed in alternating rounds and the fastest round of each is
+compared (interference from the rest of the machine only ever slows a round down).
+
+GloveboxAssist-v0 runs at its default decision period (10 control steps of 10 ms per env step)
+and, as a second row, at a decision every control step (``--period 1``): an env step of the
+first carries ten of Glovebox-v0's 100 Hz steps (each 20 physics steps of 0.5 ms, the operator
+model, the recogniser and the rule-based assist), so its ratio prices the simulation itself.
+
+Usage: python benchmarks/assist_ppo_throughput.py [--steps 4096] [--rounds 2]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from collections.abc import Callable
+
+import gymnasium as gym
+import torch
+from stable_baselines3 import PPO
+from stable_baselines3.common.vec_env import DummyVecEnv
+
+import glovebox_env  # noqa: F401  (registers GloveboxAssist-v0)
+
+
+def ppo_steps_per_s(make_env: Callable[[], gym.Env], *, steps: int, seed: int) -> float:
+    """Env steps per second of PPO's ``learn`` for ``steps`` env steps (env construction excluded)."""
+    venv = DummyVecEnv([make_env])
+    model = PPO("MlpPolicy", venv, seed=seed, device="cpu", verbose=0)
+    start = time.perf_counter()
+    model.learn(total_timesteps=steps)
+    elapsed = time.perf_counter() - start
+    venv.close()
+    return model.num_timesteps / elapsed
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--steps", type=int, default=4096, help="env steps per run (default 4096: two rollouts)")
+    parser.add_argument("--rounds", type=int, default=2, help="alternating rounds (default 2)")
+    parser.add_argument("--task", default="grid_survey", help="GloveboxAssist-v0 task (default grid_survey)")
+    args = parser.parse_args()
+    torch.set_num_threads(1)
+    candidates: dict[str, Callable[[], gym.Env]] = {
+        "Pusher-v5": lambda: gym.make("Pusher-v5"),
+        "GloveboxAssist-v0 (period 10)": lambda: gym.make("GloveboxAssist-v0", task=args.task),
+        "GloveboxAssist-v0 (period 1)": lambda: gym.make("GloveboxAssist-v0", task=args.task, decision_period_steps=1),
+    }
+    best = dict.fromkeys(candidates, 0.0)
+    for round_index in range(args.rounds):
+        for name, make_env in candidates.items():
+            rate = ppo_steps_per_s(make_env, steps=args.steps, seed=round_index)
+            best[name] = max(best[name], rate)
+            print(f"round {round_index + 1}: {name}: {rate:,.0f} env steps/s")
+    baseline = best["Pusher-v5"]
+    print(f"\nPPO, {args.steps} env steps per run, best of {args.rounds} rounds, one thread:")
+    print("| env | env steps/s | ratio to Pusher-v5 | simulated s per wall s |")
+    print("|---|---|---|---|")
+    seconds_per_step = {"Pusher-v5": 0.05, "GloveboxAssist-v0 (period 10)": 0.1, "GloveboxAssist-v0 (period 1)": 0.01}
+    for name, rate in best.items():
+        print(f"| {name} | {rate:,.0f} | {rate / baseline:.3f} | {rate * seconds_per_step[name]:.1f} |")
+
+
+if __name__ == "__main__":
+    main()
