@@ -115,3 +115,29 @@ def test_autonomous_success_from_handovers_across_operators_and_times(task, kine
     rate = sum(result.success for result in results) / len(results)
     assert rate >= 0.98, [(r.failure, r.completion_time_s) for r in results if not r.success]
     assert max(result.peak_contact_force_n for result in results) <= DEFAULT_CONTACT_FORCE_CAP_N
+
+
+def test_an_offset_shifts_the_target_and_arrival_is_judged_against_it(kinematics):
+    """The residual assist's correction: the plan is driven shifted, and its legs still complete."""
+    from agents.completer import TaskCompleter
+    from agents.handover import RESTING_ACTION
+
+    env, core, _, info = _reset("grid_survey", seed=2)
+    plain, shifted = TaskCompleter(kinematics), TaskCompleter(kinematics)
+    plain.start(core, "grid_survey")
+    shifted.start(core, "grid_survey")
+    offset = np.array([0.02, -0.015, 0.0])
+    a = plain.command(core, blend_weight=1.0, contact_force_n=0.0)
+    b = shifted.command(core, blend_weight=1.0, contact_force_n=0.0, target_offset_m=offset)
+    np.testing.assert_allclose(b.target_position_world_m - a.target_position_world_m, offset, atol=1e-12)
+    for _ in range(1500):
+        force = float(info["max_unsafe_contact_force_n"])
+        core.set_assist(shifted.command(core, blend_weight=1.0, contact_force_n=force, target_offset_m=offset))
+        _, _, _, _, info = env.step(RESTING_ACTION)
+        if shifted.leg_index >= 3:
+            break
+    # Three waypoints reached within their tolerance of the shifted points: no arrival timeout.
+    assert shifted.failure is None and shifted.leg_index >= 3
+    reached = np.asarray(shifted.legs[2].waypoint.position_world_m) + offset
+    assert math.dist(core.physics.tcp_position_view, reached) < 0.03
+    env.close()
