@@ -55,7 +55,13 @@ from numpy.typing import NDArray
 from agents.arbiter import ArbiterParams
 from agents.assist_action import ACTION_SIZES, ASSIST_MODES, AssistActionLimits, DirectAssist, ResidualAssist
 from agents.assist_observation import assist_observation, observation_size
-from agents.assist_reward import REWARD_TERMS, AssistRewardWeights, PhaseProgress, step_reward_terms
+from agents.assist_reward import (
+    REWARD_TERMS,
+    AssistRewardWeights,
+    PhaseProgress,
+    correction_cost,
+    step_reward_terms,
+)
 from agents.assisted_operator import AssistedOperator
 from agents.effort_episode import EpisodeMetrics, RecognizerSource, episode_metrics
 from agents.effort_meter import EffortMeter
@@ -197,6 +203,8 @@ class GloveboxAssistEnv(gym.Env[np.ndarray, np.ndarray]):
         self.assist.set_action(array)
         core = self.glovebox
         terms = dict.fromkeys(REWARD_TERMS, 0.0)
+        if isinstance(self.assist, ResidualAssist):
+            terms["correction"] = correction_cost(self.reward_weights, self.assist.action)
         terminated = truncated = False
         for _ in range(self.decision_period_steps):
             info = self._info

@@ -10,10 +10,12 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass, fields
 
+import numpy as np
+
 from agents.effort_meter import StepEffort
 from glovebox_env.errors import ConfigurationError
 
-REWARD_TERMS = ("success", "progress", "coverage", "time", "effort", "contact", "deviation")
+REWARD_TERMS = ("success", "progress", "coverage", "time", "effort", "contact", "deviation", "correction")
 
 
 @dataclass(frozen=True)
@@ -31,6 +33,10 @@ class AssistRewardWeights:
         contact_per_s: cost per second in contact with the glovebox.
         deviation_per_m: cost per metre of handle travel while the assist holds a share of the
             arm, times that share: the operator driving against, or around, the assist.
+        correction: residual mode only: cost per decision of the squared residual action
+            (sum over its entries), so the policy corrects the rule-based assist only where that
+            pays; the effort a jittering correction causes (it drags the resting hand through
+            the guidance force) arrives later and noisier than this.
     """
 
     success: float = 20.0
@@ -42,6 +48,7 @@ class AssistRewardWeights:
     work_per_j: float = 2.0
     contact_per_s: float = 20.0
     deviation_per_m: float = 50.0
+    correction: float = 1.0
 
     def __post_init__(self) -> None:
         negative = [field.name for field in fields(self) if not getattr(self, field.name) >= 0.0]
@@ -96,4 +103,10 @@ def step_reward_terms(
         ),
         "contact": -weights.contact_per_s * dt_s if effort.contact else 0.0,
         "deviation": -weights.deviation_per_m * deviation_m,
+        "correction": 0.0,  # charged once per decision: correction_cost
     }
+
+
+def correction_cost(weights: AssistRewardWeights, action: np.ndarray) -> float:
+    """The residual's per-decision cost of its action (see ``AssistRewardWeights.correction``)."""
+    return -weights.correction * float(np.sum(np.square(action)))

@@ -188,3 +188,11 @@ def test_bad_actions_and_settings_are_named(residual_env: GloveboxAssistEnv) -> 
         GloveboxAssistEnv(reward_weights={"succes": 1.0})
     with pytest.raises(ConfigurationError, match="persona"):
         residual_env.reset(seed=0, options={"persona": "nobody"})
+
+
+def test_the_residual_pays_for_its_correction_and_the_zero_action_does_not(residual_env: GloveboxAssistEnv) -> None:
+    residual_env.reset(seed=1)
+    info = residual_env.step(np.full(4, 0.3))[4]
+    assert info["reward_correction"] == pytest.approx(-4 * 0.09)
+    info = residual_env.step(np.zeros(4))[4]
+    assert info["reward_correction"] == 0.0
