@@ -11,7 +11,8 @@ orientation stays the operator's. While the asked-for weight is at least 0.5 the
 the task, and the operator is shown it.
 
 ``residual`` (action (4,) in [-1, 1]): a correction of the rule-based assist (arbiter and
-Pinocchio completer, :class:`~agents.rule_assist.RuleAssist`). ``a[0:3]`` offsets the completer's
+Pinocchio completer, :class:`~agents.rule_assist.RuleAssist`), through a dead band of 0.1 (an
+entry a acts as sign(a) max(0, |a| - 0.1) / 0.9). ``a[0:3]`` offsets the completer's
 target, world frame, x 3 cm (the offset moves at most 0.05 m/s; the completer then judges its
 arrival at a waypoint against the corrected point); ``a[3]`` gates the arbiter's weight: the gate
 follows clip(2 + 2a, 0, 1) (open for a >= -0.5, closed at -1) at the same ramp rates, and the
@@ -51,6 +52,9 @@ class AssistActionLimits:
         max_speed_m_s: direct mode's TCP speed at |a| = 1 [m/s].
         max_lead_m: how far a direct target may lead the TCP [m].
         max_offset_m: residual mode's target offset at |a| = 1 [m].
+        residual_deadband: residual entries below this in size count as zero (the rest is
+            rescaled to reach full scale at 1), so a policy's small output noise leaves the
+            rule-based assist exactly as it is.
         max_offset_rate_m_s: fastest change of that offset [m/s].
         weight_rise_per_s: blend weight ramp up [1/s] (the arbiter's).
         weight_fall_per_s: blend weight ramp down [1/s] (the arbiter's).
@@ -59,6 +63,7 @@ class AssistActionLimits:
     max_speed_m_s: float = 0.2
     max_lead_m: float = 0.05
     max_offset_m: float = 0.03
+    residual_deadband: float = 0.1
     max_offset_rate_m_s: float = 0.05
     weight_rise_per_s: float = ArbiterParams.ramp_up_per_s
     weight_fall_per_s: float = ArbiterParams.ramp_down_per_s
@@ -74,6 +79,8 @@ class AssistActionLimits:
         )
         if not all(math.isfinite(value) and value > 0.0 for value in values):
             raise ConfigurationError(f"assist action limits must be positive and finite, got {self}")
+        if not 0.0 <= self.residual_deadband < 1.0:
+            raise ConfigurationError(f"residual_deadband must lie in [0, 1), got {self.residual_deadband}")
 
 
 def _slew(value: float, set_point: float, *, rise: float, fall: float) -> float:
@@ -97,6 +104,12 @@ class _ReleaseWatch:
             env.reanchor_operator()
         self._falling = falling
         self._weight = weight
+
+
+def deadband(action: NDArray[np.floating], width: float) -> NDArray[np.float64]:
+    """Entries within ``width`` of 0 become 0; the rest shrink towards 0 by ``width``, rescaled so 1 stays 1."""
+    values = np.asarray(action, dtype=float)
+    return np.sign(values) * np.maximum(0.0, np.abs(values) - width) / (1.0 - width)
 
 
 class _LearnedChannel:
@@ -191,6 +204,11 @@ class ResidualAssist(_LearnedChannel):
         self.offset_m = np.zeros(3)
         self.rule_weight = 0.0
 
+    @property
+    def correction(self) -> NDArray[np.float64]:
+        """The held action after the dead band: what actually corrects the rule, (4,)."""
+        return deadband(self.action, self.limits.residual_deadband)
+
     # The study's counters are the rule assist's.
     @property
     def engagements(self) -> int:
@@ -222,7 +240,7 @@ class ResidualAssist(_LearnedChannel):
         time_s: float,
     ) -> AssistCommand | None:
         """The rule assist's command for the next env step, corrected by the policy's action."""
-        wanted = self.action[:3] * self.limits.max_offset_m
+        wanted = self.correction[:3] * self.limits.max_offset_m
         step = self.limits.max_offset_rate_m_s * self.dt_s
         self.offset_m = self.offset_m + np.clip(wanted - self.offset_m, -step, step)
         base = self.rule.decide(
@@ -234,7 +252,7 @@ class ResidualAssist(_LearnedChannel):
             target_offset_m=self.offset_m if np.any(self.offset_m) else None,
         )
         self.rule_weight = 0.0 if base is None else base.blend_weight
-        set_point = min(1.0, max(0.0, 2.0 + 2.0 * float(self.action[3])))
+        set_point = min(1.0, max(0.0, 2.0 + 2.0 * float(self.correction[3])))
         self.gate = _slew(self.gate, set_point, rise=self._rise, fall=self._fall)
         # A share of the arbiter's weight: its override and its release lead.
         self.weight = weight = self.rule_weight * self.gate

@@ -204,7 +204,7 @@ class GloveboxAssistEnv(gym.Env[np.ndarray, np.ndarray]):
         core = self.glovebox
         terms = dict.fromkeys(REWARD_TERMS, 0.0)
         if isinstance(self.assist, ResidualAssist):
-            terms["correction"] = correction_cost(self.reward_weights, self.assist.action)
+            terms["correction"] = correction_cost(self.reward_weights, self.assist.correction)
         terminated = truncated = False
         for _ in range(self.decision_period_steps):
             info = self._info

@@ -33,8 +33,8 @@ class AssistRewardWeights:
         contact_per_s: cost per second in contact with the glovebox.
         deviation_per_m: cost per metre of handle travel while the assist holds a share of the
             arm, times that share: the operator driving against, or around, the assist.
-        correction: residual mode only: cost per decision of the squared residual action
-            (sum over its entries), so the policy corrects the rule-based assist only where that
+        correction: residual mode only: cost per decision of the squared residual action after
+            its dead band (sum over its entries), so the policy corrects the rule-based assist only where that
             pays; the effort a jittering correction causes (it drags the resting hand through
             the guidance force) arrives later and noisier than this.
     """

@@ -107,7 +107,8 @@ def algorithm_kwargs(config: AssistTrainingConfig) -> dict[str, Any]:
     gamma 0.99 (a 10 s horizon at 10 Hz decisions), an initial action spread of e^-2.3 = 0.1
     for the residual (it starts near the rule-based assist, its zero action: a jittering offset
     drags the resting operator's handle through the guidance force, which the effort terms
-    charge) and e^-0.5 = 0.61 for the direct mode; SAC: a buffer of the whole budget, learning from 1000 steps (or half a
+    charge) and e^-0.5 = 0.61 for the direct mode, learning rate 1e-4 for the residual (its
+    mean then drifts less from the zero action while it learns) and 3e-4 (SB3's) direct; SAC: a buffer of the whole budget, learning from 1000 steps (or half a
     tiny budget).
     """
     if config.algo == "ppo":
@@ -119,6 +120,7 @@ def algorithm_kwargs(config: AssistTrainingConfig) -> dict[str, Any]:
             "gamma": 0.99,
             "gae_lambda": 0.95,
             "ent_coef": 0.0,
+            "learning_rate": 1e-4 if config.mode == "residual" else 3e-4,
             "policy_kwargs": {"log_std_init": -2.3 if config.mode == "residual" else -0.5},
         }
     return {

@@ -192,7 +192,7 @@ def test_bad_actions_and_settings_are_named(residual_env: GloveboxAssistEnv) -> 
 
 def test_the_residual_pays_for_its_correction_and_the_zero_action_does_not(residual_env: GloveboxAssistEnv) -> None:
     residual_env.reset(seed=1)
-    info = residual_env.step(np.full(4, 0.3))[4]
-    assert info["reward_correction"] == pytest.approx(-4 * 0.09)
-    info = residual_env.step(np.zeros(4))[4]
-    assert info["reward_correction"] == 0.0
+    info = residual_env.step(np.full(4, 0.55))[4]
+    assert info["reward_correction"] == pytest.approx(-4 * 0.5**2)  # (0.55 - 0.1) / 0.9 = 0.5 after the dead band
+    info = residual_env.step(np.full(4, -0.09))[4]  # inside the dead band: the rule as it is
+    assert info["reward_correction"] == 0.0 and residual_env.assist.gate == 1.0
