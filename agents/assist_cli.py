@@ -12,8 +12,9 @@ from pathlib import Path
 
 from agents.effort_episode import CONDITIONS, STUDY_CONDITIONS
 from glovebox_env.operators import HELD_OUT_PERSONAS
+from glovebox_env.tasks.registry import PAPER_TASKS
 
-SEVEN_TASKS = ("post_in", "place_floor", "grasp_sensor", "radiation_survey", "return_sensor", "post_out", "grid_survey")
+SEVEN_TASKS = PAPER_TASKS
 
 
 def _names(text: str) -> tuple[str, ...]:

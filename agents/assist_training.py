@@ -32,9 +32,10 @@ from typing import Any, cast
 import numpy as np
 
 from agents.assist_action import ASSIST_MODES
-from agents.assist_env import DEFAULT_DECISION_PERIOD_STEPS, DEFAULT_LIMIT_S
+from agents.assist_env import DEFAULT_DECISION_PERIOD_STEPS, DEFAULT_LIMIT_S, GloveboxAssistEnv
 from glovebox_env.errors import ConfigurationError
 from glovebox_env.operators import HELD_OUT_PERSONAS, TRAINING_PERSONAS
+from glovebox_env.tasks.registry import PAPER_TASKS
 
 ALGORITHMS = ("ppo", "sac")
 ENV_ID = "GloveboxAssist-v0"
@@ -83,6 +84,8 @@ class AssistTrainingConfig:
             raise ConfigurationError(f"unknown algorithm {self.algo!r}; algorithms: {ALGORITHMS}")
         if self.mode not in ASSIST_MODES:
             raise ConfigurationError(f"unknown assist mode {self.mode!r}; modes: {ASSIST_MODES}")
+        if self.task not in PAPER_TASKS:
+            raise ConfigurationError(f"unknown task {self.task!r}; an assist is trained for one of {PAPER_TASKS}")
         for name in ("steps", "n_envs", "eval_every_steps", "checkpoint_every_steps", "threads"):
             if int(getattr(self, name)) < 1:
                 raise ConfigurationError(f"{name} must be >= 1, got {getattr(self, name)}")
@@ -198,9 +201,12 @@ def train_assist(config: AssistTrainingConfig, out: Path, *, progress: bool = Tr
     from agents.assist_curves import reference_returns, write_learning_curve
     from agents.assist_progress import CycleRestart, ProgressBar
 
+    train_kwargs = config.env_kwargs(personas=TRAINING_PERSONAS)
+    GloveboxAssistEnv(
+        **train_kwargs
+    ).close()  # bad settings (model file, arbiter file) fail here, before OUT is touched
     _check_out(out, overwrite=overwrite)
     torch.set_num_threads(config.threads)
-    train_kwargs = config.env_kwargs(personas=TRAINING_PERSONAS)
     venv = make_vec_env(
         ENV_SPEC,
         n_envs=config.n_envs,

@@ -96,6 +96,8 @@ def test_bad_folders_are_named_and_nothing_is_overwritten(trained: dict[str, Pat
     (broken / "settings.json").write_text("{not json")
     with pytest.raises(ConfigurationError, match="not a train-assist settings file"):
         LearnedAssistPolicy.load(broken)
+    with pytest.raises(ConfigurationError, match="unknown task 'nonsense'"):
+        AssistTrainingConfig(task="nonsense")
     kept = (source / "policy.zip").read_bytes()
     with pytest.raises(ConfigurationError, match="already holds a trained policy"):
         train_assist(_tiny_config("ppo"), source, progress=False)

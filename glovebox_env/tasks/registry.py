@@ -27,6 +27,17 @@ TASK_CLASSES: dict[str, type[Task]] = {
     "free": FreeTeleopTask,
 }
 
+#: The paper's seven tasks, in its order (labels 1-7).
+PAPER_TASKS: tuple[str, ...] = (
+    "post_in",
+    "place_floor",
+    "grasp_sensor",
+    "radiation_survey",
+    "return_sensor",
+    "post_out",
+    "grid_survey",
+)
+
 
 def make_task(name: str) -> Task:
     """A fresh task object by name; an unknown name lists the valid ones."""
