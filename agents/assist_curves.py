@@ -44,8 +44,10 @@ def evaluations(out: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 def reference_returns(env_kwargs: dict[str, Any], episodes: list[list[Any]]) -> dict[str, float]:
     """Mean returns of fixed policies on the evaluation's episodes: the learned one's yardsticks.
 
-    ``unassisted``: the assist never takes a share (direct: weight 0; residual: gate closed);
-    ``rule-based`` (residual mode only): the zero residual, i.e. the arbiter and completer alone.
+    ``unassisted``: the assist never takes a share (direct: weight 0; residual: gate closed),
+    scored without the residual's correction cost (closing the gate is a correction, but the
+    yardstick is what the operator alone costs); ``rule-based`` (residual mode only): the zero
+    residual, i.e. the arbiter and completer alone.
     """
     from agents.assist_env import GloveboxAssistEnv
 
@@ -62,8 +64,8 @@ def reference_returns(env_kwargs: dict[str, Any], episodes: list[list[Any]]) -> 
             env.reset(seed=int(seed), options={"persona": persona})
             total, done = 0.0, False
             while not done:
-                _, reward, terminated, truncated, _ = env.step(action)
-                total += reward
+                _, reward, terminated, truncated, info = env.step(action)
+                total += reward - info["reward_correction"]
                 done = terminated or truncated
             returns.append(total)
         means[name] = float(np.mean(returns))
