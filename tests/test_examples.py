@@ -37,3 +37,10 @@ def test_snapshot_module_writes_a_png_or_the_demo_reports_why_not(tmp_path):
         assert result == str(tmp_path / "frame.png") and (tmp_path / "frame.png").stat().st_size > 10_000
     else:
         assert result.startswith("skipped: no OpenGL rendering here")
+
+
+def test_sb3_assist_example_trains_and_compares_with_the_rule(capsys, monkeypatch):
+    monkeypatch.setattr("sys.argv", ["assist_with_sb3.py", "--steps", "64", "--task", "place_floor"])
+    runpy.run_path(str(EXAMPLES / "assist_with_sb3.py"), run_name="__main__")
+    out = capsys.readouterr().out
+    assert "return after 64 PPO steps" in out and "the rule-based assist (zero residual)" in out
