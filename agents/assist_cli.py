@@ -14,8 +14,6 @@ from agents.effort_episode import CONDITIONS, STUDY_CONDITIONS
 from glovebox_env.operators import HELD_OUT_PERSONAS
 from glovebox_env.tasks.registry import PAPER_TASKS
 
-SEVEN_TASKS = PAPER_TASKS
-
 
 def _names(text: str) -> tuple[str, ...]:
     return tuple(name.strip() for name in text.split(",") if name.strip())
@@ -40,7 +38,7 @@ def _evaluate(args: argparse.Namespace) -> int:
         conditions = conditions or ",".join(CONDITIONS)
         print(f"learned assist: {policy.algo.upper()} {policy.mode} on {policy.task} from {args.assist}")
     plan = StudyPlan(
-        tasks=_names(tasks or ",".join(SEVEN_TASKS)),
+        tasks=_names(tasks or ",".join(PAPER_TASKS)),
         personas=_names(args.personas),
         conditions=_names(conditions or ",".join(STUDY_CONDITIONS)),
         seeds=tuple(range(args.seed, args.seed + args.seeds)),
