@@ -22,7 +22,8 @@ shipped model): :mod:`agents.assist_observation`.
 operators take 5-40 s unassisted).
 
 **Info**: ``reward_*``; ``success``; ``time_s``; ``persona``; ``assist_weight``;
-``assist_task`` (what the operator is shown); ``clutch_count``; ``operator_resting``.
+``assist_task`` (what the operator is shown); ``clutch_count``; ``operator_resting``;
+``is_success`` (the same as ``success``, for SB3's evaluation).
 
 **Arguments** (keyword-only, all plain values so settings can be saved as JSON):
 
