@@ -31,7 +31,7 @@ from typing import Any, cast
 
 import numpy as np
 
-from agents.assist_action import ASSIST_MODES
+from agents.assist_action import ACTION_SIZES, ASSIST_MODES
 from agents.assist_env import DEFAULT_DECISION_PERIOD_STEPS, DEFAULT_LIMIT_S, GloveboxAssistEnv
 from glovebox_env.errors import ConfigurationError
 from glovebox_env.operators import HELD_OUT_PERSONAS, TRAINING_PERSONAS
@@ -111,8 +111,11 @@ def algorithm_kwargs(config: AssistTrainingConfig) -> dict[str, Any]:
     for the residual (it starts near the rule-based assist, its zero action: a jittering offset
     drags the resting operator's handle through the guidance force, which the effort terms
     charge) and e^-0.5 = 0.61 for the direct mode, learning rate 1e-4 for the residual (its
-    mean then drifts less from the zero action while it learns) and 3e-4 (SB3's) direct; SAC: a buffer of the whole budget, learning from 1000 steps (or half a
-    tiny budget).
+    mean then drifts less from the zero action while it learns) and 3e-4 (SB3's) direct.
+
+    SAC: a buffer of the whole budget, learning from 1000 steps (or half a tiny budget); for the
+    residual an entropy target of -1.5 per action entry (about PPO's final spread) and an
+    entropy coefficient starting at 0.01.
     """
     if config.algo == "ppo":
         n_steps = max(16, min(512, config.steps // config.n_envs))
@@ -126,12 +129,17 @@ def algorithm_kwargs(config: AssistTrainingConfig) -> dict[str, Any]:
             "learning_rate": 1e-4 if config.mode == "residual" else 3e-4,
             "policy_kwargs": {"log_std_init": -2.3 if config.mode == "residual" else -0.5},
         }
-    return {
+    kwargs: dict[str, Any] = {
         "buffer_size": max(1_000, config.steps),
         "learning_starts": min(1_000, config.steps // 2),
         "batch_size": 256,
         "gamma": 0.99,
     }
+    if config.mode == "residual":
+        # SB3's entropy target (-1 per action entry) and starting coefficient (1) pay for
+        # corrections far outside the dead band: the residual then drifts away from the rule.
+        kwargs.update(target_entropy=-1.5 * ACTION_SIZES["residual"], ent_coef="auto_0.01")
+    return kwargs
 
 
 def _check_out(out: Path, *, overwrite: bool) -> None:
