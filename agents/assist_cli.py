@@ -11,6 +11,7 @@ import json
 from pathlib import Path
 
 from agents.effort_episode import CONDITIONS, STUDY_CONDITIONS
+from glovebox_env.clocks import FIDELITIES
 from glovebox_env.operators import HELD_OUT_PERSONAS
 from glovebox_env.tasks.registry import PAPER_TASKS
 
@@ -117,6 +118,7 @@ def _train(args: argparse.Namespace) -> int:
         eval_every_steps=args.eval_every,
         checkpoint_every_steps=args.checkpoint_every,
         decision_period_steps=args.decision_period,
+        fidelity=args.fidelity,
         model_path=args.model,
         arbiter_path=args.arbiter,
         threads=args.threads,
@@ -203,6 +205,13 @@ def add_assist_commands(commands: argparse._SubParsersAction) -> None:
     )
     train.add_argument(
         "--decision-period", type=int, default=10, help="control steps (10 ms) per decision (default 10)"
+    )
+    train.add_argument(
+        "--fidelity",
+        choices=list(FIDELITIES),
+        default="reference",
+        help="simulation clocks while training: reference (0.5 ms physics, the default) or fast (2 ms physics, "
+        "about twice the env steps per second); the effort study judges the policy at reference either way",
     )
     train.add_argument("--model", help="intent model (.pt); default: the shipped one")
     train.add_argument("--arbiter", help="arbiter parameters (JSON); default: the shipped ones")

@@ -36,6 +36,7 @@ operators take 5-40 s unassisted).
 | arbiter_path | the shipped thresholds | arbiter parameters (JSON from ``glovebox tune-arbiter``) |
 | decision_period_steps | 10 | control steps (10 ms each) per decision |
 | limit_s | 60.0 | episode limit [s] |
+| fidelity | "reference" | Glovebox-v0's clocks, a key of :data:`~glovebox_env.clocks.FIDELITIES` ("fast": 2 ms physics, about twice the env steps per second) |
 | reward_weights | defaults | dict of :class:`~agents.assist_reward.AssistRewardWeights` fields |
 | render_mode | None | None or "rgb_array" (the front camera, 320 x 240) |
 | episode_cycle | None | [[persona, seed], ...]: episodes reset without a seed go through these in turn (fixed evaluation episodes; :meth:`restart_cycle`) |
@@ -68,6 +69,7 @@ from agents.effort_episode import EpisodeMetrics, RecognizerSource, episode_metr
 from agents.effort_meter import EffortMeter
 from agents.kinematics import ArmKinematics
 from agents.rule_assist import RuleAssist
+from glovebox_env.clocks import clocks_for
 from glovebox_env.env import GloveboxEnv
 from glovebox_env.errors import ConfigurationError, InvalidActionError
 from glovebox_env.operators import NAMED_PERSONAS, TRAINING_PERSONAS
@@ -94,6 +96,7 @@ class GloveboxAssistEnv(gym.Env[np.ndarray, np.ndarray]):
         arbiter_path: str | None = None,
         decision_period_steps: int = DEFAULT_DECISION_PERIOD_STEPS,
         limit_s: float = DEFAULT_LIMIT_S,
+        fidelity: str = "reference",
         reward_weights: dict[str, float] | None = None,
         episode_cycle: list[tuple[str, int]] | list[list[Any]] | None = None,
         render_mode: str | None = None,
@@ -125,7 +128,10 @@ class GloveboxAssistEnv(gym.Env[np.ndarray, np.ndarray]):
         if render_mode not in (None, "rgb_array"):
             raise ConfigurationError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         self.render_mode = render_mode
-        self.glovebox = GloveboxEnv(task=task, render_mode=render_mode, width=320, height=240)
+        self.fidelity = fidelity
+        self.glovebox = GloveboxEnv(
+            task=task, clocks=clocks_for(fidelity), render_mode=render_mode, width=320, height=240
+        )
         if not isinstance(self.glovebox.task, GloveboxTask):
             raise ConfigurationError(f"GloveboxAssist-v0 needs one of the seven tasks, got {task!r}")
         model = IntentModel.load(Path(model_path) if model_path else SHIPPED_MODEL_PATH)

@@ -15,6 +15,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from agents.assist_cli import add_assist_commands
+from glovebox_env.clocks import FIDELITIES
 from intent.cli import add_intent_commands
 
 #: The demo's subset of the study: a carry, a probe insertion and the grid survey, by a held-out
@@ -102,6 +103,7 @@ def _generate(args: argparse.Namespace) -> int:
         trials=args.trials,
         seed=args.seed,
         workers=args.workers,
+        fidelity=args.fidelity,
         progress=not args.quiet,
     )
     wall = time.perf_counter() - start
@@ -170,6 +172,13 @@ def build_parser() -> argparse.ArgumentParser:
     )
     generate.add_argument("--seed", type=int, default=0, help="base seed (default 0)")
     generate.add_argument("--workers", type=int, default=1, help="processes (default 1)")
+    generate.add_argument(
+        "--fidelity",
+        choices=list(FIDELITIES),
+        default="reference",
+        help="simulation clocks: reference (0.5 ms physics, the default) or fast (2 ms physics, about twice "
+        "as fast, validated against reference in docs/benchmarks.md); recorded per file in the manifest",
+    )
     generate.add_argument("--quiet", action="store_true", help="no progress bar")
     generate.set_defaults(handler=_generate)
     add_intent_commands(commands)

@@ -16,6 +16,7 @@ import glovebox_env  # noqa: F401  (registers Glovebox-v0)
 from agents.completer import TaskCompleter
 from agents.kinematics import ArmKinematics
 from agents.trajectory import UnreachablePlanError
+from glovebox_env.clocks import clocks_for
 from glovebox_env.env import GloveboxEnv
 from glovebox_env.operators import HumanOperator
 from glovebox_env.operators.persona import Persona
@@ -47,10 +48,19 @@ class HandoverResult:
 
 
 def run_handover(
-    *, task: str, persona: Persona, handover_s: float, seed: int, kinematics: ArmKinematics | None = None
+    *,
+    task: str,
+    persona: Persona,
+    handover_s: float,
+    seed: int,
+    kinematics: ArmKinematics | None = None,
+    fidelity: str = "reference",
 ) -> HandoverResult:
-    """One episode: the operator until ``handover_s``, the completer after (see the module)."""
-    env = gym.make("Glovebox-v0", task=task)
+    """One episode: the operator until ``handover_s``, the completer after (see the module).
+
+    ``fidelity`` names the simulation's clocks (:data:`~glovebox_env.clocks.FIDELITIES`).
+    """
+    env = gym.make("Glovebox-v0", task=task, clocks=clocks_for(fidelity))
     core = env.unwrapped
     assert isinstance(core, GloveboxEnv)
     observation, info = env.reset(seed=seed)

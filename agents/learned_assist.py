@@ -126,9 +126,10 @@ def run_learned_episode(
     """One effort-study episode with the learned assist (condition ``learned``), ``limit_s`` long at most.
 
     With the same task, persona and seed the operator and the start state are those of the
-    study's other conditions.
+    study's other conditions, and so is the simulation's fidelity (the reference clocks, whatever
+    fidelity the policy was trained at).
     """
-    env = policy.make_env(task=task, personas=(persona,), limit_s=limit_s)
+    env = policy.make_env(task=task, personas=(persona,), limit_s=limit_s, fidelity="reference")
     observation, _ = env.reset(seed=seed, options={"persona": persona})
     done = False
     while not done:

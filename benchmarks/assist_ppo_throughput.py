@@ -10,6 +10,7 @@ GloveboxAssist-v0 runs at its default decision period (10 control steps of 10 ms
 and, as a second row, at a decision every control step (``--period 1``): an env step of the
 first carries ten of Glovebox-v0's 100 Hz steps (each 20 physics steps of 0.5 ms, the operator
 model, the recogniser and the rule-based assist), so its ratio prices the simulation itself.
+Both settings run again at the ``fast`` fidelity (2 ms physics, one step per haptic tick).
 
 Usage: python benchmarks/assist_ppo_throughput.py [--steps 4096] [--rounds 2]
 """
@@ -19,6 +20,7 @@ from __future__ import annotations
 import argparse
 import time
 from collections.abc import Callable
+from functools import partial
 
 import gymnasium as gym
 import torch
@@ -46,11 +48,15 @@ def main() -> None:
     parser.add_argument("--task", default="grid_survey", help="GloveboxAssist-v0 task (default grid_survey)")
     args = parser.parse_args()
     torch.set_num_threads(1)
-    candidates: dict[str, Callable[[], gym.Env]] = {
-        "Pusher-v5": lambda: gym.make("Pusher-v5"),
-        "GloveboxAssist-v0 (period 10)": lambda: gym.make("GloveboxAssist-v0", task=args.task),
-        "GloveboxAssist-v0 (period 1)": lambda: gym.make("GloveboxAssist-v0", task=args.task, decision_period_steps=1),
-    }
+    candidates: dict[str, Callable[[], gym.Env]] = {"Pusher-v5": lambda: gym.make("Pusher-v5")}
+    seconds_per_step = {"Pusher-v5": 0.05}
+    for fidelity in ("reference", "fast"):
+        for period in (10, 1):
+            name = f"GloveboxAssist-v0 ({fidelity}, period {period})"
+            candidates[name] = partial(
+                gym.make, "GloveboxAssist-v0", task=args.task, decision_period_steps=period, fidelity=fidelity
+            )
+            seconds_per_step[name] = 0.01 * period
     best = dict.fromkeys(candidates, 0.0)
     for round_index in range(args.rounds):
         for name, make_env in candidates.items():
@@ -61,7 +67,6 @@ def main() -> None:
     print(f"\nPPO, {args.steps} env steps per run, best of {args.rounds} rounds, one thread:")
     print("| env | env steps/s | ratio to Pusher-v5 | simulated s per wall s |")
     print("|---|---|---|---|")
-    seconds_per_step = {"Pusher-v5": 0.05, "GloveboxAssist-v0 (period 10)": 0.1, "GloveboxAssist-v0 (period 1)": 0.01}
     for name, rate in best.items():
         print(f"| {name} | {rate:,.0f} | {rate / baseline:.3f} | {rate * seconds_per_step[name]:.1f} |")
 

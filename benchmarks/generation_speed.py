@@ -1,11 +1,12 @@
 """Dataset generation speed: simulated seconds per wall-clock second, per core.
 
 Runs whole trials of each preset in one process (``glovebox_env.generation.run_trial``, the
-function the ``glovebox generate`` workers run) and reports simulated time over wall time. For
-scale it also times raw ``mj_step`` at the env's physics timestep on the same model (the
+function the ``glovebox generate`` workers run) at each fidelity
+(:data:`~glovebox_env.clocks.FIDELITIES`) and reports simulated time over wall time. For scale
+it also times raw ``mj_step`` at each fidelity's physics timestep on the same model (the
 ceiling any generator on this model and timestep has).
 
-Usage: python benchmarks/generation_speed.py [--trials 2]
+Usage: python benchmarks/generation_speed.py [--trials 2] [--fidelity reference,fast]
 """
 
 from __future__ import annotations
@@ -15,37 +16,57 @@ import time
 
 import mujoco
 
-from glovebox_env.clocks import Clocks
+from glovebox_env.clocks import clocks_for
 from glovebox_env.generation import run_trial, trial_specs
 from glovebox_env.physics import GloveboxPhysics
+
+PRESETS = ("data1", "data2", "data3")
+
+
+def raw_real_time_factor(timestep_s: float, *, steps: int = 20000) -> float:
+    """Simulated s per wall s of bare ``mj_step`` from the home keyframe at ``timestep_s``."""
+    physics = GloveboxPhysics(timestep_s=timestep_s)
+    physics.reset_to_home()
+    physics.forward()
+    start = time.perf_counter()
+    mujoco.mj_step(physics.model, physics.data, steps)
+    return steps * timestep_s / (time.perf_counter() - start)
+
+
+def preset_real_time_factor(preset: str, *, trials: int, fidelity: str) -> tuple[int, float, float]:
+    """(trials, simulated s, wall s) of whole trials of ``preset`` at ``fidelity``."""
+    specs = trial_specs(preset, trials=trials, seed=0, fidelity=fidelity)[: max(trials, 2)]
+    simulated = 0.0
+    start = time.perf_counter()
+    for spec in specs:
+        for recorded in run_trial(spec):
+            simulated += float(recorded.manifest["duration_s"])
+    return len(specs), simulated, time.perf_counter() - start
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--trials", type=int, default=2, help="trials per preset (default 2)")
+    parser.add_argument("--fidelity", default="reference,fast", help="comma-separated fidelities")
     args = parser.parse_args()
-
-    physics = GloveboxPhysics()
-    physics.reset_to_home()
-    physics.forward()
-    steps = 20000
-    start = time.perf_counter()
-    mujoco.mj_step(physics.model, physics.data, steps)
-    raw = steps * Clocks().physics_timestep_s / (time.perf_counter() - start)
-    print(f"raw mj_step at {Clocks().physics_timestep_s * 1e3:g} ms: {raw:.1f} simulated s per wall s")
-
-    for preset in ("data1", "data2", "data3"):
-        specs = trial_specs(preset, trials=args.trials, seed=0)[: max(args.trials, 2)]
-        simulated = 0.0
-        start = time.perf_counter()
-        for spec in specs:
-            for recorded in run_trial(spec):
-                simulated += float(recorded.manifest["duration_s"])
-        wall = time.perf_counter() - start
-        print(
-            f"{preset}: {len(specs)} trials, {simulated:.0f} s simulated in {wall:.1f} s wall: "
-            f"{simulated / wall:.1f}x real time per core"
-        )
+    fidelities = args.fidelity.split(",")
+    table: dict[str, list[str]] = {}
+    for fidelity in fidelities:
+        timestep_s = clocks_for(fidelity).physics_timestep_s
+        raw = raw_real_time_factor(timestep_s)
+        print(f"{fidelity}: raw mj_step at {timestep_s * 1e3:g} ms: {raw:.1f} simulated s per wall s")
+        table[fidelity] = [f"{raw:.1f}x"]
+        for preset in PRESETS:
+            count, simulated, wall = preset_real_time_factor(preset, trials=args.trials, fidelity=fidelity)
+            print(
+                f"{fidelity}: {preset}: {count} trials, {simulated:.0f} s simulated in {wall:.1f} s wall: "
+                f"{simulated / wall:.1f}x real time per core"
+            )
+            table[fidelity].append(f"{simulated / wall:.1f}x")
+    print("\n| fidelity | raw mj_step | " + " | ".join(PRESETS) + " |")
+    print("|---" * (len(PRESETS) + 2) + "|")
+    for fidelity, cells in table.items():
+        print(f"| {fidelity} | " + " | ".join(cells) + " |")
 
 
 if __name__ == "__main__":

@@ -4,7 +4,7 @@ Every named persona does each task for ``h`` seconds (h in --handover, default 1
 and hands over; the completer finishes alone (:func:`agents.handover.run_handover`). Prints
 success per task, the failures and the peak glovebox contact force after the handover.
 
-Usage: python benchmarks/handover_success.py [--seeds 2] [--workers 2]
+Usage: python benchmarks/handover_success.py [--seeds 2] [--workers 2] [--fidelity reference|fast]
 """
 
 from __future__ import annotations
@@ -14,18 +14,16 @@ from multiprocessing import get_context
 
 from agents.completion_plans import PLANNERS
 from agents.handover import HandoverResult, run_handover
+from glovebox_env.clocks import FIDELITIES
 from glovebox_env.operators import NAMED_PERSONAS
 
 
-def trial(job: tuple[str, str, float, int]) -> tuple[str, str, float, int, HandoverResult]:
-    task, persona, handover_s, seed = job
-    return (
-        task,
-        persona,
-        handover_s,
-        seed,
-        run_handover(task=task, persona=NAMED_PERSONAS[persona], handover_s=handover_s, seed=seed),
+def trial(job: tuple[str, str, float, int, str]) -> tuple[str, str, float, int, HandoverResult]:
+    task, persona, handover_s, seed, fidelity = job
+    result = run_handover(
+        task=task, persona=NAMED_PERSONAS[persona], handover_s=handover_s, seed=seed, fidelity=fidelity
     )
+    return task, persona, handover_s, seed, result
 
 
 def main() -> None:
@@ -33,10 +31,11 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, default=2, help="episodes per task, persona and handover time")
     parser.add_argument("--handover", default="1,4,8,12", help="handover times [s], comma-separated")
     parser.add_argument("--workers", type=int, default=2, help="processes (default 2)")
+    parser.add_argument("--fidelity", choices=list(FIDELITIES), default="reference", help="simulation clocks")
     args = parser.parse_args()
     times = [float(value) for value in args.handover.split(",")]
     jobs = [
-        (task, persona, handover_s, 100 * index + seed)
+        (task, persona, handover_s, 100 * index + seed, args.fidelity)
         for task in PLANNERS
         for persona in sorted(NAMED_PERSONAS)
         for index, handover_s in enumerate(times)

@@ -4,7 +4,7 @@ Each (task, persona, seed) episode runs the task's nominal plan through the mast
 :class:`~glovebox_env.operators.HumanOperator`; the table gives success rate, mean and range of
 durations, mean clutch count, and episodes with unsafe contacts.
 
-Usage: python benchmarks/operator_success.py [--seeds 5] [--workers 2]
+Usage: python benchmarks/operator_success.py [--seeds 5] [--workers 2] [--fidelity reference|fast]
 """
 
 from __future__ import annotations
@@ -17,14 +17,15 @@ import gymnasium as gym
 import numpy as np
 
 import glovebox_env  # noqa: F401  (registers Glovebox-v0)
+from glovebox_env.clocks import FIDELITIES, clocks_for
 from glovebox_env.operators import NAMED_PERSONAS, HumanOperator
 
 TASKS = ("post_in", "place_floor", "grasp_sensor", "radiation_survey", "return_sensor", "post_out", "grid_survey")
 
 
-def episode(job: tuple[str, str, int]) -> tuple[str, str, bool, float, int, bool]:
-    task, persona, seed = job
-    env = gym.make("Glovebox-v0", task=task)
+def episode(job: tuple[str, str, int, str]) -> tuple[str, str, bool, float, int, bool]:
+    task, persona, seed, fidelity = job
+    env = gym.make("Glovebox-v0", task=task, clocks=clocks_for(fidelity))
     observation, _ = env.reset(seed=seed)
     core = env.unwrapped
     operator = HumanOperator.for_env(core, persona=NAMED_PERSONAS[persona], rng=np.random.default_rng(seed))
@@ -42,8 +43,14 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--seeds", type=int, default=5, help="episodes per task and persona (default 5)")
     parser.add_argument("--workers", type=int, default=2, help="processes (default 2)")
+    parser.add_argument("--fidelity", choices=list(FIDELITIES), default="reference", help="simulation clocks")
     args = parser.parse_args()
-    jobs = [(task, persona, seed) for task in TASKS for persona in sorted(NAMED_PERSONAS) for seed in range(args.seeds)]
+    jobs = [
+        (task, persona, seed, args.fidelity)
+        for task in TASKS
+        for persona in sorted(NAMED_PERSONAS)
+        for seed in range(args.seeds)
+    ]
     with get_context("spawn").Pool(args.workers) as pool:
         results = pool.map(episode, jobs)
     print("| task | persona | success | duration s (mean, min-max) | clutches (mean) | episodes with unsafe contact |")

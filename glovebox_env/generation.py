@@ -12,9 +12,10 @@ Presets after the paper's data sets:
 data2 and data3 record the 24 joint channels (position, velocity, effort of the 7 arm joints
 and the gripper) at 100 Hz. Files are named ``task{label}_trial{NN}.csv`` (data3:
 ``task7_{persona}_trial{NN}.csv``) with a ``time_s`` column first. ``manifest.csv`` lists
-label, task, persona, seed, duration, success and clutch count per file. Every file is written
-to a temporary name and renamed into place, so an interrupted run leaves only complete files;
-a rerun skips trials already in the manifest.
+label, task, persona, seed, duration, success, clutch count and the simulation's fidelity
+(:data:`~glovebox_env.clocks.FIDELITIES`) per file. Every file is written to a temporary name
+and renamed into place, so an interrupted run leaves only complete files; a rerun skips trials
+already in the manifest, and refuses to add trials of another fidelity to a folder.
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ import csv
 import os
 import tempfile
 from collections.abc import Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from multiprocessing import get_context
 from pathlib import Path
 from typing import cast
@@ -33,6 +34,7 @@ import numpy as np
 from tqdm import tqdm
 
 from glovebox_env.assist import AssistCommand
+from glovebox_env.clocks import clocks_for
 from glovebox_env.env import GloveboxEnv
 from glovebox_env.errors import ConfigurationError
 from glovebox_env.operators import NAMED_PERSONAS, HumanOperator, Persona, sample_persona
@@ -46,7 +48,9 @@ DEFAULT_TRIALS = {"data1": 20, "data2": 20, "data3": 4, "operators": 3, "sampled
 #: of the arbiter's tuning use another seed, so the two never coincide).
 SAMPLED_PERSONA_SEED = 5000
 MANIFEST = "manifest.csv"
-MANIFEST_COLUMNS = ("file", "label", "task", "persona", "seed", "duration_s", "success", "clutch_count")
+MANIFEST_COLUMNS = ("file", "label", "task", "persona", "seed", "duration_s", "success", "clutch_count", "fidelity")
+#: Manifests written before the fidelity column: their trials ran at the reference fidelity.
+_LEGACY_MANIFEST_COLUMNS = MANIFEST_COLUMNS[:-1]
 DATA1_CHANNELS: tuple[str, ...] = (
     *(f"ee_{name}" for name in ("x", "y", "z", "qw", "qx", "qy", "qz")),
     *(f"wrist_{name}" for name in ("fx", "fy", "fz", "tx", "ty", "tz")),
@@ -59,13 +63,14 @@ SEQUENCE_TASKS = ("post_in", "place_floor", "grasp_sensor", "radiation_survey", 
 
 @dataclass(frozen=True)
 class TrialSpec:
-    """One trial to simulate: a preset, a trial number and the seed it runs with."""
+    """One trial to simulate: a preset, a trial number, the seed it runs with and its fidelity."""
 
     preset: str
     trial: int
     seed: int
     persona: str
     task: str
+    fidelity: str = "reference"
 
 
 @dataclass(frozen=True)
@@ -88,8 +93,9 @@ def persona_named(name: str) -> Persona:
     raise ConfigurationError(f"unknown persona {name!r}; named personas: {sorted(NAMED_PERSONAS)}, or sampledNN")
 
 
-def trial_specs(preset: str, *, trials: int, seed: int) -> list[TrialSpec]:
+def trial_specs(preset: str, *, trials: int, seed: int, fidelity: str = "reference") -> list[TrialSpec]:
     """The trials a preset asks for, in a fixed order (seeds ``seed``, ``seed + 1``, ...)."""
+    clocks_for(fidelity)  # names an unknown fidelity before anything runs
     if preset not in PRESETS:
         raise ConfigurationError(f"unknown preset {preset!r}; valid presets: {list(PRESETS)}")
     if trials < 1:
@@ -126,7 +132,7 @@ def trial_specs(preset: str, *, trials: int, seed: int) -> list[TrialSpec]:
             specs.extend(
                 TrialSpec(preset, trial, seed + 100 * label + trial, "none", task) for trial in range(1, trials + 1)
             )
-    return specs
+    return [replace(spec, fidelity=fidelity) for spec in specs]
 
 
 def _file_name(spec: TrialSpec, task: str) -> str:
@@ -164,7 +170,7 @@ def _follow_plan_with_assist(env: gym.Env, plan: list[Waypoint]) -> Iterator[tup
 
 def run_trial(spec: TrialSpec) -> list[RecordedFile]:
     """Simulate one trial; the files it yields (several for a data-2 sequence)."""
-    env = gym.make("Glovebox-v0", task=spec.task)
+    env = gym.make("Glovebox-v0", task=spec.task, clocks=clocks_for(spec.fidelity))
     core = cast(GloveboxEnv, env.unwrapped)
     observation, info = env.reset(seed=spec.seed)
     rng = np.random.default_rng(spec.seed)
@@ -225,6 +231,7 @@ def run_trial(spec: TrialSpec) -> list[RecordedFile]:
                     "duration_s": round(float(data[-1, 0] - data[0, 0]), 3),
                     "success": bool(end_info.get("task_success", end_info.get("success", False))),
                     "clutch_count": int(end_info["clutch_count"]) - int(end_info.get("clutch_since", 0)),
+                    "fidelity": spec.fidelity,
                 },
             )
         )
@@ -256,15 +263,16 @@ def write_recording(directory: Path, recorded: RecordedFile) -> Path:
 
 
 def read_manifest(directory: Path) -> list[dict[str, str]]:
-    """Rows of the manifest (empty if there is none yet)."""
+    """Rows of the manifest (empty if there is none yet); legacy rows read as fidelity "reference"."""
     path = directory / MANIFEST
     if not path.exists():
         return []
     with path.open(newline="") as stream:
         reader = csv.DictReader(stream)
-        if reader.fieldnames is None or tuple(reader.fieldnames) != MANIFEST_COLUMNS:
+        columns = None if reader.fieldnames is None else tuple(reader.fieldnames)
+        if columns not in (MANIFEST_COLUMNS, _LEGACY_MANIFEST_COLUMNS):
             raise ConfigurationError(f"{path} is not a glovebox manifest (columns {reader.fieldnames})")
-        return list(reader)
+        return [{"fidelity": "reference", **row} for row in reader]
 
 
 def _write_manifest(directory: Path, rows: list[dict[str, object]]) -> None:
@@ -282,16 +290,36 @@ def _trial_files(spec: TrialSpec) -> set[str]:
 
 
 def generate(
-    *, preset: str, out: Path, trials: int | None = None, seed: int = 0, workers: int = 1, progress: bool = True
+    *,
+    preset: str,
+    out: Path,
+    trials: int | None = None,
+    seed: int = 0,
+    workers: int = 1,
+    fidelity: str = "reference",
+    progress: bool = True,
 ) -> list[dict[str, str]]:
-    """Simulate a preset into ``out`` (resuming what is there); returns the manifest rows."""
-    specs = trial_specs(preset, trials=DEFAULT_TRIALS[preset] if trials is None else trials, seed=seed)
+    """Simulate a preset into ``out`` (resuming what is there); returns the manifest rows.
+
+    ``fidelity`` names the simulation's clocks (:data:`~glovebox_env.clocks.FIDELITIES`); a
+    folder holds one fidelity, so resuming with another is refused before anything is written.
+    """
+    specs = trial_specs(
+        preset, trials=DEFAULT_TRIALS[preset] if trials is None else trials, seed=seed, fidelity=fidelity
+    )
     if workers < 1:
         raise ConfigurationError(f"workers must be at least 1, got {workers}")
+    existing = read_manifest(out) if out.is_dir() else []
+    other = sorted({row["fidelity"] for row in existing} - {fidelity})
+    if other:
+        raise ConfigurationError(
+            f"{out / MANIFEST} holds trials simulated at fidelity {other}; "
+            f"generate fidelity {fidelity!r} into another folder"
+        )
     out.mkdir(parents=True, exist_ok=True)
     for stale in out.glob(".*.tmp"):  # left by an interrupted run
         stale.unlink()
-    manifest: list[dict[str, object]] = [dict(row) for row in read_manifest(out)]
+    manifest: list[dict[str, object]] = [dict(row) for row in existing]
     done = {str(row["file"]) for row in manifest if (out / str(row["file"])).exists()}
     manifest = [row for row in manifest if str(row["file"]) in done]
     todo = [spec for spec in specs if not _trial_files(spec) <= done]

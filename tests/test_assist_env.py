@@ -186,6 +186,8 @@ def test_bad_actions_and_settings_are_named(residual_env: GloveboxAssistEnv) -> 
         GloveboxAssistEnv(task="free")
     with pytest.raises(ConfigurationError, match="reward weights"):
         GloveboxAssistEnv(reward_weights={"succes": 1.0})
+    with pytest.raises(ConfigurationError, match="unknown fidelity 'coarse'"):
+        GloveboxAssistEnv(fidelity="coarse")
     with pytest.raises(ConfigurationError, match="persona"):
         residual_env.reset(seed=0, options={"persona": "nobody"})
 

@@ -20,8 +20,15 @@ TINY_LIMIT_S = 3.0
 
 
 def _tiny_config(algo: str) -> AssistTrainingConfig:
+    # PPO trains at the fast fidelity, SAC at the reference: both are covered end to end.
     return AssistTrainingConfig(
-        algo=algo, task="grid_survey", steps=64, eval_every_steps=32, checkpoint_every_steps=32, limit_s=TINY_LIMIT_S
+        algo=algo,
+        task="grid_survey",
+        steps=64,
+        eval_every_steps=32,
+        checkpoint_every_steps=32,
+        limit_s=TINY_LIMIT_S,
+        fidelity="fast" if algo == "ppo" else "reference",
     )
 
 
@@ -41,6 +48,7 @@ def test_tiny_training_writes_a_complete_folder(trained: dict[str, Path], algo: 
     settings = json.loads((out / "settings.json").read_text())
     assert settings["algo"] == algo and settings["trained_steps"] >= 64
     assert settings["env"]["task"] == "grid_survey" and settings["env"]["mode"] == "residual"
+    assert settings["env"]["fidelity"] == ("fast" if algo == "ppo" else "reference")
     assert set(settings["env"]["personas"]) == {"steady", "brisk", "cautious", "clutch_happy"}
     assert set(settings["reference_returns"]) == {"unassisted", "rule-based"}
     evaluations = np.load(out / "eval" / "evaluations.npz")
@@ -98,13 +106,27 @@ def test_bad_folders_are_named_and_nothing_is_overwritten(trained: dict[str, Pat
         LearnedAssistPolicy.load(broken)
     with pytest.raises(ConfigurationError, match="unknown task 'nonsense'"):
         AssistTrainingConfig(task="nonsense")
+    with pytest.raises(ConfigurationError, match="unknown fidelity 'coarse'"):
+        AssistTrainingConfig(fidelity="coarse")
     kept = (source / "policy.zip").read_bytes()
     with pytest.raises(ConfigurationError, match="already holds a trained policy"):
         train_assist(_tiny_config("ppo"), source, progress=False)
     assert (source / "policy.zip").read_bytes() == kept
 
 
-def test_evaluate_runs_the_learned_assist_as_a_study_condition(trained: dict[str, Path], tmp_path: Path) -> None:
+def test_evaluate_runs_the_learned_assist_as_a_study_condition(
+    trained: dict[str, Path], tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # The PPO policy trained at the fast fidelity; the study judges it at the reference clocks.
+    timesteps: list[float] = []
+    make_env = LearnedAssistPolicy.make_env
+
+    def recording_make_env(self: LearnedAssistPolicy, **kwargs: object) -> GloveboxAssistEnv:
+        env: GloveboxAssistEnv = make_env(self, **kwargs)  # type: ignore[arg-type]
+        timesteps.append(float(env.glovebox.physics.model.opt.timestep))
+        return env
+
+    monkeypatch.setattr(LearnedAssistPolicy, "make_env", recording_make_env)
     out = tmp_path / "study"
     code = main(
         [
@@ -130,6 +152,7 @@ def test_evaluate_runs_the_learned_assist_as_a_study_condition(trained: dict[str
     assert set(rows) == {"unassisted", "learned"}
     assert rows["learned"]["task"] == "place_floor" and rows["learned"]["persona"] == "stretcher"
     assert float(rows["learned"]["completion_time_s"]) > 0.0
+    assert timesteps == [0.0005]
     goal = json.loads((out / "goal_learned.json").read_text())
     assert 0.0 <= goal["success_rate"] <= 1.0
 

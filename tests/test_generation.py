@@ -104,3 +104,32 @@ def test_the_sampled_preset_draws_fixed_new_operators_for_every_task():
     assert all(first != persona for persona in NAMED_PERSONAS.values())
     with pytest.raises(ConfigurationError, match="unknown persona"):
         persona_named("nobody")
+
+
+def test_the_manifest_records_the_fidelity_and_a_folder_keeps_one(tmp_path):
+    rows = generate(preset="data3", out=tmp_path, trials=1, seed=5, fidelity="fast", progress=False)
+    assert len(rows) == 6 and {row["fidelity"] for row in rows} == {"fast"}
+    assert all(row["success"] == "True" for row in rows)
+    before = {path.name: path.read_bytes() for path in tmp_path.iterdir()}
+    with pytest.raises(ConfigurationError, match=r"fidelity \['fast'\].*another folder"):
+        generate(preset="data3", out=tmp_path, trials=2, seed=5, fidelity="reference", progress=False)
+    assert {path.name: path.read_bytes() for path in tmp_path.iterdir()} == before  # nothing written
+    with pytest.raises(ConfigurationError, match="unknown fidelity 'coarse'"):
+        trial_specs("data3", trials=1, seed=0, fidelity="coarse")
+
+
+def test_manifests_from_before_the_fidelity_column_read_as_reference(tmp_path):
+    generate(preset="data1", out=tmp_path, trials=1, seed=2, progress=False)
+    path = tmp_path / "manifest.csv"
+    with path.open(newline="") as stream:
+        rows = list(csv.DictReader(stream))
+    with path.open("w", newline="") as stream:  # the manifest as it was written before
+        writer = csv.DictWriter(stream, fieldnames=MANIFEST_COLUMNS[:-1], extrasaction="ignore")
+        writer.writeheader()
+        writer.writerows(rows)
+    assert {row["fidelity"] for row in read_manifest(tmp_path)} == {"reference"}
+    with pytest.raises(ConfigurationError, match=r"fidelity \['reference'\]"):
+        generate(preset="data1", out=tmp_path, trials=1, seed=2, fidelity="fast", progress=False)
+    # Resuming at the reference fidelity finds every trial done.
+    resumed = generate(preset="data1", out=tmp_path, trials=1, seed=2, progress=False)
+    assert len(resumed) == 6 and {row["fidelity"] for row in resumed} == {"reference"}

@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from glovebox_env import ConfigurationError
+from glovebox_env.clocks import clocks_for
 from glovebox_env.operators import (
     HELD_OUT_PERSONAS,
     NAMED_PERSONAS,
@@ -17,8 +18,8 @@ from glovebox_env.operators import (
 TASKS = ["post_in", "place_floor", "grasp_sensor", "radiation_survey", "return_sensor", "post_out", "grid_survey"]
 
 
-def run_episode(task, persona, seed):
-    env = gym.make("Glovebox-v0", task=task)
+def run_episode(task, persona, seed, fidelity="reference"):
+    env = gym.make("Glovebox-v0", task=task, clocks=clocks_for(fidelity))
     observation, _ = env.reset(seed=seed)
     core = env.unwrapped
     operator = HumanOperator(
@@ -74,6 +75,17 @@ def test_operators_complete_tasks_through_the_master_in_a_human_time(task, perso
     np.testing.assert_array_equal(actions[:delay_steps, :6], 0.0)
 
 
+@pytest.mark.parametrize(
+    ("task", "persona"),
+    list(zip(TASKS, ["brisk", "cautious", "clutch_happy", "stretcher", "shaky", "steady", "shaky"], strict=True)),
+)
+def test_operators_complete_tasks_at_the_fast_fidelity(task, persona):
+    info, unsafe_steps, _ = run_episode(task, NAMED_PERSONAS[persona], seed=2, fidelity="fast")
+    assert info["success"], (task, persona, info["phase"])
+    assert 2.0 < info["time_s"] < 40.0
+    assert unsafe_steps == 0
+
+
 def test_clutch_habits_differ_between_personas():
     eager, _, _ = run_episode("post_in", NAMED_PERSONAS["clutch_happy"], seed=1)
     sparing, _, _ = run_episode("post_in", NAMED_PERSONAS["stretcher"], seed=1)
@@ -90,11 +102,21 @@ def test_motion_is_noisy_and_seeded():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("persona", sorted(NAMED_PERSONAS))
 @pytest.mark.parametrize("task", TASKS)
-def test_every_named_persona_completes_every_task(task, persona):
-    for seed in (0, 1):
-        info, unsafe_steps, _ = run_episode(task, NAMED_PERSONAS[persona], seed)
-        assert info["success"], (task, persona, seed, info["phase"])
-        assert 2.0 < info["time_s"] < 40.0
-        assert unsafe_steps == 0
+def test_every_named_persona_completes_every_task_at_both_fidelities(task):
+    means = {}
+    for fidelity in ("reference", "fast"):
+        durations, clutches = [], []
+        for persona in sorted(NAMED_PERSONAS):
+            for seed in (0, 1):
+                info, unsafe_steps, _ = run_episode(task, NAMED_PERSONAS[persona], seed, fidelity)
+                assert info["success"], (task, persona, seed, fidelity, info["phase"])
+                assert 2.0 < info["time_s"] < 40.0, (task, persona, seed, fidelity)
+                assert unsafe_steps == 0, (task, persona, seed, fidelity)
+                durations.append(info["time_s"])
+                clutches.append(info["clutch_count"])
+        means[fidelity] = (np.mean(durations), np.mean(clutches))
+    # Single episodes part ways between the step sizes (a probe that catches the holder's rim at
+    # one and not at the other), so the fast fidelity is held to the reference's means.
+    assert means["fast"][0] == pytest.approx(means["reference"][0], rel=0.1)
+    assert means["fast"][1] == pytest.approx(means["reference"][1], rel=0.15, abs=0.5)
