@@ -8,6 +8,7 @@ data, observations) steps at ``control_rate_hz``, the 100 Hz rate of the paper's
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 from glovebox_env.errors import ConfigurationError
 from glovebox_env.validation import require_positive
@@ -26,6 +27,8 @@ def _whole_ratio(numerator: float, denominator: float, what: str) -> int:
 @dataclass(frozen=True)
 class Clocks:
     """Physics, haptic and control clocks; checked to divide on construction.
+
+    The derived values are computed once per instance (the env reads ``dt`` every step).
 
     Attributes:
         physics_timestep_s: MuJoCo integration step [s].
@@ -46,32 +49,32 @@ class Clocks:
         _whole_ratio(1.0 / self.haptic_rate_hz, self.physics_timestep_s, "haptic period / physics timestep")
         _whole_ratio(self.haptic_rate_hz, self.control_rate_hz, "haptic rate / control rate")
 
-    @property
+    @cached_property
     def physics_steps_per_haptic_tick(self) -> int:
         """MuJoCo steps per haptic tick."""
         return _whole_ratio(1.0 / self.haptic_rate_hz, self.physics_timestep_s, "haptic/physics")
 
-    @property
+    @cached_property
     def haptic_ticks_per_control_step(self) -> int:
         """Haptic ticks per env step."""
         return _whole_ratio(self.haptic_rate_hz, self.control_rate_hz, "haptic/control")
 
-    @property
+    @cached_property
     def physics_steps_per_control_step(self) -> int:
         """MuJoCo steps per env step (the env's substeps)."""
         return self.physics_steps_per_haptic_tick * self.haptic_ticks_per_control_step
 
-    @property
+    @cached_property
     def haptic_dt_s(self) -> float:
         """Haptic period [s]."""
         return self.physics_timestep_s * self.physics_steps_per_haptic_tick
 
-    @property
+    @cached_property
     def dt(self) -> float:
         """Env step duration [s]."""
         return self.physics_timestep_s * self.physics_steps_per_control_step
 
-    @property
+    @cached_property
     def render_fps(self) -> int:
         """Frames per second of rendered episodes: one frame per env step."""
         return round(self.control_rate_hz)

@@ -143,6 +143,15 @@ class GridSurvey:
         nx, ny = self.cells
         return x0 + (np.arange(nx) + 0.5) * (x1 - x0) / nx, y0 + (np.arange(ny) + 0.5) * (y1 - y0) / ny
 
+    def first_unvisited_center_m(self) -> tuple[float, float]:
+        """(x, y) centre [m] of the first cell not yet passed over, row by row; the last cell's when all are."""
+        unvisited = np.flatnonzero(~self._visited)
+        nx, ny = self.cells
+        index = int(unvisited[0]) if unvisited.size else nx * ny - 1
+        row, column = divmod(index, nx)
+        (x0, x1), (y0, y1) = self.x_range_m, self.y_range_m
+        return x0 + (column + 0.5) * (x1 - x0) / nx, y0 + (row + 0.5) * (y1 - y0) / ny
+
     def estimate_hotspot(self, *, iterations: int = 50) -> HotspotEstimate | None:
         """Fit one buried source plus background to the readings (None with fewer than 4).
 
@@ -165,7 +174,9 @@ class GridSurvey:
             d2 = np.maximum((px - p[0]) ** 2 + (py - p[1]) ** 2 + (pz - depth) ** 2, DETECTOR_RADIUS_M**2)
             return (p[3] + p[2] / d2 - rate) / scale
 
-        cost = float(residuals(params) @ residuals(params))
+        # The residuals of the current parameters are kept from the step that accepted them.
+        r = residuals(params)
+        cost = float(r @ r)
         for _ in range(iterations):
             d2 = np.maximum((px - params[0]) ** 2 + (py - params[1]) ** 2 + (pz - depth) ** 2, DETECTOR_RADIUS_M**2)
             jacobian = (
@@ -179,13 +190,13 @@ class GridSurvey:
                 )
                 / scale
             )
-            r = residuals(params)
             normal = jacobian.T @ jacobian
             step = np.linalg.solve(normal + damping * np.diag(np.diag(normal) + 1e-12), -jacobian.T @ r)
             candidate = params + step
-            candidate_cost = float(residuals(candidate) @ residuals(candidate))
+            candidate_r = residuals(candidate)
+            candidate_cost = float(candidate_r @ candidate_r)
             if candidate_cost < cost:
-                params, cost = candidate, candidate_cost
+                params, cost, r = candidate, candidate_cost, candidate_r
                 damping = max(damping / 3.0, 1e-9)
                 if np.linalg.norm(step[:2]) < 1e-6:
                     break

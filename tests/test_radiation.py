@@ -77,6 +77,21 @@ def test_raster_at_survey_height_covers_every_cell_and_off_height_readings_do_no
     assert np.all(np.isfinite(survey.dose_map()))
 
 
+def test_the_next_cell_to_survey_goes_row_by_row():
+    survey = _grid()
+    xs, ys = survey.cell_centers_m()
+    assert survey.first_unvisited_center_m() == pytest.approx((xs[0], ys[0]))
+    survey.record((xs[0], ys[0], 0.10), 1.0)
+    assert survey.first_unvisited_center_m() == pytest.approx((xs[1], ys[0]))
+    for x in xs:
+        survey.visit(survey.cell_of((x, ys[0], 0.10)))
+    assert survey.first_unvisited_center_m() == pytest.approx((xs[0], ys[1]))  # the next row
+    for x in xs:
+        for y in ys:
+            survey.visit(survey.cell_of((x, y, 0.10)))
+    assert survey.first_unvisited_center_m() == pytest.approx((xs[-1], ys[-1]))  # all done: the last cell
+
+
 def test_hotspot_is_localised_from_a_noisy_raster():
     hotspot = PointSource(position_world_m=(-0.12, -0.08, -0.05), strength_cps_at_1m=40.0, transmission=0.5)
     field = RadiationField(sources=[hotspot], background_cps=3.0)

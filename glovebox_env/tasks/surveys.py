@@ -195,16 +195,7 @@ class GridSurveyTask(GloveboxTask):
         return {"survey_coverage": self.survey.coverage, "hotspot_error_m": self._hotspot_error_m}
 
     def phase(self, physics: GloveboxPhysics, held: str | None) -> tuple[str, Vec3]:
-        return "scan", _tcp_over((*self._next_cell_center(), GRID_SURVEY_HEIGHT_M))
-
-    def _next_cell_center(self) -> tuple[float, float]:
-        xs, ys = self.survey.cell_centers_m()
-        visited = self.survey.visited_cells()
-        for row, y in enumerate(ys):
-            for column, x in enumerate(xs):
-                if not visited[row, column]:
-                    return float(x), float(y)
-        return float(xs[-1]), float(ys[-1])
+        return "scan", _tcp_over((*self.survey.first_unvisited_center_m(), GRID_SURVEY_HEIGHT_M))
 
     def succeeded(self, physics: GloveboxPhysics, held: str | None) -> bool:
         return self.survey.coverage >= GRID_COVERAGE
