@@ -11,7 +11,7 @@ import json
 from pathlib import Path
 
 from agents.effort_episode import CONDITIONS, STUDY_CONDITIONS
-from glovebox_env.clocks import FIDELITIES
+from glovebox_env.fidelity import FIDELITIES
 from glovebox_env.operators import HELD_OUT_PERSONAS
 from glovebox_env.tasks.registry import PAPER_TASKS
 
@@ -210,7 +210,8 @@ def add_assist_commands(commands: argparse._SubParsersAction) -> None:
         "--fidelity",
         choices=list(FIDELITIES),
         default="reference",
-        help="simulation clocks while training: reference (0.5 ms physics, the default) or fast (2 ms physics, "
+        help="simulation fidelity while training: reference (0.5 ms physics, the default) or fast (2 ms physics, "
+        "resting objects asleep until touched, "
         "about twice the env steps per second); the effort study judges the policy at reference either way",
     )
     train.add_argument("--model", help="intent model (.pt); default: the shipped one")

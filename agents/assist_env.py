@@ -36,7 +36,7 @@ operators take 5-40 s unassisted).
 | arbiter_path | the shipped thresholds | arbiter parameters (JSON from ``glovebox tune-arbiter``) |
 | decision_period_steps | 10 | control steps (10 ms each) per decision |
 | limit_s | 60.0 | episode limit [s] |
-| fidelity | "reference" | Glovebox-v0's clocks, a key of :data:`~glovebox_env.clocks.FIDELITIES` ("fast": 2 ms physics, about twice the env steps per second) |
+| fidelity | "reference" | Glovebox-v0's fidelity, a key of :data:`~glovebox_env.fidelity.FIDELITIES` ("fast": 2 ms physics and resting objects asleep, more env steps per second) |
 | reward_weights | defaults | dict of :class:`~agents.assist_reward.AssistRewardWeights` fields |
 | render_mode | None | None or "rgb_array" (the front camera, 320 x 240) |
 | episode_cycle | None | [[persona, seed], ...]: episodes reset without a seed go through these in turn (fixed evaluation episodes; :meth:`restart_cycle`) |
@@ -69,9 +69,9 @@ from agents.effort_episode import EpisodeMetrics, RecognizerSource, episode_metr
 from agents.effort_meter import EffortMeter
 from agents.kinematics import ArmKinematics
 from agents.rule_assist import RuleAssist
-from glovebox_env.clocks import clocks_for
 from glovebox_env.env import GloveboxEnv
 from glovebox_env.errors import ConfigurationError, InvalidActionError
+from glovebox_env.fidelity import fidelity_named
 from glovebox_env.operators import NAMED_PERSONAS, TRAINING_PERSONAS
 from glovebox_env.tasks.base import GloveboxTask
 from intent.model import IntentModel
@@ -130,7 +130,7 @@ class GloveboxAssistEnv(gym.Env[np.ndarray, np.ndarray]):
         self.render_mode = render_mode
         self.fidelity = fidelity
         self.glovebox = GloveboxEnv(
-            task=task, clocks=clocks_for(fidelity), render_mode=render_mode, width=320, height=240
+            task=task, **fidelity_named(fidelity).env_kwargs(), render_mode=render_mode, width=320, height=240
         )
         if not isinstance(self.glovebox.task, GloveboxTask):
             raise ConfigurationError(f"GloveboxAssist-v0 needs one of the seven tasks, got {task!r}")

@@ -33,8 +33,8 @@ import numpy as np
 
 from agents.assist_action import ACTION_SIZES, ASSIST_MODES
 from agents.assist_env import DEFAULT_DECISION_PERIOD_STEPS, DEFAULT_LIMIT_S, GloveboxAssistEnv
-from glovebox_env.clocks import clocks_for
 from glovebox_env.errors import ConfigurationError
+from glovebox_env.fidelity import fidelity_named
 from glovebox_env.operators import HELD_OUT_PERSONAS, TRAINING_PERSONAS
 from glovebox_env.tasks.registry import PAPER_TASKS
 
@@ -61,7 +61,7 @@ class AssistTrainingConfig:
         checkpoint_every_steps: env steps between checkpoints.
         decision_period_steps: control steps per decision (10 ms each).
         limit_s: episode limit [s].
-        fidelity: the simulation's clocks while training (:data:`~glovebox_env.clocks.FIDELITIES`);
+        fidelity: the simulation's fidelity while training (:data:`~glovebox_env.fidelity.FIDELITIES`);
             the effort study judges the policy at the reference clocks either way.
         model_path: intent model for the recogniser (None: the shipped one).
         arbiter_path: arbiter parameters (None: the shipped ones).
@@ -90,7 +90,7 @@ class AssistTrainingConfig:
             raise ConfigurationError(f"unknown assist mode {self.mode!r}; modes: {ASSIST_MODES}")
         if self.task not in PAPER_TASKS:
             raise ConfigurationError(f"unknown task {self.task!r}; an assist is trained for one of {PAPER_TASKS}")
-        clocks_for(self.fidelity)  # names an unknown fidelity before anything is written
+        fidelity_named(self.fidelity)  # names an unknown fidelity before anything is written
         for name in ("steps", "n_envs", "eval_every_steps", "checkpoint_every_steps", "threads"):
             if int(getattr(self, name)) < 1:
                 raise ConfigurationError(f"{name} must be >= 1, got {getattr(self, name)}")

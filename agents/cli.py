@@ -15,7 +15,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from agents.assist_cli import add_assist_commands
-from glovebox_env.clocks import FIDELITIES
+from glovebox_env.fidelity import FIDELITIES
 from intent.cli import add_intent_commands
 
 #: The demo's subset of the study: a carry, a probe insertion and the grid survey, by a held-out
@@ -176,8 +176,9 @@ def build_parser() -> argparse.ArgumentParser:
         "--fidelity",
         choices=list(FIDELITIES),
         default="reference",
-        help="simulation clocks: reference (0.5 ms physics, the default) or fast (2 ms physics, about twice "
-        "as fast, validated against reference in docs/benchmarks.md); recorded per file in the manifest",
+        help="simulation fidelity: reference (0.5 ms physics, the default) or fast (2 ms physics, resting "
+        "objects asleep until touched; two to three times as fast, validated against reference in "
+        "docs/benchmarks.md); recorded per file in the manifest",
     )
     generate.add_argument("--quiet", action="store_true", help="no progress bar")
     generate.set_defaults(handler=_generate)

@@ -16,8 +16,8 @@ import glovebox_env  # noqa: F401  (registers Glovebox-v0)
 from agents.completer import TaskCompleter
 from agents.kinematics import ArmKinematics
 from agents.trajectory import UnreachablePlanError
-from glovebox_env.clocks import clocks_for
 from glovebox_env.env import GloveboxEnv
+from glovebox_env.fidelity import fidelity_named
 from glovebox_env.operators import HumanOperator
 from glovebox_env.operators.persona import Persona
 
@@ -58,9 +58,9 @@ def run_handover(
 ) -> HandoverResult:
     """One episode: the operator until ``handover_s``, the completer after (see the module).
 
-    ``fidelity`` names the simulation's clocks (:data:`~glovebox_env.clocks.FIDELITIES`).
+    ``fidelity`` names the simulation's fidelity (:data:`~glovebox_env.fidelity.FIDELITIES`).
     """
-    env = gym.make("Glovebox-v0", task=task, clocks=clocks_for(fidelity))
+    env = gym.make("Glovebox-v0", task=task, **fidelity_named(fidelity).env_kwargs())
     core = env.unwrapped
     assert isinstance(core, GloveboxEnv)
     observation, info = env.reset(seed=seed)

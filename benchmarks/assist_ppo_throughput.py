@@ -10,7 +10,8 @@ GloveboxAssist-v0 runs at its default decision period (10 control steps of 10 ms
 and, as a second row, at a decision every control step (``--period 1``): an env step of the
 first carries ten of Glovebox-v0's 100 Hz steps (each 20 physics steps of 0.5 ms, the operator
 model, the recogniser and the rule-based assist), so its ratio prices the simulation itself.
-Both settings run again at the ``fast`` fidelity (2 ms physics, one step per haptic tick).
+Both settings run again at the ``fast`` fidelity (2 ms physics, one step per haptic tick, resting
+objects asleep until touched).
 
 Usage: python benchmarks/assist_ppo_throughput.py [--steps 4096] [--rounds 2]
 """

@@ -2,7 +2,7 @@
 
 Runs whole trials of each preset in one process (``glovebox_env.generation.run_trial``, the
 function the ``glovebox generate`` workers run) at each fidelity
-(:data:`~glovebox_env.clocks.FIDELITIES`) and reports simulated time over wall time. For scale
+(:data:`~glovebox_env.fidelity.FIDELITIES`) and reports simulated time over wall time. For scale
 it also times raw ``mj_step`` at each fidelity's physics timestep on the same model (the
 ceiling any generator on this model and timestep has).
 
@@ -16,16 +16,17 @@ import time
 
 import mujoco
 
-from glovebox_env.clocks import clocks_for
+from glovebox_env.fidelity import Fidelity, fidelity_named
 from glovebox_env.generation import run_trial, trial_specs
 from glovebox_env.physics import GloveboxPhysics
 
 PRESETS = ("data1", "data2", "data3")
 
 
-def raw_real_time_factor(timestep_s: float, *, steps: int = 20000) -> float:
-    """Simulated s per wall s of bare ``mj_step`` from the home keyframe at ``timestep_s``."""
-    physics = GloveboxPhysics(timestep_s=timestep_s)
+def raw_real_time_factor(fidelity: Fidelity, *, steps: int = 20000) -> float:
+    """Simulated s per wall s of bare ``mj_step`` from the home keyframe at ``fidelity``'s physics."""
+    timestep_s = fidelity.clocks.physics_timestep_s
+    physics = GloveboxPhysics(timestep_s=timestep_s, sleep_resting_bodies=fidelity.sleep_resting_bodies)
     physics.reset_to_home()
     physics.forward()
     start = time.perf_counter()
@@ -52,9 +53,12 @@ def main() -> None:
     fidelities = args.fidelity.split(",")
     table: dict[str, list[str]] = {}
     for fidelity in fidelities:
-        timestep_s = clocks_for(fidelity).physics_timestep_s
-        raw = raw_real_time_factor(timestep_s)
-        print(f"{fidelity}: raw mj_step at {timestep_s * 1e3:g} ms: {raw:.1f} simulated s per wall s")
+        settings = fidelity_named(fidelity)
+        raw = raw_real_time_factor(settings)
+        print(
+            f"{fidelity}: raw mj_step at {settings.clocks.physics_timestep_s * 1e3:g} ms "
+            f"(sleeping bodies: {settings.sleep_resting_bodies}): {raw:.1f} simulated s per wall s"
+        )
         table[fidelity] = [f"{raw:.1f}x"]
         for preset in PRESETS:
             count, simulated, wall = preset_real_time_factor(preset, trials=args.trials, fidelity=fidelity)

@@ -14,7 +14,7 @@ from multiprocessing import get_context
 
 from agents.completion_plans import PLANNERS
 from agents.handover import HandoverResult, run_handover
-from glovebox_env.clocks import FIDELITIES
+from glovebox_env.fidelity import FIDELITIES
 from glovebox_env.operators import NAMED_PERSONAS
 
 
@@ -31,7 +31,7 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, default=2, help="episodes per task, persona and handover time")
     parser.add_argument("--handover", default="1,4,8,12", help="handover times [s], comma-separated")
     parser.add_argument("--workers", type=int, default=2, help="processes (default 2)")
-    parser.add_argument("--fidelity", choices=list(FIDELITIES), default="reference", help="simulation clocks")
+    parser.add_argument("--fidelity", choices=list(FIDELITIES), default="reference", help="simulation fidelity")
     args = parser.parse_args()
     times = [float(value) for value in args.handover.split(",")]
     jobs = [

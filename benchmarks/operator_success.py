@@ -17,7 +17,7 @@ import gymnasium as gym
 import numpy as np
 
 import glovebox_env  # noqa: F401  (registers Glovebox-v0)
-from glovebox_env.clocks import FIDELITIES, clocks_for
+from glovebox_env.fidelity import FIDELITIES, fidelity_named
 from glovebox_env.operators import NAMED_PERSONAS, HumanOperator
 
 TASKS = ("post_in", "place_floor", "grasp_sensor", "radiation_survey", "return_sensor", "post_out", "grid_survey")
@@ -25,7 +25,7 @@ TASKS = ("post_in", "place_floor", "grasp_sensor", "radiation_survey", "return_s
 
 def episode(job: tuple[str, str, int, str]) -> tuple[str, str, bool, float, int, bool]:
     task, persona, seed, fidelity = job
-    env = gym.make("Glovebox-v0", task=task, clocks=clocks_for(fidelity))
+    env = gym.make("Glovebox-v0", task=task, **fidelity_named(fidelity).env_kwargs())
     observation, _ = env.reset(seed=seed)
     core = env.unwrapped
     operator = HumanOperator.for_env(core, persona=NAMED_PERSONAS[persona], rng=np.random.default_rng(seed))
@@ -43,7 +43,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--seeds", type=int, default=5, help="episodes per task and persona (default 5)")
     parser.add_argument("--workers", type=int, default=2, help="processes (default 2)")
-    parser.add_argument("--fidelity", choices=list(FIDELITIES), default="reference", help="simulation clocks")
+    parser.add_argument("--fidelity", choices=list(FIDELITIES), default="reference", help="simulation fidelity")
     args = parser.parse_args()
     jobs = [
         (task, persona, seed, args.fidelity)

@@ -78,21 +78,3 @@ class Clocks:
     def render_fps(self) -> int:
         """Frames per second of rendered episodes: one frame per env step."""
         return round(self.control_rate_hz)
-
-
-#: Named clock settings, for the layers that take a name (generation, the assist env, the CLI).
-#: ``reference``: the defaults, 0.5 ms physics (four steps per haptic tick). ``fast``: 2 ms
-#: physics, one step per haptic tick, with the haptic and control rates unchanged; about twice
-#: as fast end to end. Validated against ``reference`` on every task and persona (success,
-#: durations, clutches, contacts, the effort study): see docs/benchmarks.md.
-FIDELITIES: dict[str, Clocks] = {
-    "reference": Clocks(),
-    "fast": Clocks(physics_timestep_s=0.002),
-}
-
-
-def clocks_for(fidelity: str) -> Clocks:
-    """The clocks of a named fidelity (a key of :data:`FIDELITIES`)."""
-    if fidelity not in FIDELITIES:
-        raise ConfigurationError(f"unknown fidelity {fidelity!r}; fidelities: {list(FIDELITIES)}")
-    return FIDELITIES[fidelity]

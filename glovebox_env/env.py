@@ -115,6 +115,7 @@ class GloveboxEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
     | task | "free" | task name or a :class:`~glovebox_env.tasks.Task` instance |
     | render_mode | None | None, "rgb_array" (headless) or "human" (MuJoCo viewer) |
     | clocks | None | :class:`~glovebox_env.clocks.Clocks`; None: its defaults (0.5 ms physics, 500 Hz haptic, 100 Hz control) |
+    | sleep_resting_bodies | False | let free bodies at rest sleep until touched (MuJoCo's sleeping islands); ``**fidelity_named("fast").env_kwargs()`` sets this and 2 ms physics (:mod:`glovebox_env.fidelity`) |
     | master_params | None | :class:`~glovebox_env.master_params.MasterParams`; None: its defaults |
     | hand_params | None | :class:`~glovebox_env.master_handle.HandParams`; None: its defaults |
     | feedback_gains | None | :class:`~glovebox_env.force_rendering.FeedbackGains`; None: its defaults |
@@ -134,6 +135,7 @@ class GloveboxEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         task: str | Task = "free",
         render_mode: str | None = None,
         clocks: Clocks | None = None,
+        sleep_resting_bodies: bool = False,
         master_params: MasterParams | None = None,
         hand_params: HandParams | None = None,
         feedback_gains: FeedbackGains | None = None,
@@ -151,7 +153,9 @@ class GloveboxEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         self.clocks = Clocks() if clocks is None else clocks
         self.master_params = MasterParams() if master_params is None else master_params
         self.task = self._make_task(task)
-        self.physics = GloveboxPhysics(timestep_s=self.clocks.physics_timestep_s)
+        self.physics = GloveboxPhysics(
+            timestep_s=self.clocks.physics_timestep_s, sleep_resting_bodies=sleep_resting_bodies
+        )
         self.workspace = self._make_workspace(reach_radius_m)
         self.teleop = TeleopLoop(
             physics=self.physics,

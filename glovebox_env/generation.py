@@ -13,7 +13,7 @@ data2 and data3 record the 24 joint channels (position, velocity, effort of the 
 and the gripper) at 100 Hz. Files are named ``task{label}_trial{NN}.csv`` (data3:
 ``task7_{persona}_trial{NN}.csv``) with a ``time_s`` column first. ``manifest.csv`` lists
 label, task, persona, seed, duration, success, clutch count and the simulation's fidelity
-(:data:`~glovebox_env.clocks.FIDELITIES`) per file. Every file is written to a temporary name
+(:data:`~glovebox_env.fidelity.FIDELITIES`) per file. Every file is written to a temporary name
 and renamed into place, so an interrupted run leaves only complete files; a rerun skips trials
 already in the manifest, and refuses to add trials of another fidelity to a folder.
 """
@@ -34,9 +34,9 @@ import numpy as np
 from tqdm import tqdm
 
 from glovebox_env.assist import AssistCommand
-from glovebox_env.clocks import clocks_for
 from glovebox_env.env import GloveboxEnv
 from glovebox_env.errors import ConfigurationError
+from glovebox_env.fidelity import fidelity_named
 from glovebox_env.operators import NAMED_PERSONAS, HumanOperator, Persona, sample_persona
 from glovebox_env.physics import JOINT_STATE_CHANNELS
 from glovebox_env.plans import Waypoint
@@ -95,7 +95,7 @@ def persona_named(name: str) -> Persona:
 
 def trial_specs(preset: str, *, trials: int, seed: int, fidelity: str = "reference") -> list[TrialSpec]:
     """The trials a preset asks for, in a fixed order (seeds ``seed``, ``seed + 1``, ...)."""
-    clocks_for(fidelity)  # names an unknown fidelity before anything runs
+    fidelity_named(fidelity)  # names an unknown fidelity before anything runs
     if preset not in PRESETS:
         raise ConfigurationError(f"unknown preset {preset!r}; valid presets: {list(PRESETS)}")
     if trials < 1:
@@ -170,7 +170,7 @@ def _follow_plan_with_assist(env: gym.Env, plan: list[Waypoint]) -> Iterator[tup
 
 def run_trial(spec: TrialSpec) -> list[RecordedFile]:
     """Simulate one trial; the files it yields (several for a data-2 sequence)."""
-    env = gym.make("Glovebox-v0", task=spec.task, clocks=clocks_for(spec.fidelity))
+    env = gym.make("Glovebox-v0", task=spec.task, **fidelity_named(spec.fidelity).env_kwargs())
     core = cast(GloveboxEnv, env.unwrapped)
     observation, info = env.reset(seed=spec.seed)
     rng = np.random.default_rng(spec.seed)
@@ -301,7 +301,7 @@ def generate(
 ) -> list[dict[str, str]]:
     """Simulate a preset into ``out`` (resuming what is there); returns the manifest rows.
 
-    ``fidelity`` names the simulation's clocks (:data:`~glovebox_env.clocks.FIDELITIES`); a
+    ``fidelity`` names the simulation's fidelity (:data:`~glovebox_env.fidelity.FIDELITIES`); a
     folder holds one fidelity, so resuming with another is refused before anything is written.
     """
     specs = trial_specs(

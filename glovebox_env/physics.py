@@ -38,11 +38,21 @@ class GloveboxPhysics:
     Read-outs reflect the last call to :meth:`step` or :meth:`forward`.
     """
 
-    def __init__(self, *, timestep_s: float | None = None, model_path: Path | None = None) -> None:
+    def __init__(
+        self, *, timestep_s: float | None = None, model_path: Path | None = None, sleep_resting_bodies: bool = False
+    ) -> None:
+        """Load the model; ``timestep_s`` overrides its timestep [s].
+
+        ``sleep_resting_bodies`` enables MuJoCo's sleeping islands: free bodies at rest stop
+        being simulated until an awake body touches them (MuJoCo never lets actuated trees, the
+        arm, sleep on their own).
+        """
         path = glovebox_model_path() if model_path is None else model_path
         self.model = mujoco.MjModel.from_xml_path(str(path))
         if timestep_s is not None:
             self.model.opt.timestep = timestep_s
+        if sleep_resting_bodies:
+            self.model.opt.enableflags |= int(mujoco.mjtEnableBit.mjENBL_SLEEP)
         self.data = mujoco.MjData(self.model)
         model = self.model
 

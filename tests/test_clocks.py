@@ -1,7 +1,6 @@
 import pytest
 
 from glovebox_env import Clocks, ConfigurationError
-from glovebox_env.clocks import FIDELITIES, clocks_for
 
 
 def test_default_clocks_derive_substeps_dt_and_fps():
@@ -33,13 +32,3 @@ def test_clocks_that_do_not_divide_are_rejected(kwargs, message):
     with pytest.raises(ConfigurationError, match=message):
         Clocks(**kwargs)
 
-
-def test_named_fidelities_keep_the_haptic_and_control_rates():
-    assert clocks_for("reference") == Clocks()
-    fast = clocks_for("fast")
-    assert fast.physics_timestep_s == pytest.approx(0.002)
-    assert fast.physics_steps_per_haptic_tick == 1 and fast.physics_steps_per_control_step == 5
-    for clocks in FIDELITIES.values():
-        assert clocks.haptic_dt_s == pytest.approx(0.002) and clocks.dt == pytest.approx(0.01)
-    with pytest.raises(ConfigurationError, match=r"unknown fidelity 'coarse'.*reference"):
-        clocks_for("coarse")

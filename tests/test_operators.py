@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from glovebox_env import ConfigurationError
-from glovebox_env.clocks import clocks_for
+from glovebox_env.fidelity import fidelity_named
 from glovebox_env.operators import (
     HELD_OUT_PERSONAS,
     NAMED_PERSONAS,
@@ -19,7 +19,7 @@ TASKS = ["post_in", "place_floor", "grasp_sensor", "radiation_survey", "return_s
 
 
 def run_episode(task, persona, seed, fidelity="reference"):
-    env = gym.make("Glovebox-v0", task=task, clocks=clocks_for(fidelity))
+    env = gym.make("Glovebox-v0", task=task, **fidelity_named(fidelity).env_kwargs())
     observation, _ = env.reset(seed=seed)
     core = env.unwrapped
     operator = HumanOperator(
