@@ -85,13 +85,31 @@ class RadiationField:
         self._effective_strength = np.array(
             [source.strength_cps_at_1m * source.transmission for source in self.sources]
         )
+        self._strengths: list[float] = self._effective_strength.tolist()
 
     def expected_rate_cps(
         self, position_world_m: VectorLike, *, source_positions_world_m: FloatArray | None = None
     ) -> float:
-        """Noise-free count rate at a point [counts/s] (sources moved as in expected_rates_cps)."""
-        points = np.asarray(position_world_m, float).reshape(1, 3)
-        return float(self.expected_rates_cps(points, source_positions_world_m=source_positions_world_m)[0])
+        """Noise-free count rate at a point [counts/s] (sources moved as in expected_rates_cps).
+
+        The env asks this of the held probe every step: one point, a handful of sources, so
+        plain floats beat the broadcasting of :meth:`expected_rates_cps` (same arithmetic).
+        """
+        point = np.asarray(position_world_m, dtype=float).ravel().tolist()
+        if len(point) != 3:
+            raise ValueError(f"a position has 3 coordinates, got {len(point)}")
+        x, y, z = point
+        if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z)):
+            raise ValueError("positions contain NaN or inf")
+        sources = self._positions if source_positions_world_m is None else np.asarray(source_positions_world_m, float)
+        if sources.shape != self._positions.shape:
+            raise ValueError(f"source positions must have shape {self._positions.shape}, got {sources.shape}")
+        floor_sq = self.detector_radius_m**2
+        total = 0.0
+        for (sx, sy, sz), strength in zip(sources.tolist(), self._strengths, strict=True):
+            dx, dy, dz = x - sx, y - sy, z - sz
+            total += strength / max(dx * dx + dy * dy + dz * dz, floor_sq)
+        return self.background_cps + total
 
     def expected_rates_cps(
         self, positions_world_m: FloatArray, *, source_positions_world_m: FloatArray | None = None

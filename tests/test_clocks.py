@@ -31,4 +31,3 @@ def test_one_kilohertz_haptic_loop_is_accepted():
 def test_clocks_that_do_not_divide_are_rejected(kwargs, message):
     with pytest.raises(ConfigurationError, match=message):
         Clocks(**kwargs)
-

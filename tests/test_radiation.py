@@ -57,6 +57,20 @@ def test_bad_sources_and_positions_are_rejected():
         field.expected_rate_cps((0.0, math.inf, 0.0))
     with pytest.raises(ValueError, match=r"shape \(N, 3\)"):
         field.expected_rates_cps(np.zeros((4, 2)))
+    with pytest.raises(ValueError, match="3 coordinates, got 2"):
+        field.expected_rate_cps((0.0, 0.1))
+    with pytest.raises(ValueError, match="source positions must have shape"):
+        field.expected_rate_cps((0.0, 0.1, 0.0), source_positions_world_m=np.zeros((2, 3)))
+
+
+def test_the_single_point_rate_is_the_many_point_rate():
+    field = RadiationField(sources=[SOURCE, PointSource(position_world_m=(0.3, -0.1, 0.05), strength_cps_at_1m=7.0)])
+    points = np.random.default_rng(0).uniform(-0.5, 0.5, size=(50, 3))
+    moved = np.array([(0.1, 0.1, 0.0), (0.3, -0.1, 0.05)])
+    for sources in (None, moved):
+        many = field.expected_rates_cps(points, source_positions_world_m=sources)
+        one = [field.expected_rate_cps(point, source_positions_world_m=sources) for point in points]
+        np.testing.assert_array_equal(one, many)  # the same arithmetic, to the last bit
 
 
 def _grid():

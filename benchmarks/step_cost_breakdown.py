@@ -1,0 +1,94 @@
+"""Where a Glovebox-v0 control step's time goes, at each fidelity, with a simulated operator.
+
+Runs whole episodes (persona "steady", seeds 0, 1, 2) and times, per 10 ms control step: the
+MuJoCo steps, the rest of the haptic loop (five 2 ms ticks of force rendering, hand, master
+and slave controller, plus the once-per-step Jacobian work), the operator's decision, and the
+rest of ``env.step`` (contacts, grasp, task scoring, radiation, observation, info, wrappers).
+The timers themselves add a few microseconds per step.
+
+Usage: python benchmarks/step_cost_breakdown.py [--tasks post_in,grid_survey] [--fidelity reference,fast]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from collections.abc import Callable
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+import glovebox_env  # noqa: F401  (registers Glovebox-v0)
+from glovebox_env.fidelity import fidelity_named
+from glovebox_env.operators import NAMED_PERSONAS, HumanOperator
+from glovebox_env.physics import GloveboxPhysics
+from glovebox_env.teleop import TeleopLoop
+
+SECONDS: dict[str, float] = {"physics": 0.0, "teleop": 0.0}
+
+
+def _timed(function: Callable[..., Any], key: str) -> Callable[..., Any]:
+    def wrapper(*args: Any, **kwargs: Any) -> Any:
+        start = time.perf_counter()
+        result = function(*args, **kwargs)
+        SECONDS[key] += time.perf_counter() - start
+        return result
+
+    return wrapper
+
+
+def breakdown(task: str, fidelity: str, *, seeds: int = 3) -> tuple[float, dict[str, float]]:
+    """(real-time factor, microseconds per control step by part) over ``seeds`` episodes."""
+    for key in SECONDS:
+        SECONDS[key] = 0.0
+    env = gym.make("Glovebox-v0", task=task, **fidelity_named(fidelity).env_kwargs())
+    steps, operator_s = 0, 0.0
+    start = time.perf_counter()
+    for seed in range(seeds):
+        observation, _ = env.reset(seed=seed)
+        core = env.unwrapped
+        operator = HumanOperator.for_env(core, persona=NAMED_PERSONAS["steady"], rng=np.random.default_rng(seed))
+        done = False
+        while not done:
+            decided = time.perf_counter()
+            action = operator.act(observation)
+            operator_s += time.perf_counter() - decided
+            observation, _, terminated, truncated, _ = env.step(action)
+            steps += 1
+            done = terminated or truncated
+    wall = time.perf_counter() - start
+    env.close()
+    per_step = 1e6 / steps
+    parts = {
+        "physics": SECONDS["physics"] * per_step,
+        "haptic loop": (SECONDS["teleop"] - SECONDS["physics"]) * per_step,
+        "operator": operator_s * per_step,
+        "rest of env.step": (wall - SECONDS["teleop"] - operator_s) * per_step,
+        "total": wall * per_step,
+    }
+    return steps * 0.01 / wall, parts
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--tasks", default="post_in,grid_survey", help="comma-separated tasks")
+    parser.add_argument("--fidelity", default="reference,fast", help="comma-separated fidelities")
+    args = parser.parse_args()
+    GloveboxPhysics.step = _timed(GloveboxPhysics.step, "physics")  # type: ignore[method-assign]
+    TeleopLoop.run = _timed(TeleopLoop.run, "teleop")  # type: ignore[method-assign]
+    print(
+        "| fidelity | task | real time | physics us | haptic loop us | operator us | rest of env.step us | total us |"
+    )
+    print("|---|---|---|---|---|---|---|---|")
+    for fidelity in args.fidelity.split(","):
+        for task in args.tasks.split(","):
+            factor, parts = breakdown(task, fidelity)
+            cells = " | ".join(
+                f"{parts[key]:.0f}" for key in ("physics", "haptic loop", "operator", "rest of env.step")
+            )
+            print(f"| {fidelity} | {task} | {factor:.1f}x | {cells} | {parts['total']:.0f} |")
+
+
+if __name__ == "__main__":
+    main()
