@@ -212,7 +212,7 @@ def add_assist_commands(commands: argparse._SubParsersAction) -> None:
         default="reference",
         help="simulation fidelity while training: reference (0.5 ms physics, the default) or fast (2 ms physics, "
         "resting objects asleep until touched, "
-        "about twice the env steps per second); the effort study judges the policy at reference either way",
+        "about 1.8x the env steps per second); the effort study judges the policy at reference either way",
     )
     train.add_argument("--model", help="intent model (.pt); default: the shipped one")
     train.add_argument("--arbiter", help="arbiter parameters (JSON); default: the shipped ones")

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import json
 import platform
+import time
 from dataclasses import asdict, dataclass
 from datetime import datetime, timezone
 from pathlib import Path
@@ -167,8 +168,13 @@ def _versions() -> dict[str, str]:
     }
 
 
-def training_settings(config: AssistTrainingConfig, *, trained_steps: int) -> dict[str, Any]:
-    """What settings.json records: the algorithm, the env settings, the training, the versions."""
+def training_settings(
+    config: AssistTrainingConfig, *, trained_steps: int, learn_wall_s: float | None = None
+) -> dict[str, Any]:
+    """What settings.json records: the algorithm, the env settings, the training, the versions.
+
+    ``learn_wall_s``: wall time [s] of the training itself (rollouts, updates, evaluations).
+    """
     return {
         "algo": config.algo,
         "env_id": ENV_ID,
@@ -178,6 +184,7 @@ def training_settings(config: AssistTrainingConfig, *, trained_steps: int) -> di
         "training": asdict(config),
         "algorithm_kwargs": algorithm_kwargs(config),
         "trained_steps": int(trained_steps),
+        "learn_wall_s": None if learn_wall_s is None else round(learn_wall_s, 1),
         "finished": datetime.now(timezone.utc).isoformat(timespec="seconds"),
         "versions": _versions(),
     }
@@ -268,8 +275,9 @@ def train_assist(config: AssistTrainingConfig, out: Path, *, progress: bool = Tr
         save_vecnormalize=True,
     )
     callbacks = CallbackList([evaluation, checkpoints, ProgressBar(config.steps, disable=not progress)])
+    start = time.perf_counter()
     model.learn(total_timesteps=config.steps, callback=callbacks, tb_log_name=config.algo)
-    settings = training_settings(config, trained_steps=model.num_timesteps)
+    settings = training_settings(config, trained_steps=model.num_timesteps, learn_wall_s=time.perf_counter() - start)
     settings["reference_returns"] = reference_returns(config.env_kwargs(personas=HELD_OUT_PERSONAS), cycle)
     save_policy(model=model, venv=venv, out=out, settings=settings)
     write_learning_curve(out, references=settings["reference_returns"])

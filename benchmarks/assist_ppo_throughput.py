@@ -11,7 +11,8 @@ and, as a second row, at a decision every control step (``--period 1``): an env 
 first carries ten of Glovebox-v0's 100 Hz steps (each 20 physics steps of 0.5 ms, the operator
 model, the recogniser and the rule-based assist), so its ratio prices the simulation itself.
 Both settings run again at the ``fast`` fidelity (2 ms physics, one step per haptic tick, resting
-objects asleep until touched).
+objects asleep until touched). For scale, each env is also stepped alone with zero actions
+(the residual's zero action is the rule-based assist) for ``--steps`` steps in the first round.
 
 Usage: python benchmarks/assist_ppo_throughput.py [--steps 4096] [--rounds 2]
 """
@@ -24,6 +25,7 @@ from collections.abc import Callable
 from functools import partial
 
 import gymnasium as gym
+import numpy as np
 import torch
 from stable_baselines3 import PPO
 from stable_baselines3.common.vec_env import DummyVecEnv
@@ -42,6 +44,21 @@ def ppo_steps_per_s(make_env: Callable[[], gym.Env], *, steps: int, seed: int) -
     return model.num_timesteps / elapsed
 
 
+def env_steps_per_s(make_env: Callable[[], gym.Env], *, steps: int, seed: int) -> float:
+    """Env steps per second of the env alone, zero actions, resetting at episode ends."""
+    env = make_env()
+    env.reset(seed=seed)
+    action = np.zeros(env.action_space.shape, dtype=env.action_space.dtype)
+    start = time.perf_counter()
+    for _ in range(steps):
+        _, _, terminated, truncated, _ = env.step(action)
+        if terminated or truncated:
+            env.reset()
+    elapsed = time.perf_counter() - start
+    env.close()
+    return steps / elapsed
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=4096, help="env steps per run (default 4096: two rollouts)")
@@ -58,6 +75,7 @@ def main() -> None:
                 gym.make, "GloveboxAssist-v0", task=args.task, decision_period_steps=period, fidelity=fidelity
             )
             seconds_per_step[name] = 0.01 * period
+    alone = {name: env_steps_per_s(make_env, steps=args.steps, seed=0) for name, make_env in candidates.items()}
     best = dict.fromkeys(candidates, 0.0)
     for round_index in range(args.rounds):
         for name, make_env in candidates.items():
@@ -66,10 +84,13 @@ def main() -> None:
             print(f"round {round_index + 1}: {name}: {rate:,.0f} env steps/s")
     baseline = best["Pusher-v5"]
     print(f"\nPPO, {args.steps} env steps per run, best of {args.rounds} rounds, one thread:")
-    print("| env | env steps/s | ratio to Pusher-v5 | simulated s per wall s |")
-    print("|---|---|---|---|")
+    print("| env | env steps/s | ratio to Pusher-v5 | simulated s per wall s | env alone steps/s |")
+    print("|---|---|---|---|---|")
     for name, rate in best.items():
-        print(f"| {name} | {rate:,.0f} | {rate / baseline:.3f} | {rate * seconds_per_step[name]:.1f} |")
+        print(
+            f"| {name} | {rate:,.0f} | {rate / baseline:.3f} | {rate * seconds_per_step[name]:.1f} | "
+            f"{alone[name]:,.0f} |"
+        )
 
 
 if __name__ == "__main__":

@@ -47,6 +47,7 @@ def test_tiny_training_writes_a_complete_folder(trained: dict[str, Path], algo: 
     assert list((out / "tensorboard").rglob("events.out.tfevents.*"))
     settings = json.loads((out / "settings.json").read_text())
     assert settings["algo"] == algo and settings["trained_steps"] >= 64
+    assert settings["learn_wall_s"] > 0.0
     assert settings["env"]["task"] == "grid_survey" and settings["env"]["mode"] == "residual"
     assert settings["env"]["fidelity"] == ("fast" if algo == "ppo" else "reference")
     assert set(settings["env"]["personas"]) == {"steady", "brisk", "cautious", "clutch_happy"}
