@@ -63,7 +63,7 @@ class AssistTrainingConfig:
         decision_period_steps: control steps per decision (10 ms each).
         limit_s: episode limit [s].
         fidelity: the simulation's fidelity while training (:data:`~glovebox_env.fidelity.FIDELITIES`);
-            the effort study judges the policy at the reference clocks either way.
+            the effort study judges the policy at the reference fidelity either way.
         model_path: intent model for the recogniser (None: the shipped one).
         arbiter_path: arbiter parameters (None: the shipped ones).
         threads: torch threads.

@@ -126,7 +126,7 @@ def run_learned_episode(
     """One effort-study episode with the learned assist (condition ``learned``), ``limit_s`` long at most.
 
     With the same task, persona and seed the operator and the start state are those of the
-    study's other conditions, and so is the simulation's fidelity (the reference clocks, whatever
+    study's other conditions, and so is the simulation's fidelity (``reference``, whatever
     fidelity the policy was trained at).
     """
     env = policy.make_env(task=task, personas=(persona,), limit_s=limit_s, fidelity="reference")
