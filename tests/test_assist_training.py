@@ -163,3 +163,14 @@ def test_learned_condition_without_a_policy_is_refused(tmp_path: Path, capsys: p
         main(["evaluate", "--conditions", "learned", "--tasks", "place_floor", "--out", str(tmp_path), "--quiet"])
     assert exit_info.value.code == 2
     assert "needs --assist" in capsys.readouterr().err
+
+
+def test_train_assist_takes_a_fidelity_by_name(capsys: pytest.CaptureFixture[str]) -> None:
+    from agents.cli import build_parser
+
+    args = build_parser().parse_args(["train-assist", "--out", "runs/x", "--fidelity", "fast"])
+    assert args.fidelity == "fast"
+    assert build_parser().parse_args(["train-assist", "--out", "runs/x"]).fidelity == "reference"
+    with pytest.raises(SystemExit):
+        build_parser().parse_args(["train-assist", "--out", "runs/x", "--fidelity", "coarse"])
+    assert "invalid choice: 'coarse'" in capsys.readouterr().err

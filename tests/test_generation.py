@@ -90,6 +90,13 @@ def test_bad_arguments_and_foreign_manifests_are_rejected(tmp_path):
 def test_cli_generate(tmp_path, capsys):
     assert main(["generate", "--preset", "data1", "--out", str(tmp_path), "--trials", "1", "--quiet"]) == 0
     assert "6 files in" in capsys.readouterr().out
+    fast = tmp_path / "fast"
+    command = ["generate", "--preset", "data1", "--out", str(fast), "--trials", "1", "--fidelity", "fast", "--quiet"]
+    assert main(command) == 0
+    assert {row["fidelity"] for row in read_manifest(fast)} == {"fast"}
+    with pytest.raises(SystemExit):  # argparse names the choices
+        main(["generate", "--preset", "data1", "--out", str(fast), "--fidelity", "coarse"])
+    assert "invalid choice: 'coarse'" in capsys.readouterr().err
 
 
 def test_the_sampled_preset_draws_fixed_new_operators_for_every_task():
