@@ -2,28 +2,47 @@
 
 from __future__ import annotations
 
-from collections import deque
-from typing import Generic, TypeVar
+import numpy as np
 
-T = TypeVar("T")
+from glovebox_env.compiled import jitable
+from glovebox_env.spatial import FloatArray, Quat, Vec3, vec3
+from glovebox_env.spatial import quat as as_quat
 
 
-class DelayLine(Generic[T]):
-    """Returns what was pushed ``delay_ticks`` pushes ago (the oldest value until then)."""
+@jitable
+def delay_push(buffer: FloatArray, head: int, position_m: Vec3, quat: Quat) -> tuple[Vec3, Quat, int]:
+    """Put a pose into the ring ``buffer`` (delay, 7) at ``head``; returns the pose that leaves.
 
-    def __init__(self, *, delay_ticks: int, initial: T) -> None:
+    Returns (position, quaternion, the next head).
+    """
+    row = buffer[head]
+    leaving_position = (row[0], row[1], row[2])
+    leaving_quat = (row[3], row[4], row[5], row[6])
+    row[0], row[1], row[2] = position_m
+    row[3], row[4], row[5], row[6] = quat
+    return leaving_position, leaving_quat, (head + 1) % buffer.shape[0]
+
+
+class CommandDelay:
+    """Returns the pose pushed ``delay_ticks`` pushes ago (the initial pose until then)."""
+
+    def __init__(self, *, delay_ticks: int) -> None:
         if delay_ticks < 0:
             raise ValueError(f"delay_ticks must be >= 0, got {delay_ticks}")
         self.delay_ticks = delay_ticks
-        self._buffer: deque[T] = deque([initial] * delay_ticks, maxlen=delay_ticks + 1)
+        #: The poses in flight, position [m] then quaternion, one row per tick of delay.
+        self.buffer = np.zeros((max(1, delay_ticks), 7))
+        #: The row the next push replaces (the oldest pose).
+        self.head = 0
 
-    def reset(self, initial: T) -> None:
-        """Fill the line with ``initial``."""
-        self._buffer = deque([initial] * self.delay_ticks, maxlen=self.delay_ticks + 1)
+    def reset(self, position_m: Vec3, quat: Quat) -> None:
+        """Fill the line with one pose."""
+        self.buffer[:] = (*position_m, *quat)
+        self.head = 0
 
-    def push(self, value: T) -> T:
-        """Insert ``value`` and return the value that leaves the line now."""
+    def push(self, position_m: Vec3, quat: Quat) -> tuple[Vec3, Quat]:
+        """Insert a pose and return the one that leaves the line now."""
         if self.delay_ticks == 0:
-            return value
-        self._buffer.append(value)
-        return self._buffer.popleft()
+            return position_m, quat
+        leaving_position, leaving_quat, self.head = delay_push(self.buffer, self.head, position_m, quat)
+        return vec3(leaving_position), as_quat(leaving_quat)

@@ -22,13 +22,18 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import mujoco
 import numpy as np
+from numpy.typing import NDArray
 
+from glovebox_env.compiled import jitable
 from glovebox_env.master_params import MasterParams
-from glovebox_env.spatial import FloatArray, Vec3, VectorLike, quat_dot, quat_error_world, vec3
+from glovebox_env.spatial import ZERO3, FloatArray, Vec3, VectorLike, quat_dot, quat_error_world
 from glovebox_env.validation import require_positive
+
+IntArray = NDArray[np.int64]
 
 
 @dataclass(frozen=True)
@@ -65,15 +70,50 @@ class FeedbackGains:
         require_positive(self, allow_zero=True)
 
 
+class LimiterConstants(NamedTuple):
+    """A magnitude limiter's settings as plain floats (what :func:`limit_magnitude` needs)."""
+
+    peak: float
+    continuous: float
+    #: Below this mean square of the output the limit is the peak value.
+    heat_onset: float
+    #: Weight of the newest squared output in the heating estimate, per time step.
+    alpha: float
+
+
+@jitable
+def limit_magnitude(vector: VectorLike, mean_square: float, constants: LimiterConstants) -> tuple[Vec3, float, bool]:
+    """One time step of the limiter: (capped vector, new mean square, whether it was capped).
+
+    The allowed magnitude is the peak while the heating estimate ``mean_square`` is below the
+    onset, and falls linearly to the continuous value as it reaches twice the onset.
+    """
+    x, y, z = vector
+    magnitude_sq = x * x + y * y + z * z
+    limit = constants.peak
+    if mean_square > constants.heat_onset:
+        heat = min(1.0, max(0.0, (mean_square - constants.heat_onset) / constants.heat_onset))
+        limit = constants.peak + heat * (constants.continuous - constants.peak)
+    saturated = magnitude_sq > limit * limit
+    if saturated:
+        factor = limit / math.sqrt(magnitude_sq)
+        x, y, z = x * factor, y * factor, z * factor
+        magnitude_sq = limit * limit
+    return (x, y, z), mean_square + constants.alpha * (magnitude_sq - mean_square), saturated
+
+
 class MagnitudeLimiter:
     """Peak / continuous magnitude limit of a 3-vector with a first-order heating estimate."""
 
     def __init__(self, *, peak: float, continuous: float, time_constant_s: float, dt_s: float) -> None:
         self.peak = peak
         self.continuous = continuous
-        self._alpha = min(1.0, dt_s / time_constant_s)
-        # Below this mean square the limit is the peak value.
-        self._heat_onset = 0.5 * continuous * continuous
+        self.constants = LimiterConstants(
+            peak=float(peak),
+            continuous=float(continuous),
+            heat_onset=0.5 * continuous * continuous,
+            alpha=min(1.0, dt_s / time_constant_s),
+        )
         self.mean_square = 0.0
 
     def reset(self) -> None:
@@ -83,26 +123,54 @@ class MagnitudeLimiter:
     @property
     def limit(self) -> float:
         """Magnitude allowed now: peak while cool, falling to continuous as heat builds up."""
-        heat = min(1.0, max(0.0, (self.mean_square - self._heat_onset) / self._heat_onset))
+        onset = self.constants.heat_onset
+        heat = min(1.0, max(0.0, (self.mean_square - onset) / onset))
         return self.peak + heat * (self.continuous - self.peak)
 
     def cool(self) -> None:
         """One step with zero output."""
-        self.mean_square -= self._alpha * self.mean_square
+        self.mean_square -= self.constants.alpha * self.mean_square
 
     def apply(self, vector: VectorLike) -> tuple[Vec3, bool]:
         """The vector with its magnitude capped, and whether it was capped; one time step."""
-        x, y, z = vector
-        magnitude_sq = x * x + y * y + z * z
-        mean_square = self.mean_square
-        limit = self.peak if mean_square <= self._heat_onset else self.limit
-        saturated = magnitude_sq > limit * limit
-        if saturated:
-            factor = limit / math.sqrt(magnitude_sq)
-            x, y, z = x * factor, y * factor, z * factor
-            magnitude_sq = limit * limit
-        self.mean_square = mean_square + self._alpha * (magnitude_sq - mean_square)
-        return (x, y, z), saturated
+        capped, self.mean_square, saturated = limit_magnitude(vector, self.mean_square, self.constants)
+        return capped, saturated
+
+
+@jitable
+def joint_limit_force(
+    joint_position_rad: VectorLike,
+    joint_index: IntArray,
+    free_lower_rad: FloatArray,
+    free_upper_rad: FloatArray,
+    force_per_torque: FloatArray,
+    stiffness_nm_per_rad: float,
+) -> tuple[bool, Vec3]:
+    """(whether any joint is inside its margin, the TCP force [N] its spring torques amount to).
+
+    Args:
+        joint_position_rad: arm joint positions [rad], (7,).
+        joint_index: the limited joints, (n,).
+        free_lower_rad: lower end of each one's free range (limit plus margin) [rad], (n,).
+        free_upper_rad: upper end of its free range [rad], (n,).
+        force_per_torque: TCP force per unit torque at each one [N / N m], (n, 3).
+        stiffness_nm_per_rad: the joint-space spring [N m/rad].
+    """
+    fx = fy = fz = 0.0
+    active = False
+    for row in range(joint_index.shape[0]):
+        position = joint_position_rad[joint_index[row]]
+        if position < free_lower_rad[row]:
+            torque = stiffness_nm_per_rad * (free_lower_rad[row] - position)
+        elif position > free_upper_rad[row]:
+            torque = stiffness_nm_per_rad * (free_upper_rad[row] - position)
+        else:
+            continue
+        active = True
+        fx += force_per_torque[row, 0] * torque
+        fy += force_per_torque[row, 1] * torque
+        fz += force_per_torque[row, 2] * torque
+    return active, (fx, fy, fz)
 
 
 class JointLimitResistance:
@@ -119,13 +187,13 @@ class JointLimitResistance:
         self, *, gains: FeedbackGains, lower_rad: FloatArray, upper_rad: FloatArray, limited: FloatArray
     ) -> None:
         margin = gains.joint_limit_margin_rad
-        self.stiffness_nm_per_rad = gains.joint_limit_stiffness_nm_per_rad
-        #: (joint index, lower bound of the free range, upper bound) of each limited joint [rad].
-        self.joints = [
-            (int(index), float(lower_rad[index] + margin), float(upper_rad[index] - margin))
-            for index in np.flatnonzero(limited)
-        ]
-        self._columns: list[Vec3] = [(0.0, 0.0, 0.0)] * len(self.joints)
+        self.stiffness_nm_per_rad = float(gains.joint_limit_stiffness_nm_per_rad)
+        #: The limited joints, and the bounds of their free ranges (limits less the margin) [rad].
+        self.joint_index = np.flatnonzero(limited).astype(np.int64)
+        self.free_lower_rad = np.asarray(lower_rad, dtype=np.float64)[self.joint_index] + margin
+        self.free_upper_rad = np.asarray(upper_rad, dtype=np.float64)[self.joint_index] - margin
+        #: TCP force per unit joint torque, one row per limited joint [N / N m], (n, 3).
+        self.force_per_torque = np.zeros((self.joint_index.size, 3))
         self._damping_sq = 1e-4 * np.eye(3)
 
     def update_mapping(self, jacobian: FloatArray) -> None:
@@ -134,32 +202,101 @@ class JointLimitResistance:
         gram = linear @ linear.T + self._damping_sq
         factor = gram.copy()
         mujoco.mju_cholFactor(factor, 0.0)
-        column = np.empty(3)
-        columns = []
-        for index, _, _ in self.joints:
-            mujoco.mju_cholSolve(column, factor, np.ascontiguousarray(linear[:, index]))
-            columns.append(vec3(column))
-        self._columns = columns
+        for row, index in enumerate(self.joint_index.tolist()):
+            mujoco.mju_cholSolve(self.force_per_torque[row], factor, np.ascontiguousarray(linear[:, index]))
 
     def force_world(self, joint_position_rad: VectorLike) -> Vec3 | None:
         """TCP force [N], world frame; None while no joint is inside its margin."""
-        fx = fy = fz = 0.0
-        active = False
-        stiffness = self.stiffness_nm_per_rad
-        for (index, lower, upper), (mx, my, mz) in zip(self.joints, self._columns, strict=True):
-            position = joint_position_rad[index]
-            if position < lower:
-                torque = stiffness * (lower - position)
-            elif position > upper:
-                torque = stiffness * (upper - position)
-            else:
-                continue
-            active = True
-            fx, fy, fz = fx + mx * torque, fy + my * torque, fz + mz * torque
-        return (fx, fy, fz) if active else None
+        active, force = joint_limit_force(
+            joint_position_rad,
+            self.joint_index,
+            self.free_lower_rad,
+            self.free_upper_rad,
+            self.force_per_torque,
+            self.stiffness_nm_per_rad,
+        )
+        return force if active else None
 
 
 _NO_WRENCH = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+Wrench = tuple[float, float, float, float, float, float]
+
+
+class RenderConstants(NamedTuple):
+    """The renderer's settings as plain floats (what :func:`render_wrench` needs)."""
+
+    force_scale: float
+    #: Workspace spring per metre of slave excess [N/m]: the master stiffness over the motion scale.
+    workspace_gain_n_per_m: float
+    tracking_stiffness_n_per_m: float
+    tracking_deadband_m: float
+    tracking_deadband_sq_m2: float
+    tracking_rot_stiffness_nm_per_rad: float
+    tracking_rot_deadband_rad: float
+    #: cos(rotational dead band / 2): below it the rotational error is rendered.
+    tracking_rot_deadband_cos: float
+    force_limiter: LimiterConstants
+    torque_limiter: LimiterConstants
+
+
+@jitable
+def render_wrench(
+    contact_wrench_world: VectorLike,
+    workspace_excess_world_m: VectorLike,
+    target_position_world_m: VectorLike,
+    target_quat_world: VectorLike,
+    tcp_position_world_m: VectorLike,
+    tcp_quat_world: VectorLike,
+    joint_limit_force_world_n: VectorLike,
+    guidance_force_world_n: VectorLike,
+    inhibited: bool,
+    force_mean_square: float,
+    torque_mean_square: float,
+    constants: RenderConstants,
+) -> tuple[Wrench, float, float, bool]:
+    """One haptic tick of the renderer: (wrench [N, N m], force and torque heat, saturated).
+
+    The excess, joint-limit and guidance terms are zero where :meth:`FeedbackRenderer.render`
+    takes None; the heat values are the limiters' mean squares before and after the tick. See
+    that method for the arguments.
+    """
+    if inhibited:
+        # The motors idle and cool.
+        force_mean_square -= constants.force_limiter.alpha * force_mean_square
+        torque_mean_square -= constants.torque_limiter.alpha * torque_mean_square
+        return _NO_WRENCH, force_mean_square, torque_mean_square, False
+    scale = constants.force_scale
+    fx, fy, fz, tx, ty, tz = contact_wrench_world
+    fx, fy, fz, tx, ty, tz = fx * scale, fy * scale, fz * scale, tx * scale, ty * scale, tz * scale
+    k = constants.workspace_gain_n_per_m
+    ex, ey, ez = workspace_excess_world_m
+    fx, fy, fz = fx - k * ex, fy - k * ey, fz - k * ez
+    # Tracking springs pull the handle back towards where the TCP actually is.
+    cx, cy, cz = target_position_world_m
+    ax, ay, az = tcp_position_world_m
+    ex, ey, ez = cx - ax, cy - ay, cz - az
+    error_sq = ex * ex + ey * ey + ez * ez
+    if error_sq > constants.tracking_deadband_sq_m2:
+        error = math.sqrt(error_sq)
+        k = constants.tracking_stiffness_n_per_m * (error - constants.tracking_deadband_m) / error
+        fx, fy, fz = fx - k * ex, fy - k * ey, fz - k * ez
+    if abs(quat_dot(target_quat_world, tcp_quat_world)) < constants.tracking_rot_deadband_cos:
+        rx, ry, rz = quat_error_world(target_quat_world, tcp_quat_world)
+        angle = math.sqrt(rx * rx + ry * ry + rz * rz)
+        k = constants.tracking_rot_stiffness_nm_per_rad * (angle - constants.tracking_rot_deadband_rad) / angle
+        tx, ty, tz = tx - k * rx, ty - k * ry, tz - k * rz
+    jx, jy, jz = joint_limit_force_world_n
+    fx, fy, fz = fx + jx, fy + jy, fz + jz
+    gx, gy, gz = guidance_force_world_n
+    fx, fy, fz = fx + gx, fy + gy, fz + gz
+    force, force_mean_square, force_saturated = limit_magnitude(
+        (fx, fy, fz), force_mean_square, constants.force_limiter
+    )
+    torque, torque_mean_square, torque_saturated = limit_magnitude(
+        (tx, ty, tz), torque_mean_square, constants.torque_limiter
+    )
+    wrench = (force[0], force[1], force[2], torque[0], torque[1], torque[2])
+    return wrench, force_mean_square, torque_mean_square, force_saturated or torque_saturated
 
 
 class FeedbackRenderer:
@@ -184,11 +321,29 @@ class FeedbackRenderer:
             time_constant_s=params.thermal_time_constant_s,
             dt_s=haptic_dt_s,
         )
-        self._deadband_sq = gains.tracking_deadband_m**2
-        self._rot_deadband_cos = math.cos(0.5 * gains.tracking_rot_deadband_rad)
-        self._workspace_gain = gains.workspace_stiffness_n_per_m / params.motion_scale
-        self.wrench_master: tuple[float, ...] = _NO_WRENCH
+        self.constants = RenderConstants(
+            force_scale=float(params.force_scale),
+            workspace_gain_n_per_m=gains.workspace_stiffness_n_per_m / params.motion_scale,
+            tracking_stiffness_n_per_m=float(gains.tracking_stiffness_n_per_m),
+            tracking_deadband_m=float(gains.tracking_deadband_m),
+            tracking_deadband_sq_m2=gains.tracking_deadband_m**2,
+            tracking_rot_stiffness_nm_per_rad=float(gains.tracking_rot_stiffness_nm_per_rad),
+            tracking_rot_deadband_rad=float(gains.tracking_rot_deadband_rad),
+            tracking_rot_deadband_cos=math.cos(0.5 * gains.tracking_rot_deadband_rad),
+            force_limiter=self._force_limiter.constants,
+            torque_limiter=self._torque_limiter.constants,
+        )
+        self.wrench_master: Wrench = _NO_WRENCH
         self.saturated = False
+
+    @property
+    def heat(self) -> tuple[float, float]:
+        """The force and torque limiters' heating estimates (mean squares of their output)."""
+        return self._force_limiter.mean_square, self._torque_limiter.mean_square
+
+    @heat.setter
+    def heat(self, value: tuple[float, float]) -> None:
+        self._force_limiter.mean_square, self._torque_limiter.mean_square = value
 
     def reset(self) -> None:
         """Zero the output and cool the limiters."""
@@ -209,7 +364,7 @@ class FeedbackRenderer:
         joint_limit_force_world_n: VectorLike | None,
         inhibited: bool,
         guidance_force_world_n: VectorLike | None = None,
-    ) -> tuple[float, ...]:
+    ) -> Wrench:
         """The wrench [N, N m] applied to the handle, master frame, 6-tuple.
 
         Args:
@@ -225,44 +380,20 @@ class FeedbackRenderer:
             inhibited: render nothing (dead-man released, or inhibited indexing).
             guidance_force_world_n: the assist's guidance force [N], (3,), or None.
         """
-        if inhibited:
-            self.wrench_master = _NO_WRENCH
-            self.saturated = False
-            # The motors idle and cool.
-            self._force_limiter.cool()
-            self._torque_limiter.cool()
-            return _NO_WRENCH
-        gains = self.gains
-        scale = self.params.force_scale
-        fx, fy, fz, tx, ty, tz = contact_wrench_world
-        fx, fy, fz, tx, ty, tz = fx * scale, fy * scale, fz * scale, tx * scale, ty * scale, tz * scale
-        if workspace_excess_world_m is not None:
-            k = self._workspace_gain
-            ex, ey, ez = workspace_excess_world_m
-            fx, fy, fz = fx - k * ex, fy - k * ey, fz - k * ez
-        # Tracking springs pull the handle back towards where the TCP actually is.
-        cx, cy, cz = target_position_world_m
-        ax, ay, az = tcp_position_world_m
-        ex, ey, ez = cx - ax, cy - ay, cz - az
-        error_sq = ex * ex + ey * ey + ez * ez
-        if error_sq > self._deadband_sq:
-            error = math.sqrt(error_sq)
-            k = gains.tracking_stiffness_n_per_m * (error - gains.tracking_deadband_m) / error
-            fx, fy, fz = fx - k * ex, fy - k * ey, fz - k * ez
-        if abs(quat_dot(target_quat_world, tcp_quat_world)) < self._rot_deadband_cos:
-            rx, ry, rz = quat_error_world(target_quat_world, tcp_quat_world)
-            angle = math.sqrt(rx * rx + ry * ry + rz * rz)
-            k = gains.tracking_rot_stiffness_nm_per_rad * (angle - gains.tracking_rot_deadband_rad) / angle
-            tx, ty, tz = tx - k * rx, ty - k * ry, tz - k * rz
-        if joint_limit_force_world_n is not None:
-            jx, jy, jz = joint_limit_force_world_n
-            fx, fy, fz = fx + jx, fy + jy, fz + jz
-        if guidance_force_world_n is not None:
-            gx, gy, gz = guidance_force_world_n
-            fx, fy, fz = fx + gx, fy + gy, fz + gz
-        force, force_saturated = self._force_limiter.apply((fx, fy, fz))
-        torque, torque_saturated = self._torque_limiter.apply((tx, ty, tz))
-        self.saturated = force_saturated or torque_saturated
-        wrench = (*force, *torque)
+        wrench, force_heat, torque_heat, self.saturated = render_wrench(
+            tuple(contact_wrench_world),
+            ZERO3 if workspace_excess_world_m is None else tuple(workspace_excess_world_m),
+            tuple(target_position_world_m),
+            tuple(target_quat_world),
+            tuple(tcp_position_world_m),
+            tuple(tcp_quat_world),
+            ZERO3 if joint_limit_force_world_n is None else tuple(joint_limit_force_world_n),
+            ZERO3 if guidance_force_world_n is None else tuple(guidance_force_world_n),
+            inhibited,
+            self._force_limiter.mean_square,
+            self._torque_limiter.mean_square,
+            self.constants,
+        )
+        self.heat = (force_heat, torque_heat)
         self.wrench_master = wrench
         return wrench

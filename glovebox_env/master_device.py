@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import enum
 
+from glovebox_env.compiled import jitable
 from glovebox_env.master_params import IndexingMode, MasterParams
 from glovebox_env.spatial import (
     IDENTITY_QUAT,
@@ -29,7 +30,55 @@ from glovebox_env.spatial import (
     quat_multiply,
     vec3,
 )
-from glovebox_env.workspace import SlaveWorkspace
+from glovebox_env.workspace import SlaveWorkspace, WorkspaceBounds, clamp_to_workspace
+
+
+@jitable
+def translation_offset(handle_position_m: Vec3, target_position_world_m: Vec3, motion_scale: float) -> Vec3:
+    """The offset that maps ``handle_position_m`` onto ``target_position_world_m`` [m]."""
+    hx, hy, hz = handle_position_m
+    tx, ty, tz = target_position_world_m
+    return (tx - motion_scale * hx, ty - motion_scale * hy, tz - motion_scale * hz)
+
+
+@jitable
+def rotation_offset(handle_quat: Quat, target_quat_world: Quat) -> Quat:
+    """The offset that maps ``handle_quat`` onto ``target_quat_world``."""
+    return quat_multiply(quat_conjugate(handle_quat), target_quat_world)
+
+
+@jitable
+def anchor_at(
+    handle_position_m: Vec3,
+    handle_quat: Quat,
+    target_position_world_m: Vec3,
+    target_quat_world: Quat,
+    motion_scale: float,
+    workspace: WorkspaceBounds,
+) -> tuple[Vec3, Quat, Vec3, Quat]:
+    """Offsets that map the handle pose onto the target (clamped to the workspace).
+
+    Returns (offset position [m], offset rotation, the target position and orientation the
+    handle now maps to).
+    """
+    target = clamp_to_workspace(target_position_world_m, workspace)
+    offset_position = translation_offset(handle_position_m, target, motion_scale)
+    offset_quat = rotation_offset(handle_quat, target_quat_world)
+    return offset_position, offset_quat, target, quat_multiply(handle_quat, offset_quat)
+
+
+@jitable
+def map_handle_position(
+    handle_position_m: Vec3, offset_position_world_m: Vec3, motion_scale: float, workspace: WorkspaceBounds
+) -> tuple[Vec3, Vec3, bool]:
+    """(clamped target [m], the excess the clamp cut off [m], whether it clamped)."""
+    hx, hy, hz = handle_position_m
+    ox, oy, oz = offset_position_world_m
+    raw = (ox + motion_scale * hx, oy + motion_scale * hy, oz + motion_scale * hz)
+    clamped = clamp_to_workspace(raw, workspace)
+    if clamped == raw:
+        return clamped, ZERO3, False
+    return clamped, (raw[0] - clamped[0], raw[1] - clamped[1], raw[2] - clamped[2]), True
 
 
 class MasterState(enum.Enum):
@@ -82,22 +131,34 @@ class MasterDevice:
 
     def reanchor(self, *, target_position_world_m: VectorLike, target_quat_world: VectorLike) -> None:
         """Recompute both offsets so the current handle pose maps onto the given target."""
-        target = self.workspace.clamp(vec3(target_position_world_m))
-        self._anchor_translation(target)
-        self._anchor_rotation(quat(target_quat_world))
-        self.target_position_world_m = target
-        self.target_quat_world = quat_multiply(self._handle_quat, self._offset_quat)
+        self._offset_position, self._offset_quat, self.target_position_world_m, self.target_quat_world = anchor_at(
+            self._handle_position_m,
+            self._handle_quat,
+            vec3(target_position_world_m),
+            quat(target_quat_world),
+            self.params.motion_scale,
+            self.workspace.bounds,
+        )
         self.workspace_excess_world_m = ZERO3
         self.workspace_clamped = False
 
     def _anchor_translation(self, target_position_world_m: Vec3) -> None:
-        scale = self.params.motion_scale
-        hx, hy, hz = self._handle_position_m
-        tx, ty, tz = target_position_world_m
-        self._offset_position = (tx - scale * hx, ty - scale * hy, tz - scale * hz)
+        self._offset_position = translation_offset(
+            self._handle_position_m, target_position_world_m, self.params.motion_scale
+        )
 
     def _anchor_rotation(self, target_quat_world: Quat) -> None:
-        self._offset_quat = quat_multiply(quat_conjugate(self._handle_quat), target_quat_world)
+        self._offset_quat = rotation_offset(self._handle_quat, target_quat_world)
+
+    @property
+    def offsets(self) -> tuple[Vec3, Quat]:
+        """The coupling's offsets: position [m] and rotation, world frame."""
+        return self._offset_position, self._offset_quat
+
+    @property
+    def following(self) -> tuple[bool, bool]:
+        """Whether the target follows the handle's translation, and its rotation, now."""
+        return self._follow_translation, self._follow_rotation
 
     @property
     def indexing(self) -> bool:
@@ -185,17 +246,30 @@ class MasterDevice:
         self._handle_position_m = handle_position_m
         self._handle_quat = handle_quat
         if self._follow_translation:
-            scale = self.params.motion_scale
-            hx, hy, hz = handle_position_m
-            ox, oy, oz = self._offset_position
-            raw = (ox + scale * hx, oy + scale * hy, oz + scale * hz)
-            clamped = self.workspace.clamp(raw)
-            self.target_position_world_m = clamped
-            if clamped == raw:
-                self.workspace_clamped = False
-                self.workspace_excess_world_m = ZERO3
-            else:
-                self.workspace_clamped = True
-                self.workspace_excess_world_m = (raw[0] - clamped[0], raw[1] - clamped[1], raw[2] - clamped[2])
+            self.target_position_world_m, self.workspace_excess_world_m, self.workspace_clamped = map_handle_position(
+                handle_position_m, self._offset_position, self.params.motion_scale, self.workspace.bounds
+            )
         if self._follow_rotation:
             self.target_quat_world = quat_multiply(handle_quat, self._offset_quat)
+
+    def set_pose(
+        self,
+        *,
+        handle_position_m: Vec3,
+        handle_quat: Quat,
+        offset_position_world_m: Vec3,
+        offset_quat_world: Quat,
+        target_position_world_m: Vec3,
+        target_quat_world: Quat,
+        workspace_excess_world_m: Vec3,
+        workspace_clamped: bool,
+    ) -> None:
+        """Take over the coupling's state as the compiled haptic loop left it."""
+        self._handle_position_m = handle_position_m
+        self._handle_quat = handle_quat
+        self._offset_position = offset_position_world_m
+        self._offset_quat = offset_quat_world
+        self.target_position_world_m = target_position_world_m
+        self.target_quat_world = target_quat_world
+        self.workspace_excess_world_m = workspace_excess_world_m
+        self.workspace_clamped = workspace_clamped

@@ -13,7 +13,9 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
+from glovebox_env.compiled import jitable
 from glovebox_env.master_params import MasterParams
 from glovebox_env.spatial import (
     IDENTITY_QUAT,
@@ -53,8 +55,23 @@ class HandParams:
 #: Deflections below 1e-9 m (or rad) are dropped.
 _NEGLIGIBLE_SQ = 1e-18
 _NO_DEFLECTION = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+Deflection = tuple[float, float, float, float, float, float]
 
 
+class HandleConstants(NamedTuple):
+    """The handle's settings as plain floats (what :func:`advance_handle` needs)."""
+
+    #: Share of the deflection kept per tick (1 - tick / time constant).
+    keep: float
+    #: Deflection approached per tick per newton [m/N] and per newton metre [rad/(N m)].
+    force_gain_m_per_n: float
+    torque_gain_rad_per_nm: float
+    half_extent_m: float
+    rotation_limit_rad: float
+    rotation_limit_cos_half: float
+
+
+@jitable
 def _clamp_rotation(orientation: Quat, limit_rad: float, cos_half_limit: float) -> Quat:
     # The rotation angle is 2 acos(|w|): within the limit iff |w| >= cos(limit / 2).
     if abs(orientation[0]) >= cos_half_limit:
@@ -62,12 +79,59 @@ def _clamp_rotation(orientation: Quat, limit_rad: float, cos_half_limit: float) 
     return quat_from_rotvec(clamp_norm(rotvec_from_quat(orientation), limit_rad))
 
 
+@jitable
 def _clamp_cube(x: float, y: float, z: float, half: float) -> Vec3:
     return (
         -half if x < -half else half if x > half else x,
         -half if y < -half else half if y > half else y,
         -half if z < -half else half if z > half else z,
     )
+
+
+@jitable
+def advance_handle(
+    hand_position_m: Vec3,
+    hand_quat: Quat,
+    deflection: Deflection,
+    displacement_m: Vec3,
+    turn_quat: Quat,
+    turning: bool,
+    feedback_wrench_master: VectorLike,
+    constants: HandleConstants,
+) -> tuple[Vec3, Quat, Deflection, Vec3, Quat]:
+    """One haptic tick: (hand position, hand quat, deflection, handle position, handle quat).
+
+    The hand moves by ``displacement_m`` [m] and, when ``turning``, turns by ``turn_quat``;
+    the handle's deflection from it approaches the rendered wrench [N, N m] over the stiffness.
+    """
+    half = constants.half_extent_m
+    hx, hy, hz = hand_position_m
+    dx, dy, dz = displacement_m
+    position = _clamp_cube(hx + dx, hy + dy, hz + dz, half)
+    if turning:
+        hand_quat = _clamp_rotation(
+            quat_multiply(turn_quat, hand_quat), constants.rotation_limit_rad, constants.rotation_limit_cos_half
+        )
+    fx, fy, fz, tx, ty, tz = feedback_wrench_master
+    if deflection == _NO_DEFLECTION and not (fx or fy or fz or tx or ty or tz):
+        return position, hand_quat, _NO_DEFLECTION, position, hand_quat
+    # First-order approach to wrench / stiffness: d <- (1 - a) d + a w / k.
+    keep, gain_force, gain_torque = constants.keep, constants.force_gain_m_per_n, constants.torque_gain_rad_per_nm
+    px, py, pz, rx, ry, rz = deflection
+    px, py, pz = keep * px + gain_force * fx, keep * py + gain_force * fy, keep * pz + gain_force * fz
+    rx, ry, rz = keep * rx + gain_torque * tx, keep * ry + gain_torque * ty, keep * rz + gain_torque * tz
+    translation_sq = px * px + py * py + pz * pz
+    rotation_sq = rx * rx + ry * ry + rz * rz
+    if translation_sq + rotation_sq < _NEGLIGIBLE_SQ:
+        # A deflection that has died away is dropped, so free motion skips this work.
+        return position, hand_quat, _NO_DEFLECTION, position, hand_quat
+    handle_position = _clamp_cube(position[0] + px, position[1] + py, position[2] + pz, half)
+    handle_quat = hand_quat
+    if rotation_sq >= _NEGLIGIBLE_SQ:
+        handle_quat = _clamp_rotation(
+            rotate_world(hand_quat, (rx, ry, rz)), constants.rotation_limit_rad, constants.rotation_limit_cos_half
+        )
+    return position, hand_quat, (px, py, pz, rx, ry, rz), handle_position, handle_quat
 
 
 class MasterHandle:
@@ -83,14 +147,19 @@ class MasterHandle:
         self.hand_params = hand_params
         self.tick_s = tick_s
         alpha = min(1.0, tick_s / hand_params.time_constant_s)
-        self._keep = 1.0 - alpha
-        self._gain_force = alpha / hand_params.stiffness_n_per_m
-        self._gain_torque = alpha / hand_params.rot_stiffness_nm_per_rad
-        self._half = master_params.workspace_half_extent_m
-        self._rotation_limit = master_params.rotation_range_rad
-        self._cos_half_limit = math.cos(0.5 * master_params.rotation_range_rad)
-        self._displacement_m: Vec3 = ZERO3
-        self._turn_quat: Quat | None = None
+        self.constants = HandleConstants(
+            keep=1.0 - alpha,
+            force_gain_m_per_n=alpha / hand_params.stiffness_n_per_m,
+            torque_gain_rad_per_nm=alpha / hand_params.rot_stiffness_nm_per_rad,
+            half_extent_m=float(master_params.workspace_half_extent_m),
+            rotation_limit_rad=float(master_params.rotation_range_rad),
+            rotation_limit_cos_half=math.cos(0.5 * master_params.rotation_range_rad),
+        )
+        #: The hand's motion per tick during this env step: translation [m] and, while
+        #: ``step_turning``, rotation (a unit quaternion).
+        self.step_displacement_m: Vec3 = ZERO3
+        self.step_turn_quat: Quat = IDENTITY_QUAT
+        self.step_turning = False
         self.reset()
 
     def reset(self, *, position_m: VectorLike | None = None, orientation: VectorLike | None = None) -> None:
@@ -98,59 +167,37 @@ class MasterHandle:
         self.hand_position_m: Vec3 = ZERO3 if position_m is None else vec3(position_m)
         self.hand_quat: Quat = IDENTITY_QUAT if orientation is None else quat(orientation)
         #: Handle minus hand: translation [m] then rotation vector [rad].
-        self.deflection: tuple[float, ...] = _NO_DEFLECTION
+        self.deflection: Deflection = _NO_DEFLECTION
         self.handle_position_m: Vec3 = self.hand_position_m
         self.handle_quat: Quat = self.hand_quat
-        self._displacement_m = ZERO3
-        self._turn_quat = None
+        self.step_displacement_m = ZERO3
+        self.step_turn_quat = IDENTITY_QUAT
+        self.step_turning = False
 
     def begin_step(self, *, velocity_m_s: VectorLike, rate_rad_s: VectorLike) -> None:
         """Hold the hand's velocity [m/s] and angular velocity [rad/s], master frame, for a step."""
         dt = self.tick_s
         vx, vy, vz = velocity_m_s
-        self._displacement_m = (vx * dt, vy * dt, vz * dt)
+        self.step_displacement_m = (vx * dt, vy * dt, vz * dt)
         wx, wy, wz = rate_rad_s
-        turning = wx != 0.0 or wy != 0.0 or wz != 0.0
-        self._turn_quat = quat_from_rotvec((wx * dt, wy * dt, wz * dt)) if turning else None
+        self.step_turning = wx != 0.0 or wy != 0.0 or wz != 0.0
+        self.step_turn_quat = quat_from_rotvec((wx * dt, wy * dt, wz * dt)) if self.step_turning else IDENTITY_QUAT
 
     def tick(self, feedback_wrench_master: VectorLike) -> None:
         """Advance one haptic tick under the rendered force [N] and torque [N m], (6,)."""
-        half = self._half
-        hx, hy, hz = self.hand_position_m
-        dx, dy, dz = self._displacement_m
-        position = _clamp_cube(hx + dx, hy + dy, hz + dz, half)
-        self.hand_position_m = position
-        hand_quat = self.hand_quat
-        if self._turn_quat is not None:
-            hand_quat = _clamp_rotation(
-                quat_multiply(self._turn_quat, hand_quat), self._rotation_limit, self._cos_half_limit
-            )
-            self.hand_quat = hand_quat
-
-        fx, fy, fz, tx, ty, tz = feedback_wrench_master
-        deflection = self.deflection
-        if deflection is _NO_DEFLECTION and not (fx or fy or fz or tx or ty or tz):
-            self.handle_position_m = position
-            self.handle_quat = hand_quat
-            return
-        # First-order approach to wrench / stiffness: d <- (1 - a) d + a w / k.
-        keep, gain_force, gain_torque = self._keep, self._gain_force, self._gain_torque
-        px, py, pz, rx, ry, rz = deflection
-        px, py, pz = keep * px + gain_force * fx, keep * py + gain_force * fy, keep * pz + gain_force * fz
-        rx, ry, rz = keep * rx + gain_torque * tx, keep * ry + gain_torque * ty, keep * rz + gain_torque * tz
-        translation_sq = px * px + py * py + pz * pz
-        rotation_sq = rx * rx + ry * ry + rz * rz
-        if translation_sq + rotation_sq < _NEGLIGIBLE_SQ:
-            # A deflection that has died away is dropped, so free motion skips this work.
-            self.deflection = _NO_DEFLECTION
-            self.handle_position_m = position
-            self.handle_quat = hand_quat
-            return
-        self.deflection = (px, py, pz, rx, ry, rz)
-        self.handle_position_m = _clamp_cube(position[0] + px, position[1] + py, position[2] + pz, half)
-        if rotation_sq < _NEGLIGIBLE_SQ:
-            self.handle_quat = hand_quat
-        else:
-            self.handle_quat = _clamp_rotation(
-                rotate_world(hand_quat, (rx, ry, rz)), self._rotation_limit, self._cos_half_limit
-            )
+        (
+            self.hand_position_m,
+            self.hand_quat,
+            self.deflection,
+            self.handle_position_m,
+            self.handle_quat,
+        ) = advance_handle(
+            self.hand_position_m,
+            self.hand_quat,
+            self.deflection,
+            self.step_displacement_m,
+            self.step_turn_quat,
+            self.step_turning,
+            tuple(feedback_wrench_master),
+            self.constants,
+        )

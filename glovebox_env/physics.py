@@ -8,6 +8,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from glovebox_env.compiled import jitable
 from glovebox_env.spatial import FloatArray, VectorLike
 
 ARM_JOINT_NAMES: tuple[str, ...] = tuple(f"joint_{i}" for i in range(1, 8))
@@ -25,6 +26,39 @@ GEN3_HOME_QPOS_RAD = np.array([0.0, 0.2618, np.pi, -2.2689, 0.0, 0.9599, np.pi /
 GEN3_JOINT_SPEED_LIMIT_RAD_S = np.array([1.3963] * 4 + [1.2218] * 3)
 
 _ASSETS = resources.files("glovebox_env") / "assets"
+
+
+@jitable
+def tared_wrist_wrench(
+    ft_rotation_flat: VectorLike,
+    ft_reading: VectorLike,
+    gripper_com_world_m: VectorLike,
+    ft_site_world_m: VectorLike,
+    support_z_n: float,
+) -> tuple[float, float, float, float, float, float]:
+    """External wrench on gripper and payload about the force-torque site, world axes [N, N m].
+
+    Args:
+        ft_rotation_flat: the site's rotation matrix, row-major, (9,).
+        ft_reading: the force then torque sensors' reading, site frame, (6,).
+        gripper_com_world_m: the gripper's centre of mass [m], (3,).
+        ft_site_world_m: the site's position [m], (3,).
+        support_z_n: the gripper's weight [N], which the tare removes.
+    """
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = ft_rotation_flat
+    fx, fy, fz, tx, ty, tz = ft_reading
+    com_x, com_y, _ = gripper_com_world_m
+    site_x, site_y, _ = ft_site_world_m
+    # The sensor reads what the wrist applies to the gripper (site frame); at rest that is
+    # the gripper's weight, upwards, and its moment about the site (support is along z).
+    return (
+        -(r00 * fx + r01 * fy + r02 * fz),
+        -(r10 * fx + r11 * fy + r12 * fz),
+        support_z_n - (r20 * fx + r21 * fy + r22 * fz),
+        (com_y - site_y) * support_z_n - (r00 * tx + r01 * ty + r02 * tz),
+        -(com_x - site_x) * support_z_n - (r10 * tx + r11 * ty + r12 * tz),
+        -(r20 * tx + r21 * ty + r22 * tz),
+    )
 
 
 def glovebox_model_path() -> Path:
@@ -93,12 +127,12 @@ class GloveboxPhysics:
         self.tcp_position_view = data.site_xpos[self.tcp_site]
         self.tcp_quat_view = data.xquat[self.gripper_body]
         self._ft_rotation_view = data.site_xmat[self.ft_site].reshape(3, 3)
-        self._ft_rotation_flat_view = data.site_xmat[self.ft_site]
-        self._ft_position_view = data.site_xpos[self.ft_site]
-        self._gripper_com_view = data.subtree_com[self.gripper_body]
+        self.ft_rotation_flat_view = data.site_xmat[self.ft_site]
+        self.ft_position_view = data.site_xpos[self.ft_site]
+        self.gripper_com_view = data.subtree_com[self.gripper_body]
         if self._torque_adr != self._force_adr + 3:
             raise RuntimeError("the ft_force and ft_torque sensors must be adjacent")
-        self._ft_view = data.sensordata[self._force_adr : self._force_adr + 6]
+        self.ft_reading_view = data.sensordata[self._force_adr : self._force_adr + 6]
         self._mocap_position_view = data.mocap_pos[self.tcp_target_mocap]
         self._mocap_quat_view = data.mocap_quat[self.tcp_target_mocap]
         self._unit_dofs = np.eye(7, model.nv)
@@ -108,7 +142,7 @@ class GloveboxPhysics:
         self._jacr = np.zeros((3, model.nv))
         if np.any(model.opt.gravity[:2] != 0.0):
             raise RuntimeError("the wrist tare assumes vertical gravity")
-        self._support_z_n = -self.gripper_subtree_mass_kg * float(model.opt.gravity[2])
+        self.gripper_support_n = -self.gripper_subtree_mass_kg * float(model.opt.gravity[2])
 
     # ------------------------------------------------------------------ state changes
     def reset_to_home(self) -> None:
@@ -211,20 +245,12 @@ class GloveboxPhysics:
 
     def wrist_wrench_world_tuple(self) -> tuple[float, float, float, float, float, float]:
         """:meth:`wrist_wrench_world` as a 6-tuple of floats (for the haptic loop)."""
-        r00, r01, r02, r10, r11, r12, r20, r21, r22 = self._ft_rotation_flat_view.tolist()
-        fx, fy, fz, tx, ty, tz = self._ft_view.tolist()
-        com_x, com_y, _ = self._gripper_com_view.tolist()
-        site_x, site_y, _ = self._ft_position_view.tolist()
-        support = self._support_z_n
-        # The sensor reads what the wrist applies to the gripper (site frame); at rest that is
-        # the gripper's weight, upwards, and its moment about the site (support is along z).
-        return (
-            -(r00 * fx + r01 * fy + r02 * fz),
-            -(r10 * fx + r11 * fy + r12 * fz),
-            support - (r20 * fx + r21 * fy + r22 * fz),
-            (com_y - site_y) * support - (r00 * tx + r01 * ty + r02 * tz),
-            -(com_x - site_x) * support - (r10 * tx + r11 * ty + r12 * tz),
-            -(r20 * tx + r21 * ty + r22 * tz),
+        return tared_wrist_wrench(
+            self.ft_rotation_flat_view.tolist(),
+            self.ft_reading_view.tolist(),
+            self.gripper_com_view.tolist(),
+            self.ft_position_view.tolist(),
+            self.gripper_support_n,
         )
 
     def wrist_wrench(self) -> FloatArray:

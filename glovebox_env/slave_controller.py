@@ -19,13 +19,16 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
+from glovebox_env.compiled import jitable
 from glovebox_env.physics import GEN3_JOINT_SPEED_LIMIT_RAD_S, GRIPPER_OPENING_MAX_M, GloveboxPhysics
 from glovebox_env.spatial import (
     IDENTITY_QUAT,
     ZERO3,
+    FloatArray,
     Quat,
     Vec3,
     VectorLike,
@@ -67,6 +70,122 @@ class SlaveControllerParams:
         require_positive(self)
 
 
+class ControllerConstants(NamedTuple):
+    """The target's rate limits per haptic tick, as plain floats (what :func:`step_commanded_pose` needs)."""
+
+    max_step_m: float
+    max_turn_rad: float
+    #: cos(max_turn_rad / 2): a turn at least this close fits in one tick.
+    max_turn_cos_half: float
+    tick_s: float
+
+
+@jitable
+def _joint_rate_scale(rate_map: FloatArray, step_m: Vec3, turn_rad: Vec3, tick_s: float) -> float:
+    """Factor <= 1 that keeps every joint within its speed limit for this tick's motion."""
+    motion = (step_m[0], step_m[1], step_m[2], turn_rad[0], turn_rad[1], turn_rad[2])
+    peak = 0.0
+    for joint in range(rate_map.shape[0]):
+        rate = 0.0
+        for axis in range(6):
+            rate += rate_map[joint, axis] * motion[axis]
+        peak = max(peak, abs(rate))
+    peak /= tick_s
+    return 1.0 if peak <= 1.0 else 1.0 / peak
+
+
+@jitable
+def step_commanded_pose(
+    commanded_position_world_m: Vec3,
+    commanded_quat_world: Quat,
+    desired_position_world_m: Vec3,
+    desired_quat_world: Quat,
+    rate_map: FloatArray,
+    safe_step_sq_m2: float,
+    constants: ControllerConstants,
+) -> tuple[Vec3, Quat]:
+    """One tick of the commanded target towards the desired pose, within the rate limits.
+
+    Args:
+        commanded_position_world_m: the target's position now [m].
+        commanded_quat_world: its orientation now, unit quaternion (w, x, y, z).
+        desired_position_world_m: where it should go [m].
+        desired_quat_world: the orientation it should reach.
+        rate_map: joint rate per unit TCP twist as a fraction of each joint's limit, (7, 6).
+        safe_step_sq_m2: squared motion per tick below which no joint can reach its limit.
+        constants: the Cartesian limits per tick.
+    """
+    cx, cy, cz = commanded_position_world_m
+    dx, dy, dz = desired_position_world_m
+    full_step = (dx - cx, dy - cy, dz - cz)
+    step = clamp_norm(full_step, constants.max_step_m)
+    # |q_a . q_b| = cos(angle / 2): the angle to go, without forming the rotation vector.
+    cos_half = min(1.0, abs(quat_dot(desired_quat_world, commanded_quat_world)))
+    angle = min(2.0 * math.acos(cos_half), constants.max_turn_rad)
+    turn = ZERO3
+    turn_known = False
+    scale = 1.0
+    if norm_sq(step) + angle * angle > safe_step_sq_m2:
+        turn = clamp_norm(quat_error_world(desired_quat_world, commanded_quat_world), constants.max_turn_rad)
+        turn_known = True
+        scale = _joint_rate_scale(rate_map, step, turn, constants.tick_s)
+    if scale == 1.0 and step == full_step and cos_half >= constants.max_turn_cos_half:
+        # The whole way fits in this tick: take the desired pose itself.
+        return desired_position_world_m, desired_quat_world
+    sx, sy, sz = step
+    position = (cx + scale * sx, cy + scale * sy, cz + scale * sz)
+    if cos_half >= 1.0:
+        return position, commanded_quat_world
+    if not turn_known:
+        turn = clamp_norm(quat_error_world(desired_quat_world, commanded_quat_world), constants.max_turn_rad)
+    return position, rotate_world(commanded_quat_world, (scale * turn[0], scale * turn[1], scale * turn[2]))
+
+
+@jitable
+def overspeed_brake_torque(
+    joint_velocity_rad_s: FloatArray,
+    speed_limits_rad_s: FloatArray,
+    brake_gain_nms_per_rad: FloatArray,
+    posture_torque_nm: FloatArray,
+    braking: bool,
+    torque_out_nm: FloatArray,
+) -> tuple[bool, bool]:
+    """Posture torque plus a brake on each arm joint beyond its speed limit [N m].
+
+    Returns (whether ``torque_out_nm`` (7,) was written and must be applied, whether a joint is
+    over its limit now). Nothing is written while every joint is within the lowest limit and
+    no brake was on: the posture torque set at the start of the step stands. Each over-speed
+    joint gets ``gain * excess`` against its motion; the gain follows the joint's inertia.
+    """
+    fastest = 0.0
+    lowest_limit = speed_limits_rad_s[0]
+    for joint in range(7):
+        fastest = max(fastest, abs(joint_velocity_rad_s[joint]))
+        lowest_limit = min(lowest_limit, speed_limits_rad_s[joint])
+    if fastest <= lowest_limit and not braking:
+        return False, False
+    over = False
+    for joint in range(7):
+        rate = joint_velocity_rad_s[joint]
+        limit = speed_limits_rad_s[joint]
+        torque = posture_torque_nm[joint]
+        if rate > limit:
+            torque -= brake_gain_nms_per_rad[joint] * (rate - limit)
+            over = True
+        elif rate < -limit:
+            torque -= brake_gain_nms_per_rad[joint] * (rate + limit)
+            over = True
+        torque_out_nm[joint] = torque
+    return True, over
+
+
+@jitable
+def gripper_opening_m(gripper_closure: float) -> float:
+    """Per-finger opening [m] for a closure command, 0 open to 1 closed (clipped)."""
+    closure = min(1.0, max(0.0, gripper_closure))
+    return (1.0 - closure) * GRIPPER_OPENING_MAX_M
+
+
 class SlaveController:
     """Rate-limits the desired TCP pose into the commanded one, one haptic tick at a time.
 
@@ -76,31 +195,48 @@ class SlaveController:
     def __init__(self, *, physics: GloveboxPhysics, params: SlaveControllerParams, haptic_dt_s: float) -> None:
         self.physics = physics
         self.params = params
-        self._max_step_m = params.max_linear_speed_m_s * haptic_dt_s
-        self._max_step_sq = self._max_step_m**2
-        self._max_turn_rad = params.max_angular_speed_rad_s * haptic_dt_s
-        self._max_turn_cos = math.cos(0.5 * self._max_turn_rad)
+        max_turn_rad = params.max_angular_speed_rad_s * haptic_dt_s
+        self.constants = ControllerConstants(
+            max_step_m=params.max_linear_speed_m_s * haptic_dt_s,
+            max_turn_rad=max_turn_rad,
+            max_turn_cos_half=math.cos(0.5 * max_turn_rad),
+            tick_s=float(haptic_dt_s),
+        )
         self._dt = haptic_dt_s
-        self._rate_map = np.zeros((7, 6))
-        self._speed_limits = GEN3_JOINT_SPEED_LIMIT_RAD_S.tolist()
-        self._lowest_speed_limit = min(self._speed_limits)
-        self._brake_gain = [0.0] * 7
-        self._posture_torque = np.zeros(7)
+        self.speed_limits_rad_s = GEN3_JOINT_SPEED_LIMIT_RAD_S.astype(np.float64)
+        #: Per env step (see :meth:`begin_step`): the joint-rate map (7, 6), the squared motion
+        #: per tick that is safe without it [m^2], the brake gains [N m s/rad] and the posture
+        #: torque [N m] (7,).
+        self.rate_map = np.zeros((7, 6))
+        self.safe_step_sq_m2 = math.inf
+        self.brake_gain_nms_per_rad = np.zeros(7)
+        self.posture_torque_nm = np.zeros(7)
+        #: Scratch for the braked posture torque [N m], (7,).
+        self.brake_torque_nm = np.zeros(7)
         self._braking = False
-        self._safe_step_sq = math.inf
         self.commanded_position_world_m: Vec3 = ZERO3
         self.commanded_quat_world: Quat = IDENTITY_QUAT
-        self._gripper_closure = math.nan
+        #: The gripper closure last commanded (NaN: none yet).
+        self.gripper_closure = math.nan
         self.posture_rad = np.zeros(7)
         #: TCP Jacobian (6, 7) as of the last posture update (once per env step).
         self.jacobian = np.zeros((6, 7))
         self._projection_damping_sq = np.eye(6) * params.posture_projection_damping**2
 
+    @property
+    def braking(self) -> bool:
+        """Whether a joint was over its speed limit at the last tick (the brake stays on)."""
+        return self._braking
+
+    @braking.setter
+    def braking(self, value: bool) -> None:
+        self._braking = bool(value)
+
     def reset(self, *, position_world_m: VectorLike, quat_world: VectorLike) -> None:
         """Set the commanded target (normally the TCP's current pose) and hold this posture."""
         self.commanded_position_world_m = vec3(position_world_m)
         self.commanded_quat_world = quat(quat_world)
-        self._gripper_closure = math.nan
+        self.gripper_closure = math.nan
         self.posture_rad = self.physics.arm_qpos()
         self.physics.set_posture_torque(np.zeros(7))
         self.begin_step()
@@ -132,17 +268,17 @@ class SlaveController:
         self.jacobian = jacobian
         # J^+ = J^T (J J^T + d^2 I)^-1, the damped pseudo-inverse (7, 6).
         pseudo_inverse = jacobian.T @ np.linalg.inv(jacobian @ jacobian.T + self._projection_damping_sq)
-        self._posture_torque = torque - jacobian.T @ (pseudo_inverse.T @ torque)
-        physics.set_posture_torque(self._posture_torque)
+        self.posture_torque_nm = torque - jacobian.T @ (pseudo_inverse.T @ torque)
+        physics.set_posture_torque(self.posture_torque_nm)
         self._braking = False
         # Brake gain [N m s/rad]: removes the given share of the excess speed in one tick.
         inertia = physics.arm_joint_inertia()
-        self._brake_gain = (params.overspeed_brake_fraction * inertia / self._dt).tolist()
+        self.brake_gain_nms_per_rad = params.overspeed_brake_fraction * inertia / self._dt
         # Rows: joint rate per unit TCP twist, as a fraction of that joint's speed limit.
-        self._rate_map = pseudo_inverse / GEN3_JOINT_SPEED_LIMIT_RAD_S[:, None]
+        self.rate_map = np.ascontiguousarray(pseudo_inverse / GEN3_JOINT_SPEED_LIMIT_RAD_S[:, None])
         # By Cauchy-Schwarz no joint can exceed its limit while |twist|^2 (per tick: |step|^2)
         # stays below 1 / max row norm^2; the Frobenius norm bounds that from the safe side.
-        self._safe_step_sq = self._dt * self._dt / float(np.vdot(self._rate_map, self._rate_map))
+        self.safe_step_sq_m2 = self._dt * self._dt / float(np.vdot(self.rate_map, self.rate_map))
 
     def _brake_overspeed_joints(self) -> None:
         """Add a damping torque on joints moving faster than their speed limit (else none).
@@ -154,25 +290,16 @@ class SlaveController:
         firmly as the shoulder without the explicit 500 Hz update going unstable. The torque
         goes through the posture motors, so it is capped at their +-20 N m.
         """
-        rates = self.physics.qvel_view[:7].tolist()
-        fastest = max(max(rates), -min(rates))
-        if fastest <= self._lowest_speed_limit and not self._braking:
-            return
-        braking = any(rate > limit or rate < -limit for rate, limit in zip(rates, self._speed_limits, strict=True))
-        torque = self._posture_torque.copy()
-        for joint, (rate, limit, gain) in enumerate(zip(rates, self._speed_limits, self._brake_gain, strict=True)):
-            if rate > limit:
-                torque[joint] -= gain * (rate - limit)
-            elif rate < -limit:
-                torque[joint] -= gain * (rate + limit)
-        self.physics.set_posture_torque(torque)
-        self._braking = braking
-
-    def _joint_rate_scale(self, step_m: Vec3, turn_rad: Vec3) -> float:
-        """Factor <= 1 that keeps every joint within its speed limit for this tick's motion."""
-        rates = (self._rate_map @ np.array(step_m + turn_rad)).tolist()
-        peak = max(max(rates), -min(rates)) / self._dt
-        return 1.0 if peak <= 1.0 else 1.0 / peak
+        written, self._braking = overspeed_brake_torque(
+            self.physics.qvel_view,
+            self.speed_limits_rad_s,
+            self.brake_gain_nms_per_rad,
+            self.posture_torque_nm,
+            self._braking,
+            self.brake_torque_nm,
+        )
+        if written:
+            self.physics.set_posture_torque(self.brake_torque_nm)
 
     def command(self, *, desired_position_world_m: Vec3, desired_quat_world: Quat, gripper_closure: float) -> None:
         """One tick: move the commanded target towards the desired pose; set the gripper.
@@ -182,35 +309,17 @@ class SlaveController:
             desired_quat_world: its orientation, unit quaternion (w, x, y, z).
             gripper_closure: 0 fully open to 1 fully closed.
         """
-        cx, cy, cz = self.commanded_position_world_m
-        dx, dy, dz = desired_position_world_m
-        full_step = (dx - cx, dy - cy, dz - cz)
-        step = clamp_norm(full_step, self._max_step_m)
-        commanded_quat = self.commanded_quat_world
-        # |q_a . q_b| = cos(angle / 2): the angle to go, without forming the rotation vector.
-        cos_half = min(1.0, abs(quat_dot(desired_quat_world, commanded_quat)))
-        angle = min(2.0 * math.acos(cos_half), self._max_turn_rad)
-        turn: Vec3 | None = None
-        scale = 1.0
-        if norm_sq(step) + angle * angle > self._safe_step_sq:
-            turn = clamp_norm(quat_error_world(desired_quat_world, commanded_quat), self._max_turn_rad)
-            scale = self._joint_rate_scale(step, turn)
-        if scale == 1.0 and step == full_step and cos_half >= self._max_turn_cos:
-            # The whole way fits in this tick: take the desired pose itself.
-            self.commanded_position_world_m = desired_position_world_m
-            self.commanded_quat_world = desired_quat_world
-        else:
-            sx, sy, sz = step
-            self.commanded_position_world_m = (cx + scale * sx, cy + scale * sy, cz + scale * sz)
-            if cos_half < 1.0:
-                if turn is None:
-                    turn = clamp_norm(quat_error_world(desired_quat_world, commanded_quat), self._max_turn_rad)
-                self.commanded_quat_world = rotate_world(
-                    commanded_quat, (scale * turn[0], scale * turn[1], scale * turn[2])
-                )
+        self.commanded_position_world_m, self.commanded_quat_world = step_commanded_pose(
+            self.commanded_position_world_m,
+            self.commanded_quat_world,
+            desired_position_world_m,
+            desired_quat_world,
+            self.rate_map,
+            self.safe_step_sq_m2,
+            self.constants,
+        )
         self.physics.set_tcp_target(self.commanded_position_world_m, self.commanded_quat_world)
         self._brake_overspeed_joints()
-        if gripper_closure != self._gripper_closure:
-            self._gripper_closure = gripper_closure
-            closure = min(1.0, max(0.0, gripper_closure))
-            self.physics.set_gripper_opening((1.0 - closure) * GRIPPER_OPENING_MAX_M)
+        if gripper_closure != self.gripper_closure:
+            self.gripper_closure = gripper_closure
+            self.physics.set_gripper_opening(gripper_opening_m(gripper_closure))

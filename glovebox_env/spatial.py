@@ -4,7 +4,8 @@ Vectors are ``Vec3`` tuples of floats and orientations unit quaternions ``Quat =
 rotation vectors are axis * angle [rad] in the frame the caller names. The functions also take
 numpy arrays, but the haptic loop passes tuples: on 3- and 4-vectors plain float arithmetic is
 several times faster than numpy's per-call overhead, and these run a few thousand times per
-simulated second.
+simulated second. The helpers marked :func:`~glovebox_env.compiled.jitable` also run inside
+the compiled haptic loop.
 """
 
 from __future__ import annotations
@@ -15,6 +16,8 @@ from collections.abc import Sequence
 import mujoco
 import numpy as np
 from numpy.typing import NDArray
+
+from glovebox_env.compiled import jitable
 
 FloatArray = NDArray[np.float64]
 Vec3 = tuple[float, float, float]
@@ -38,12 +41,14 @@ def quat(values: VectorLike) -> Quat:
     return (w, x, y, z)
 
 
+@jitable
 def norm_sq(vector: VectorLike) -> float:
     """Squared Euclidean norm of a 3-vector."""
     x, y, z = vector
     return x * x + y * y + z * z
 
 
+@jitable
 def clamp_norm(vector: VectorLike, limit: float) -> Vec3:
     """``vector`` scaled down so that its Euclidean norm is at most ``limit``."""
     x, y, z = vector
@@ -54,6 +59,7 @@ def clamp_norm(vector: VectorLike, limit: float) -> Vec3:
     return (x * factor, y * factor, z * factor)
 
 
+@jitable
 def quat_multiply(quat_a: VectorLike, quat_b: VectorLike) -> Quat:
     """Hamilton product ``a * b`` (apply ``b`` first, then ``a``)."""
     a0, a1, a2, a3 = quat_a
@@ -66,12 +72,14 @@ def quat_multiply(quat_a: VectorLike, quat_b: VectorLike) -> Quat:
     )
 
 
+@jitable
 def quat_conjugate(quaternion: VectorLike) -> Quat:
     """Inverse of a unit quaternion."""
     w, x, y, z = quaternion
     return (w, -x, -y, -z)
 
 
+@jitable
 def quat_dot(quat_a: VectorLike, quat_b: VectorLike) -> float:
     """Dot product: ``cos(angle / 2)`` of the rotation between the two, up to sign."""
     a0, a1, a2, a3 = quat_a
@@ -79,6 +87,7 @@ def quat_dot(quat_a: VectorLike, quat_b: VectorLike) -> float:
     return a0 * b0 + a1 * b1 + a2 * b2 + a3 * b3
 
 
+@jitable
 def quat_from_rotvec(rotvec_rad: VectorLike) -> Quat:
     """Unit quaternion of the rotation vector ``axis * angle`` [rad]."""
     x, y, z = rotvec_rad
@@ -89,6 +98,7 @@ def quat_from_rotvec(rotvec_rad: VectorLike) -> Quat:
     return (math.cos(0.5 * angle), x * factor, y * factor, z * factor)
 
 
+@jitable
 def rotvec_from_quat(quaternion: VectorLike) -> Vec3:
     """Rotation vector ``axis * angle`` [rad] of a unit quaternion, angle in [0, pi]."""
     w, x, y, z = quaternion
@@ -101,6 +111,7 @@ def rotvec_from_quat(quaternion: VectorLike) -> Vec3:
     return (x * factor, y * factor, z * factor)
 
 
+@jitable
 def quat_error_world(quat_target: VectorLike, quat_current: VectorLike) -> Vec3:
     """Rotation vector [rad], world frame, that turns ``quat_current`` into ``quat_target``.
 
@@ -109,11 +120,13 @@ def quat_error_world(quat_target: VectorLike, quat_current: VectorLike) -> Vec3:
     return rotvec_from_quat(quat_multiply(quat_target, quat_conjugate(quat_current)))
 
 
+@jitable
 def rotate_world(quaternion: VectorLike, omega_world_rad: VectorLike) -> Quat:
     """Apply the world-frame rotation vector ``omega_world_rad`` [rad] to ``quaternion``."""
     return quat_multiply(quat_from_rotvec(omega_world_rad), quaternion)
 
 
+@jitable
 def quat_slerp(quat_a: VectorLike, quat_b: VectorLike, fraction: float) -> Quat:
     """Spherical interpolation: ``fraction`` 0 gives ``a``, 1 gives ``b``."""
     x, y, z = quat_error_world(quat_b, quat_a)

@@ -1,36 +1,42 @@
 """The haptic loop: operator hand -> master -> (delay) -> blend with assist -> slave -> physics.
 
-One :meth:`TeleopLoop.run` call is one env step: ``clocks.haptic_ticks_per_control_step``
-haptic ticks, each rendering feedback from the current state, moving the handle, updating the
-master's state machine, commanding the slave and stepping the physics
-``clocks.physics_steps_per_haptic_tick`` times.
+One :meth:`TeleopLoop.run` call is one env step: the buttons and the once-per-step updates
+(Jacobian, posture torque, joint-limit map) in Python, then ``clocks.haptic_ticks_per_control_step``
+haptic ticks in the compiled :func:`~glovebox_env.haptic_kernel.run_ticks`, each rendering
+feedback from the current state, moving the handle, mapping it through the master, commanding
+the slave and stepping the physics ``clocks.physics_steps_per_haptic_tick`` times. The
+components (handle, master, renderer, controller) hold the loop's state between steps, as
+their own attributes, and run the same tick arithmetic when called on their own.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import NamedTuple
+
+import numpy as np
 
 from glovebox_env.assist import AssistCommand
 from glovebox_env.clocks import Clocks
-from glovebox_env.delay_line import DelayLine
+from glovebox_env.delay_line import CommandDelay
 from glovebox_env.errors import ConfigurationError
 from glovebox_env.force_rendering import FeedbackGains, FeedbackRenderer, JointLimitResistance
+from glovebox_env.haptic_kernel import (
+    ASSIST_GRIPPER_ONLY,
+    ASSIST_POSE,
+    ASSIST_TWIST,
+    PhysicsArrays,
+    StepInput,
+    TickConstants,
+    TickState,
+    bind_run_ticks,
+)
 from glovebox_env.master_device import MasterDevice, MasterState
 from glovebox_env.master_handle import HandParams, MasterHandle
 from glovebox_env.master_params import MasterParams
 from glovebox_env.physics import GRIPPER_OPENING_MAX_M, GloveboxPhysics
 from glovebox_env.slave_controller import SlaveController, SlaveControllerParams
-from glovebox_env.spatial import (
-    IDENTITY_QUAT,
-    ZERO3,
-    Quat,
-    Vec3,
-    clamp_norm,
-    quat,
-    quat_slerp,
-    rotate_world,
-    vec3,
-)
+from glovebox_env.spatial import IDENTITY_QUAT, ZERO3, Quat, Vec3, quat, vec3
 from glovebox_env.workspace import SlaveWorkspace
 
 
@@ -79,9 +85,7 @@ class TeleopLoop:
         self.master = MasterDevice(params=master_params, workspace=workspace)
         self.renderer = FeedbackRenderer(params=master_params, gains=feedback_gains, haptic_dt_s=self.haptic_dt_s)
         self.controller = SlaveController(physics=physics, params=controller_params, haptic_dt_s=self.haptic_dt_s)
-        self._delay: DelayLine[tuple[Vec3, Quat]] = DelayLine(
-            delay_ticks=round(delay_ticks), initial=(ZERO3, IDENTITY_QUAT)
-        )
+        self._delay = CommandDelay(delay_ticks=round(delay_ticks))
         self.joint_limits = JointLimitResistance(
             gains=feedback_gains,
             lower_rad=physics.arm_lower_rad,
@@ -89,18 +93,51 @@ class TeleopLoop:
             limited=physics.arm_joint_limited,
         )
         self.assist: AssistCommand | None = None
+        #: The assist's share of the desired target at the last tick (0: the operator's alone).
         self.assist_weight = 0.0
-        self._guidance_gain = feedback_gains.guidance_stiffness_n_per_m
-        self._guidance_cap_n = feedback_gains.guidance_max_force_n
-        self._guidance_step_n = feedback_gains.guidance_slew_n_per_s * self.haptic_dt_s
         #: The guidance force rendered this tick, world frame [N].
         self.guidance_force_world_n: Vec3 = ZERO3
         self._operator_position: Vec3 = ZERO3
         self._assist_position: Vec3 = ZERO3
         self._assist_quat: Quat = IDENTITY_QUAT
         self._gripper_closure = 0.0
+        #: The target the slave is driven towards, after the blend with the assist [m].
         self.desired_position_world_m: Vec3 = ZERO3
         self.desired_quat_world: Quat = IDENTITY_QUAT
+        self._constants = TickConstants(
+            render=self.renderer.constants,
+            handle=self.handle.constants,
+            controller=self.controller.constants,
+            workspace=workspace.bounds,
+            motion_scale=float(master_params.motion_scale),
+            tick_s=float(self.haptic_dt_s),
+            physics_steps_per_tick=int(clocks.physics_steps_per_haptic_tick),
+            delay_ticks=int(self._delay.delay_ticks),
+            guidance_gain_n_per_m=float(feedback_gains.guidance_stiffness_n_per_m),
+            guidance_cap_n=float(feedback_gains.guidance_max_force_n),
+            guidance_step_n=feedback_gains.guidance_slew_n_per_s * self.haptic_dt_s,
+            joint_limit_stiffness_nm_per_rad=self.joint_limits.stiffness_nm_per_rad,
+            gripper_support_n=physics.gripper_support_n,
+            gripper_actuator=int(physics.gripper_actuator_index),
+        )
+        # Bound on the first step, once the argument types are known (see bind_run_ticks).
+        self._run_ticks: Callable[..., TickState] | None = None
+        data = physics.data
+        mocap = physics.tcp_target_mocap
+        self._arrays = PhysicsArrays(
+            tcp_position=physics.tcp_position_view,
+            tcp_quat=physics.tcp_quat_view,
+            ft_rotation_flat=physics.ft_rotation_flat_view,
+            ft_reading=physics.ft_reading_view,
+            gripper_com=physics.gripper_com_view,
+            ft_position=physics.ft_position_view,
+            qpos=data.qpos,
+            qvel=data.qvel,
+            mocap_position=data.mocap_pos[mocap],
+            mocap_quat=data.mocap_quat[mocap],
+            ctrl=data.ctrl,
+            posture_actuators=physics.posture_actuator_index.astype(np.int64),
+        )
 
     def reset(self) -> None:
         """Couple the centred handle to the TCP's current pose; call after a forward pass."""
@@ -117,7 +154,7 @@ class TeleopLoop:
         target = (self.master.target_position_world_m, self.master.target_quat_world)
         self.controller.reset(position_world_m=target[0], quat_world=target[1])
         self.joint_limits.update_mapping(self.controller.jacobian)
-        self._delay.reset(target)
+        self._delay.reset(*target)
         self.renderer.reset()
         self.assist = None
         self.assist_weight = 0.0
@@ -146,65 +183,148 @@ class TeleopLoop:
         )
         if master.state is not previous_state and master.state is not MasterState.COUPLED:
             # The hold reaches the slave at once: nothing still in flight may move it on.
-            self._delay.reset((master.target_position_world_m, master.target_quat_world))
+            self._delay.reset(master.target_position_world_m, master.target_quat_world)
         if master.state is not MasterState.RELEASED:
             # With the hand off the handle the gripper keeps its last command.
             self._gripper_closure = operator.gripper_closure
         self.handle.begin_step(velocity_m_s=operator.velocity_m_s, rate_rad_s=operator.rate_rad_s)
         controller.begin_step()
-        self.joint_limits.update_mapping(self.controller.jacobian)
-        physics = self.physics
-        n_physics = self.clocks.physics_steps_per_haptic_tick
-        for _ in range(self.clocks.haptic_ticks_per_control_step):
-            self._tick()
-            physics.step(n_physics)
+        self.joint_limits.update_mapping(controller.jacobian)
+        joint_limits = self.joint_limits
+        arguments = (
+            self.physics.model._address,
+            self.physics.data._address,
+            self.clocks.haptic_ticks_per_control_step,
+            self._tick_state(),
+            self._step_input(),
+            self._constants,
+            self._arrays,
+            joint_limits.joint_index,
+            joint_limits.free_lower_rad,
+            joint_limits.free_upper_rad,
+            joint_limits.force_per_torque,
+            controller.rate_map,
+            controller.safe_step_sq_m2,
+            controller.speed_limits_rad_s,
+            controller.brake_gain_nms_per_rad,
+            controller.posture_torque_nm,
+            controller.brake_torque_nm,
+            self._delay.buffer,
+        )
+        if self._run_ticks is None:
+            self._run_ticks = bind_run_ticks(*arguments)
+        self._take_tick_state(self._run_ticks(*arguments))
 
-    def _update_guidance(self) -> Vec3 | None:
-        """Slew the guidance force towards the spring on (assist - operator target) x weight."""
-        goal = ZERO3
-        if self.assist_weight > 0.0:
-            ax, ay, az = self._assist_position
-            ox, oy, oz = self._operator_position
-            k = self._guidance_gain * self.assist_weight
-            goal = clamp_norm((k * (ax - ox), k * (ay - oy), k * (az - oz)), self._guidance_cap_n)
-        gx, gy, gz = self.guidance_force_world_n
-        dx, dy, dz = clamp_norm((goal[0] - gx, goal[1] - gy, goal[2] - gz), self._guidance_step_n)
-        self.guidance_force_world_n = (gx + dx, gy + dy, gz + dz)
-        return self.guidance_force_world_n
+    def _step_input(self) -> StepInput:
+        handle = self.handle
+        master = self.master
+        follow_translation, follow_rotation = master.following
+        command = self.assist
+        kind, twist = ASSIST_GRIPPER_ONLY, (0.0,) * 6
+        position, quat_target, gripper = ZERO3, IDENTITY_QUAT, 0.0
+        if command is not None:
+            if command.twist_world is not None:
+                kind = ASSIST_TWIST
+                vx, vy, vz, wx, wy, wz = command.twist_world.tolist()
+                twist = (vx, vy, vz, wx, wy, wz)
+            elif command.target_position_world_m is not None or command.target_quat_world is not None:
+                kind = ASSIST_POSE
+            if command.target_position_world_m is not None:
+                position = vec3(command.target_position_world_m)
+            if command.target_quat_world is not None:
+                quat_target = quat(command.target_quat_world)
+            if command.gripper_closure is not None:
+                gripper = float(command.gripper_closure)
+        return StepInput(
+            displacement_m=handle.step_displacement_m,
+            turn_quat=handle.step_turn_quat,
+            turning=handle.step_turning,
+            follow_translation=follow_translation,
+            follow_rotation=follow_rotation,
+            inhibited=master.feedback_inhibited,
+            operator_gripper=float(self._gripper_closure),
+            assist_set=command is not None,
+            assist_weight=0.0 if command is None else float(command.blend_weight),
+            assist_kind=kind,
+            assist_twist_world=twist,
+            assist_position_given=command is not None and command.target_position_world_m is not None,
+            assist_position_world_m=position,
+            assist_quat_given=command is not None and command.target_quat_world is not None,
+            assist_quat_world=quat_target,
+            assist_gripper_given=command is not None and command.gripper_closure is not None,
+            assist_gripper=gripper,
+        )
 
-    def _tick(self) -> None:
-        physics = self.physics
+    def _tick_state(self) -> TickState:
+        handle = self.handle
         master = self.master
         controller = self.controller
-        guiding = self.assist_weight > 0.0 or self.guidance_force_world_n != ZERO3
-        feedback = self.renderer.render(
-            contact_wrench_world=physics.wrist_wrench_world_tuple(),
-            workspace_excess_world_m=master.workspace_excess_world_m if master.workspace_clamped else None,
-            target_position_world_m=self.desired_position_world_m,
-            target_quat_world=self.desired_quat_world,
-            tcp_position_world_m=physics.tcp_position_view.tolist(),
-            tcp_quat_world=physics.tcp_quat_view.tolist(),
-            joint_limit_force_world_n=self.joint_limits.force_world(physics.qpos_view[:7].tolist()),
-            inhibited=master.feedback_inhibited,
-            guidance_force_world_n=self._update_guidance() if guiding else None,
-        )
-        handle = self.handle
-        handle.tick(feedback)
-        master.follow(handle_position_m=handle.handle_position_m, handle_quat=handle.handle_quat)
-        target = (master.target_position_world_m, master.target_quat_world)
-        if self._delay.delay_ticks:
-            target = self._delay.push(target)
-        if self.assist is None and self.assist_weight == 0.0:
-            self.desired_position_world_m, self.desired_quat_world = target
-            gripper = self._gripper_closure
-        else:
-            self._operator_position = target[0]
-            gripper = self._blend(target[0], target[1], self._gripper_closure)
-        controller.command(
+        offset_position, offset_quat = master.offsets
+        force_heat, torque_heat = self.renderer.heat
+        return TickState(
+            hand_position_m=handle.hand_position_m,
+            hand_quat=handle.hand_quat,
+            deflection=handle.deflection,
+            handle_position_m=handle.handle_position_m,
+            handle_quat=handle.handle_quat,
+            offset_position_world_m=offset_position,
+            offset_quat_world=offset_quat,
+            master_position_world_m=master.target_position_world_m,
+            master_quat_world=master.target_quat_world,
+            workspace_excess_world_m=master.workspace_excess_world_m,
+            workspace_clamped=master.workspace_clamped,
+            wrench_master=self.renderer.wrench_master,
+            saturated=self.renderer.saturated,
+            force_heat=force_heat,
+            torque_heat=torque_heat,
+            delay_head=self._delay.head,
             desired_position_world_m=self.desired_position_world_m,
             desired_quat_world=self.desired_quat_world,
-            gripper_closure=gripper,
+            operator_position_world_m=self._operator_position,
+            assist_position_world_m=self._assist_position,
+            assist_quat_world=self._assist_quat,
+            applied_assist_weight=float(self.assist_weight),
+            guidance_force_world_n=self.guidance_force_world_n,
+            commanded_position_world_m=controller.commanded_position_world_m,
+            commanded_quat_world=controller.commanded_quat_world,
+            commanded_gripper=float(controller.gripper_closure),
+            braking=controller.braking,
         )
+
+    def _take_tick_state(self, state: TickState) -> None:
+        handle = self.handle
+        handle.hand_position_m = state.hand_position_m
+        handle.hand_quat = state.hand_quat
+        handle.deflection = state.deflection
+        handle.handle_position_m = state.handle_position_m
+        handle.handle_quat = state.handle_quat
+        self.master.set_pose(
+            handle_position_m=state.handle_position_m,
+            handle_quat=state.handle_quat,
+            offset_position_world_m=state.offset_position_world_m,
+            offset_quat_world=state.offset_quat_world,
+            target_position_world_m=state.master_position_world_m,
+            target_quat_world=state.master_quat_world,
+            workspace_excess_world_m=state.workspace_excess_world_m,
+            workspace_clamped=state.workspace_clamped,
+        )
+        renderer = self.renderer
+        renderer.wrench_master = state.wrench_master
+        renderer.saturated = state.saturated
+        renderer.heat = (state.force_heat, state.torque_heat)
+        self._delay.head = state.delay_head
+        self.desired_position_world_m = state.desired_position_world_m
+        self.desired_quat_world = state.desired_quat_world
+        self._operator_position = state.operator_position_world_m
+        self._assist_position = state.assist_position_world_m
+        self._assist_quat = state.assist_quat_world
+        self.assist_weight = state.applied_assist_weight
+        self.guidance_force_world_n = state.guidance_force_world_n
+        controller = self.controller
+        controller.commanded_position_world_m = state.commanded_position_world_m
+        controller.commanded_quat_world = state.commanded_quat_world
+        controller.gripper_closure = state.commanded_gripper
+        controller.braking = state.braking
 
     def reanchor_operator(self) -> tuple[Vec3, Quat]:
         """Re-anchor the operator's mapping at the current desired target; the new operator target.
@@ -217,47 +337,5 @@ class TeleopLoop:
             target_position_world_m=self.desired_position_world_m, target_quat_world=self.desired_quat_world
         )
         anchored = (self.master.target_position_world_m, self.master.target_quat_world)
-        self._delay.reset(anchored)
+        self._delay.reset(*anchored)
         return anchored
-
-    def _blend(self, operator_position: Vec3, operator_quat: Quat, operator_gripper: float) -> float:
-        """Set the desired target from operator and assist; returns the gripper closure."""
-        command = self.assist
-        weight = 0.0 if command is None else command.blend_weight
-        if weight == 0.0:
-            if self.assist_weight > 0.0:
-                # The assist let go: re-anchor the operator's mapping where the target is now.
-                operator_position, operator_quat = self.reanchor_operator()
-            self.assist_weight = 0.0
-            self.desired_position_world_m = operator_position
-            self.desired_quat_world = operator_quat
-            return operator_gripper
-        assert command is not None
-        if self.assist_weight == 0.0:
-            self._assist_position = self.controller.commanded_position_world_m
-            self._assist_quat = self.controller.commanded_quat_world
-        self.assist_weight = weight
-        if command.twist_world is not None:
-            dt = self.haptic_dt_s
-            vx, vy, vz, wx, wy, wz = command.twist_world.tolist()
-            px, py, pz = self._assist_position
-            self._assist_position = (px + vx * dt, py + vy * dt, pz + vz * dt)
-            self._assist_quat = rotate_world(self._assist_quat, (wx * dt, wy * dt, wz * dt))
-        elif command.target_position_world_m is not None or command.target_quat_world is not None:
-            # A pose target: what it leaves out follows the operator.
-            self._assist_position = (
-                operator_position if command.target_position_world_m is None else vec3(command.target_position_world_m)
-            )
-            self._assist_quat = operator_quat if command.target_quat_world is None else quat(command.target_quat_world)
-        else:
-            # Gripper only: the arm stays the operator's.
-            self._assist_position = operator_position
-            self._assist_quat = operator_quat
-        self._assist_position = self.master.workspace.clamp(self._assist_position)
-        ox, oy, oz = operator_position
-        ax, ay, az = self._assist_position
-        self.desired_position_world_m = (ox + weight * (ax - ox), oy + weight * (ay - oy), oz + weight * (az - oz))
-        self.desired_quat_world = quat_slerp(operator_quat, self._assist_quat, weight)
-        if command.gripper_closure is None:
-            return operator_gripper
-        return operator_gripper + weight * (command.gripper_closure - operator_gripper)

@@ -3,10 +3,43 @@
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
+from glovebox_env.compiled import jitable
 from glovebox_env.spatial import FloatArray, Vec3, VectorLike, vec3
+
+
+class WorkspaceBounds(NamedTuple):
+    """The workspace as plain floats, world frame [m] (what :func:`clamp_to_workspace` needs)."""
+
+    box_low: Vec3
+    box_high: Vec3
+    reach_center: Vec3
+    reach_radius_m: float
+    reach_radius_sq: float
+
+
+@jitable
+def clamp_to_workspace(position_world_m: VectorLike, bounds: WorkspaceBounds) -> Vec3:
+    """The point of ``bounds`` nearest ``position_world_m`` [m]: box first, then the sphere.
+
+    The sphere's centre lies inside the box, so pulling a box point towards it stays in both.
+    """
+    x, y, z = position_world_m
+    x_low, y_low, z_low = bounds.box_low
+    x_high, y_high, z_high = bounds.box_high
+    x = x_low if x < x_low else x_high if x > x_high else x
+    y = y_low if y < y_low else y_high if y > y_high else y
+    z = z_low if z < z_low else z_high if z > z_high else z
+    cx, cy, cz = bounds.reach_center
+    dx, dy, dz = x - cx, y - cy, z - cz
+    distance_sq = dx * dx + dy * dy + dz * dz
+    if distance_sq > bounds.reach_radius_sq:
+        factor = bounds.reach_radius_m / math.sqrt(distance_sq)
+        return (cx + dx * factor, cy + dy * factor, cz + dz * factor)
+    return (float(x), float(y), float(z))
 
 
 class SlaveWorkspace:
@@ -37,22 +70,17 @@ class SlaveWorkspace:
             raise ValueError("the reach sphere's centre must lie inside the workspace box")
         if not self.reach_radius_m > 0.0:
             raise ValueError(f"reach_radius_m must be positive, got {reach_radius_m}")
+        self.bounds = WorkspaceBounds(
+            box_low=self.box_low,
+            box_high=self.box_high,
+            reach_center=self.reach_center,
+            reach_radius_m=self.reach_radius_m,
+            reach_radius_sq=self._reach_radius_sq,
+        )
 
     def clamp(self, position_world_m: VectorLike) -> Vec3:
         """The workspace point nearest ``position_world_m`` [m] (exact for the box)."""
-        x, y, z = position_world_m
-        x_low, y_low, z_low = self.box_low
-        x_high, y_high, z_high = self.box_high
-        x = x_low if x < x_low else x_high if x > x_high else x
-        y = y_low if y < y_low else y_high if y > y_high else y
-        z = z_low if z < z_low else z_high if z > z_high else z
-        cx, cy, cz = self.reach_center
-        dx, dy, dz = x - cx, y - cy, z - cz
-        distance_sq = dx * dx + dy * dy + dz * dz
-        if distance_sq > self._reach_radius_sq:
-            factor = self.reach_radius_m / math.sqrt(distance_sq)
-            return (cx + dx * factor, cy + dy * factor, cz + dz * factor)
-        return (float(x), float(y), float(z))
+        return clamp_to_workspace(position_world_m, self.bounds)
 
     def contains(self, position_world_m: VectorLike, *, tolerance_m: float = 1e-9) -> bool:
         """Whether ``position_world_m`` lies in the workspace (within ``tolerance_m``)."""

@@ -1,0 +1,408 @@
+"""The haptic loop's ticks, compiled: one call runs an env step of ticks and physics steps.
+
+Each haptic tick renders the feedback from the current physics state, moves the handle under
+it, maps the handle through the master's coupling, passes the command through the delay line,
+blends it with the assist, rate-limits it into the slave's target and steps MuJoCo. Every
+piece of that arithmetic is a :func:`~glovebox_env.compiled.jitable` function of the component
+that owns it (renderer, handle, master, delay line, controller), so this module only strings
+them together; :class:`~glovebox_env.teleop.TeleopLoop` packs the components' state into a
+:class:`TickState`, calls :func:`run_ticks` and unpacks the result.
+
+MuJoCo is stepped through its C API (``mj_step`` on the addresses of the Python bindings'
+``MjModel`` and ``MjData``), so no tick returns to the interpreter. The compiled code is cached
+on disk next to this file (or in ``NUMBA_CACHE_DIR``): the first use on a machine compiles it,
+in about a minute, and later processes load it.
+"""
+
+from __future__ import annotations
+
+import glob
+import os
+from collections.abc import Callable
+from typing import Any, NamedTuple
+
+import llvmlite.binding as llvm
+import mujoco
+import numba
+from numba import types
+
+from glovebox_env.compiled import jitable
+from glovebox_env.delay_line import delay_push
+from glovebox_env.force_rendering import IntArray, RenderConstants, joint_limit_force, render_wrench
+from glovebox_env.master_device import anchor_at, map_handle_position
+from glovebox_env.master_handle import Deflection, HandleConstants, advance_handle
+from glovebox_env.physics import tared_wrist_wrench
+from glovebox_env.slave_controller import (
+    ControllerConstants,
+    gripper_opening_m,
+    overspeed_brake_torque,
+    step_commanded_pose,
+)
+from glovebox_env.spatial import ZERO3, FloatArray, Quat, Vec3, clamp_norm, quat_multiply, quat_slerp, rotate_world
+from glovebox_env.workspace import WorkspaceBounds, clamp_to_workspace
+
+
+def _load_mujoco_library() -> None:
+    # The bindings' extension modules have loaded this library already; this makes its symbols
+    # visible to the compiled code, which calls mj_step by name.
+    folder = os.path.dirname(mujoco.__file__)
+    candidates = sorted(glob.glob(os.path.join(folder, "libmujoco*")) + glob.glob(os.path.join(folder, "mujoco.dll")))
+    if not candidates:
+        raise ImportError(f"no MuJoCo shared library next to the mujoco package in {folder}")
+    llvm.load_library_permanently(candidates[0])
+
+
+_load_mujoco_library()
+# mj_step(const mjModel*, mjData*), the pointers passed as integers (the bindings' _address).
+_mj_step = types.ExternalFunction("mj_step", types.void(types.intp, types.intp))
+
+#: What the assist command asks of the arm: nothing (gripper only), a twist or a pose target.
+ASSIST_GRIPPER_ONLY, ASSIST_TWIST, ASSIST_POSE = 0, 1, 2
+
+
+class TickConstants(NamedTuple):
+    """Everything the ticks read that stays fixed for the env's life."""
+
+    render: RenderConstants
+    handle: HandleConstants
+    controller: ControllerConstants
+    workspace: WorkspaceBounds
+    motion_scale: float
+    tick_s: float
+    physics_steps_per_tick: int
+    delay_ticks: int
+    #: Guidance spring per metre of (assist - operator target) at full weight [N/m], its cap
+    #: [N] and its largest change per tick [N].
+    guidance_gain_n_per_m: float
+    guidance_cap_n: float
+    guidance_step_n: float
+    joint_limit_stiffness_nm_per_rad: float
+    #: The gripper's weight [N], tared from the wrist reading.
+    gripper_support_n: float
+    gripper_actuator: int
+
+
+class StepInput(NamedTuple):
+    """What holds for all the ticks of one env step: the operator's input and the assist command."""
+
+    #: The hand's motion per tick [m] and, while ``turning``, its turn per tick.
+    displacement_m: Vec3
+    turn_quat: Quat
+    turning: bool
+    #: Which target components follow the handle, and whether the device renders nothing.
+    follow_translation: bool
+    follow_rotation: bool
+    inhibited: bool
+    operator_gripper: float
+    #: Whether an assist command is set, and its fields (see AssistCommand).
+    assist_set: bool
+    assist_weight: float
+    assist_kind: int
+    assist_twist_world: tuple[float, float, float, float, float, float]
+    assist_position_given: bool
+    assist_position_world_m: Vec3
+    assist_quat_given: bool
+    assist_quat_world: Quat
+    assist_gripper_given: bool
+    assist_gripper: float
+
+
+class TickState(NamedTuple):
+    """The haptic loop's state that the ticks change (see the owning components for each)."""
+
+    hand_position_m: Vec3
+    hand_quat: Quat
+    deflection: Deflection
+    handle_position_m: Vec3
+    handle_quat: Quat
+    offset_position_world_m: Vec3
+    offset_quat_world: Quat
+    master_position_world_m: Vec3
+    master_quat_world: Quat
+    workspace_excess_world_m: Vec3
+    workspace_clamped: bool
+    wrench_master: tuple[float, float, float, float, float, float]
+    saturated: bool
+    force_heat: float
+    torque_heat: float
+    delay_head: int
+    desired_position_world_m: Vec3
+    desired_quat_world: Quat
+    operator_position_world_m: Vec3
+    assist_position_world_m: Vec3
+    assist_quat_world: Quat
+    applied_assist_weight: float
+    guidance_force_world_n: Vec3
+    commanded_position_world_m: Vec3
+    commanded_quat_world: Quat
+    commanded_gripper: float
+    braking: bool
+
+
+class PhysicsArrays(NamedTuple):
+    """Views into MjData the ticks read and write, and the arrays they work in."""
+
+    tcp_position: FloatArray
+    tcp_quat: FloatArray
+    ft_rotation_flat: FloatArray
+    ft_reading: FloatArray
+    gripper_com: FloatArray
+    ft_position: FloatArray
+    qpos: FloatArray
+    qvel: FloatArray
+    mocap_position: FloatArray
+    mocap_quat: FloatArray
+    ctrl: FloatArray
+    posture_actuators: IntArray
+
+
+@jitable
+def slew_guidance(
+    guidance_force_world_n: Vec3,
+    assist_weight: float,
+    assist_position_world_m: Vec3,
+    operator_position_world_m: Vec3,
+    constants: TickConstants,
+) -> Vec3:
+    """The guidance force [N] one tick on: towards the spring on (assist - operator) x weight."""
+    goal = ZERO3
+    if assist_weight > 0.0:
+        ax, ay, az = assist_position_world_m
+        ox, oy, oz = operator_position_world_m
+        k = constants.guidance_gain_n_per_m * assist_weight
+        goal = clamp_norm((k * (ax - ox), k * (ay - oy), k * (az - oz)), constants.guidance_cap_n)
+    gx, gy, gz = guidance_force_world_n
+    dx, dy, dz = clamp_norm((goal[0] - gx, goal[1] - gy, goal[2] - gz), constants.guidance_step_n)
+    return (gx + dx, gy + dy, gz + dz)
+
+
+@numba.njit(cache=True)
+def run_ticks(
+    model_address: int,
+    data_address: int,
+    n_ticks: int,
+    state: TickState,
+    step: StepInput,
+    constants: TickConstants,
+    physics: PhysicsArrays,
+    joint_index: IntArray,
+    free_lower_rad: FloatArray,
+    free_upper_rad: FloatArray,
+    force_per_torque: FloatArray,
+    rate_map: FloatArray,
+    safe_step_sq_m2: float,
+    speed_limits_rad_s: FloatArray,
+    brake_gain: FloatArray,
+    posture_torque: FloatArray,
+    brake_torque: FloatArray,
+    delay_buffer: FloatArray,
+) -> TickState:
+    """Run ``n_ticks`` haptic ticks, each followed by the physics steps; the new state."""
+    (
+        hand_position,
+        hand_quat,
+        deflection,
+        handle_position,
+        handle_quat,
+        offset_position,
+        offset_quat,
+        master_position,
+        master_quat,
+        excess,
+        clamped,
+        wrench,
+        saturated,
+        force_heat,
+        torque_heat,
+        delay_head,
+        desired_position,
+        desired_quat,
+        operator_position,
+        assist_position,
+        assist_quat,
+        assist_weight,
+        guidance,
+        commanded_position,
+        commanded_quat,
+        commanded_gripper,
+        braking,
+    ) = state
+    qpos = physics.qpos
+    qvel = physics.qvel
+    for _ in range(n_ticks):
+        # Feedback from the state the last physics step left.
+        guiding = assist_weight > 0.0 or guidance != ZERO3
+        if guiding:
+            guidance = slew_guidance(guidance, assist_weight, assist_position, operator_position, constants)
+        contact = tared_wrist_wrench(
+            physics.ft_rotation_flat,
+            physics.ft_reading,
+            physics.gripper_com,
+            physics.ft_position,
+            constants.gripper_support_n,
+        )
+        _, joint_force = joint_limit_force(
+            qpos,
+            joint_index,
+            free_lower_rad,
+            free_upper_rad,
+            force_per_torque,
+            constants.joint_limit_stiffness_nm_per_rad,
+        )
+        tcp = physics.tcp_position
+        tcp_q = physics.tcp_quat
+        wrench, force_heat, torque_heat, saturated = render_wrench(
+            contact,
+            excess if clamped else ZERO3,
+            desired_position,
+            desired_quat,
+            (tcp[0], tcp[1], tcp[2]),
+            (tcp_q[0], tcp_q[1], tcp_q[2], tcp_q[3]),
+            joint_force,
+            guidance if guiding else ZERO3,
+            step.inhibited,
+            force_heat,
+            torque_heat,
+            constants.render,
+        )
+        # The hand and the handle under that feedback; the master follows the handle.
+        hand_position, hand_quat, deflection, handle_position, handle_quat = advance_handle(
+            hand_position,
+            hand_quat,
+            deflection,
+            step.displacement_m,
+            step.turn_quat,
+            step.turning,
+            wrench,
+            constants.handle,
+        )
+        if step.follow_translation:
+            master_position, excess, clamped = map_handle_position(
+                handle_position, offset_position, constants.motion_scale, constants.workspace
+            )
+        if step.follow_rotation:
+            master_quat = quat_multiply(handle_quat, offset_quat)
+        target_position, target_quat = master_position, master_quat
+        if constants.delay_ticks > 0:
+            target_position, target_quat, delay_head = delay_push(
+                delay_buffer, delay_head, target_position, target_quat
+            )
+        # Blend with the assist.
+        gripper = step.operator_gripper
+        if not step.assist_set and assist_weight == 0.0:
+            desired_position, desired_quat = target_position, target_quat
+        else:
+            operator_position = target_position
+            weight = step.assist_weight if step.assist_set else 0.0
+            if weight == 0.0:
+                if assist_weight > 0.0:
+                    # The assist let go: re-anchor the operator's mapping where the target is now.
+                    offset_position, offset_quat, master_position, master_quat = anchor_at(
+                        handle_position,
+                        handle_quat,
+                        desired_position,
+                        desired_quat,
+                        constants.motion_scale,
+                        constants.workspace,
+                    )
+                    excess, clamped = ZERO3, False
+                    for row in range(delay_buffer.shape[0]):
+                        delay_buffer[row, 0], delay_buffer[row, 1], delay_buffer[row, 2] = master_position
+                        delay_buffer[row, 3], delay_buffer[row, 4], delay_buffer[row, 5], delay_buffer[row, 6] = (
+                            master_quat
+                        )
+                    delay_head = 0
+                    target_position, target_quat = master_position, master_quat
+                assist_weight = 0.0
+                desired_position, desired_quat = target_position, target_quat
+            else:
+                if assist_weight == 0.0:
+                    assist_position, assist_quat = commanded_position, commanded_quat
+                assist_weight = weight
+                if step.assist_kind == ASSIST_TWIST:
+                    dt = constants.tick_s
+                    vx, vy, vz, wx, wy, wz = step.assist_twist_world
+                    px, py, pz = assist_position
+                    assist_position = (px + vx * dt, py + vy * dt, pz + vz * dt)
+                    assist_quat = rotate_world(assist_quat, (wx * dt, wy * dt, wz * dt))
+                elif step.assist_kind == ASSIST_POSE:
+                    # A pose target: what it leaves out follows the operator.
+                    assist_position = step.assist_position_world_m if step.assist_position_given else target_position
+                    assist_quat = step.assist_quat_world if step.assist_quat_given else target_quat
+                else:
+                    # Gripper only: the arm stays the operator's.
+                    assist_position, assist_quat = target_position, target_quat
+                assist_position = clamp_to_workspace(assist_position, constants.workspace)
+                ox, oy, oz = target_position
+                ax, ay, az = assist_position
+                desired_position = (ox + weight * (ax - ox), oy + weight * (ay - oy), oz + weight * (az - oz))
+                desired_quat = quat_slerp(target_quat, assist_quat, weight)
+                if step.assist_gripper_given:
+                    gripper = gripper + weight * (step.assist_gripper - gripper)
+        # The slave's target, its joint-speed brake and the gripper.
+        commanded_position, commanded_quat = step_commanded_pose(
+            commanded_position,
+            commanded_quat,
+            desired_position,
+            desired_quat,
+            rate_map,
+            safe_step_sq_m2,
+            constants.controller,
+        )
+        physics.mocap_position[0], physics.mocap_position[1], physics.mocap_position[2] = commanded_position
+        mocap_quat = physics.mocap_quat
+        mocap_quat[0], mocap_quat[1], mocap_quat[2], mocap_quat[3] = commanded_quat
+        written, braking = overspeed_brake_torque(
+            qvel, speed_limits_rad_s, brake_gain, posture_torque, braking, brake_torque
+        )
+        if written:
+            for joint in range(7):
+                physics.ctrl[physics.posture_actuators[joint]] = brake_torque[joint]
+        if gripper != commanded_gripper:
+            commanded_gripper = gripper
+            physics.ctrl[constants.gripper_actuator] = gripper_opening_m(gripper)
+        for _ in range(constants.physics_steps_per_tick):
+            _mj_step(model_address, data_address)
+    return TickState(
+        hand_position,
+        hand_quat,
+        deflection,
+        handle_position,
+        handle_quat,
+        offset_position,
+        offset_quat,
+        master_position,
+        master_quat,
+        excess,
+        clamped,
+        wrench,
+        saturated,
+        force_heat,
+        torque_heat,
+        delay_head,
+        desired_position,
+        desired_quat,
+        operator_position,
+        assist_position,
+        assist_quat,
+        assist_weight,
+        guidance,
+        commanded_position,
+        commanded_quat,
+        commanded_gripper,
+        braking,
+    )
+
+
+def bind_run_ticks(*args: Any) -> Callable[..., TickState]:
+    """:func:`run_ticks` compiled (or loaded) for the types of ``args``, as a direct call.
+
+    ``args`` are a full argument list; nothing runs here. The returned function skips the
+    dispatcher's type resolution, which walks every tuple argument in Python and costs more
+    than the ticks themselves: the caller must keep passing arguments of the same types.
+    """
+    signature = tuple(numba.typeof(argument) for argument in args)
+    if signature not in run_ticks.overloads:
+        run_ticks.compile(signature)
+    entry_point: Callable[..., TickState] = run_ticks.overloads[signature].entry_point
+    return entry_point
