@@ -1,10 +1,13 @@
 """Where a Glovebox-v0 control step's time goes, at each fidelity, with a simulated operator.
 
-Runs whole episodes (persona "steady", seeds 0, 1, 2) and times, per 10 ms control step: the
-MuJoCo steps, the rest of the haptic loop (five 2 ms ticks of force rendering, hand, master
-and slave controller, plus the once-per-step Jacobian work), the operator's decision, and the
-rest of ``env.step`` (contacts, grasp, task scoring, radiation, observation, info, wrappers).
-The timers themselves add a few microseconds per step.
+Runs whole episodes (persona "steady", seeds 0, 1, 2) after one warm-up step (which loads or
+compiles the haptic loop) and times, per 10 ms control step: the haptic loop with the MuJoCo
+steps it makes (the buttons and state hand-over in Python, then the compiled ticks: force
+rendering, hand, master, slave controller and physics, plus the once-per-step Jacobian work),
+the operator's decision, and the rest of ``env.step`` (contacts, grasp, task scoring,
+radiation, observation, info, wrappers). For scale it also times the same number of bare
+``mj_step`` calls on the same model from the episode's start state. The timers themselves add
+a few microseconds per step.
 
 Usage: python benchmarks/step_cost_breakdown.py [--tasks post_in,grid_survey] [--fidelity reference,fast]
 """
@@ -17,15 +20,15 @@ from collections.abc import Callable
 from typing import Any
 
 import gymnasium as gym
+import mujoco
 import numpy as np
 
 import glovebox_env  # noqa: F401  (registers Glovebox-v0)
 from glovebox_env.fidelity import fidelity_named
 from glovebox_env.operators import NAMED_PERSONAS, HumanOperator
-from glovebox_env.physics import GloveboxPhysics
 from glovebox_env.teleop import TeleopLoop
 
-SECONDS: dict[str, float] = {"physics": 0.0, "teleop": 0.0}
+SECONDS: dict[str, float] = {"teleop": 0.0}
 
 
 def _timed(function: Callable[..., Any], key: str) -> Callable[..., Any]:
@@ -43,6 +46,9 @@ def breakdown(task: str, fidelity: str, *, seeds: int = 3) -> tuple[float, dict[
     for key in SECONDS:
         SECONDS[key] = 0.0
     env = gym.make("Glovebox-v0", task=task, **fidelity_named(fidelity).env_kwargs())
+    env.reset(seed=0)
+    env.step(np.zeros(9))  # warm-up: loads (or compiles) the haptic loop
+    SECONDS["teleop"] = 0.0
     steps, operator_s = 0, 0.0
     start = time.perf_counter()
     for seed in range(seeds):
@@ -58,11 +64,18 @@ def breakdown(task: str, fidelity: str, *, seeds: int = 3) -> tuple[float, dict[
             steps += 1
             done = terminated or truncated
     wall = time.perf_counter() - start
+    physics = env.unwrapped.physics
+    env.reset(seed=0)
+    n_physics = env.unwrapped.clocks.physics_steps_per_control_step
+    bare_start = time.perf_counter()
+    for _ in range(steps):
+        mujoco.mj_step(physics.model, physics.data, n_physics)
+    bare = time.perf_counter() - bare_start
     env.close()
     per_step = 1e6 / steps
     parts = {
-        "physics": SECONDS["physics"] * per_step,
-        "haptic loop": (SECONDS["teleop"] - SECONDS["physics"]) * per_step,
+        "bare mj_step": bare * per_step,
+        "haptic loop with physics": SECONDS["teleop"] * per_step,
         "operator": operator_s * per_step,
         "rest of env.step": (wall - SECONDS["teleop"] - operator_s) * per_step,
         "total": wall * per_step,
@@ -75,19 +88,19 @@ def main() -> None:
     parser.add_argument("--tasks", default="post_in,grid_survey", help="comma-separated tasks")
     parser.add_argument("--fidelity", default="reference,fast", help="comma-separated fidelities")
     args = parser.parse_args()
-    GloveboxPhysics.step = _timed(GloveboxPhysics.step, "physics")  # type: ignore[method-assign]
     TeleopLoop.run = _timed(TeleopLoop.run, "teleop")  # type: ignore[method-assign]
     print(
-        "| fidelity | task | real time | physics us | haptic loop us | operator us | rest of env.step us | total us |"
+        "| fidelity | task | real time | haptic loop with physics us | operator us | rest of env.step us | total us "
+        "| bare mj_step us |"
     )
     print("|---|---|---|---|---|---|---|---|")
     for fidelity in args.fidelity.split(","):
         for task in args.tasks.split(","):
             factor, parts = breakdown(task, fidelity)
             cells = " | ".join(
-                f"{parts[key]:.0f}" for key in ("physics", "haptic loop", "operator", "rest of env.step")
+                f"{parts[key]:.0f}" for key in ("haptic loop with physics", "operator", "rest of env.step", "total")
             )
-            print(f"| {fidelity} | {task} | {factor:.1f}x | {cells} | {parts['total']:.0f} |")
+            print(f"| {fidelity} | {task} | {factor:.1f}x | {cells} | {parts['bare mj_step']:.0f} |")
 
 
 if __name__ == "__main__":

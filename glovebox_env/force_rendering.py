@@ -24,7 +24,6 @@ import math
 from dataclasses import dataclass
 from typing import NamedTuple
 
-import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
@@ -173,6 +172,19 @@ def joint_limit_force(
     return active, (fx, fy, fz)
 
 
+@jitable
+def update_joint_limit_map(jacobian: FloatArray, joint_index: IntArray, force_per_torque_out: FloatArray) -> None:
+    """TCP force per unit torque at each limited joint, (n, 3), from the TCP Jacobian (6, 7).
+
+    Static duality with the translational Jacobian L: F = (L L^T + d^2 I)^-1 L tau, lightly
+    damped (d^2 = 1e-4) so that it stays finite at singular poses.
+    """
+    linear = np.ascontiguousarray(jacobian[:3])
+    gram = linear @ linear.T + 1e-4 * np.eye(3)
+    for row in range(joint_index.shape[0]):
+        force_per_torque_out[row] = np.linalg.solve(gram, np.ascontiguousarray(linear[:, joint_index[row]]))
+
+
 class JointLimitResistance:
     """Joint-limit resistance as a TCP force.
 
@@ -194,16 +206,10 @@ class JointLimitResistance:
         self.free_upper_rad = np.asarray(upper_rad, dtype=np.float64)[self.joint_index] - margin
         #: TCP force per unit joint torque, one row per limited joint [N / N m], (n, 3).
         self.force_per_torque = np.zeros((self.joint_index.size, 3))
-        self._damping_sq = 1e-4 * np.eye(3)
 
     def update_mapping(self, jacobian: FloatArray) -> None:
         """Refresh the torque-to-TCP-force map from the TCP Jacobian (6, 7)."""
-        linear = jacobian[:3]
-        gram = linear @ linear.T + self._damping_sq
-        factor = gram.copy()
-        mujoco.mju_cholFactor(factor, 0.0)
-        for row, index in enumerate(self.joint_index.tolist()):
-            mujoco.mju_cholSolve(self.force_per_torque[row], factor, np.ascontiguousarray(linear[:, index]))
+        update_joint_limit_map(jacobian, self.joint_index, self.force_per_torque)
 
     def force_world(self, joint_position_rad: VectorLike) -> Vec3 | None:
         """TCP force [N], world frame; None while no joint is inside its margin."""

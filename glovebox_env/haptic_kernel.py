@@ -24,19 +24,28 @@ from typing import Any, NamedTuple
 import llvmlite.binding as llvm
 import mujoco
 import numba
+import numpy as np
 from numba import types
 
 from glovebox_env.compiled import jitable
 from glovebox_env.delay_line import delay_push
-from glovebox_env.force_rendering import IntArray, RenderConstants, joint_limit_force, render_wrench
+from glovebox_env.force_rendering import (
+    IntArray,
+    RenderConstants,
+    joint_limit_force,
+    render_wrench,
+    update_joint_limit_map,
+)
 from glovebox_env.master_device import anchor_at, map_handle_position
 from glovebox_env.master_handle import Deflection, HandleConstants, advance_handle
 from glovebox_env.physics import tared_wrist_wrench
 from glovebox_env.slave_controller import (
     ControllerConstants,
+    PostureConstants,
     gripper_opening_m,
     overspeed_brake_torque,
     step_commanded_pose,
+    update_posture,
 )
 from glovebox_env.spatial import ZERO3, FloatArray, Quat, Vec3, clamp_norm, quat_multiply, quat_slerp, rotate_world
 from glovebox_env.workspace import WorkspaceBounds, clamp_to_workspace
@@ -53,8 +62,14 @@ def _load_mujoco_library() -> None:
 
 
 _load_mujoco_library()
-# mj_step(const mjModel*, mjData*), the pointers passed as integers (the bindings' _address).
+# MuJoCo's C functions, pointers passed as integers (the bindings' _address, arrays' data).
 _mj_step = types.ExternalFunction("mj_step", types.void(types.intp, types.intp))
+_mj_jac_site = types.ExternalFunction(
+    "mj_jacSite", types.void(types.intp, types.intp, types.intp, types.intp, types.int32)
+)
+_mj_solve_m = types.ExternalFunction(
+    "mj_solveM", types.void(types.intp, types.intp, types.intp, types.intp, types.int32)
+)
 
 #: What the assist command asks of the arm: nothing (gripper only), a twist or a pose target.
 ASSIST_GRIPPER_ONLY, ASSIST_TWIST, ASSIST_POSE = 0, 1, 2
@@ -66,6 +81,7 @@ class TickConstants(NamedTuple):
     render: RenderConstants
     handle: HandleConstants
     controller: ControllerConstants
+    posture: PostureConstants
     workspace: WorkspaceBounds
     motion_scale: float
     tick_s: float
@@ -80,6 +96,7 @@ class TickConstants(NamedTuple):
     #: The gripper's weight [N], tared from the wrist reading.
     gripper_support_n: float
     gripper_actuator: int
+    tcp_site: int
 
 
 class StepInput(NamedTuple):
@@ -137,6 +154,8 @@ class TickState(NamedTuple):
     commanded_quat_world: Quat
     commanded_gripper: float
     braking: bool
+    #: Set at the start of each step by the posture update (see update_posture).
+    safe_step_sq_m2: float
 
 
 class PhysicsArrays(NamedTuple):
@@ -154,6 +173,33 @@ class PhysicsArrays(NamedTuple):
     mocap_quat: FloatArray
     ctrl: FloatArray
     posture_actuators: IntArray
+    #: Scratch for mj_jacSite (3, nv) each, and mj_solveM's unit right-hand sides and
+    #: solutions (7, nv).
+    jacp: FloatArray
+    jacr: FloatArray
+    unit_dofs: FloatArray
+    unit_solution: FloatArray
+
+
+class ControllerArrays(NamedTuple):
+    """The slave controller's per-step arrays (see :class:`~glovebox_env.slave_controller.SlaveController`)."""
+
+    jacobian: FloatArray
+    posture_rad: FloatArray
+    speed_limits_rad_s: FloatArray
+    rate_map: FloatArray
+    brake_gain: FloatArray
+    posture_torque: FloatArray
+    brake_torque: FloatArray
+
+
+class JointLimitArrays(NamedTuple):
+    """The joint-limit resistance's arrays (see :class:`~glovebox_env.force_rendering.JointLimitResistance`)."""
+
+    joint_index: IntArray
+    free_lower_rad: FloatArray
+    free_upper_rad: FloatArray
+    force_per_torque: FloatArray
 
 
 @jitable
@@ -185,19 +231,14 @@ def run_ticks(
     step: StepInput,
     constants: TickConstants,
     physics: PhysicsArrays,
-    joint_index: IntArray,
-    free_lower_rad: FloatArray,
-    free_upper_rad: FloatArray,
-    force_per_torque: FloatArray,
-    rate_map: FloatArray,
-    safe_step_sq_m2: float,
-    speed_limits_rad_s: FloatArray,
-    brake_gain: FloatArray,
-    posture_torque: FloatArray,
-    brake_torque: FloatArray,
+    controller: ControllerArrays,
+    joint_limits: JointLimitArrays,
     delay_buffer: FloatArray,
 ) -> TickState:
-    """Run ``n_ticks`` haptic ticks, each followed by the physics steps; the new state."""
+    """The once-per-step updates, then ``n_ticks`` haptic ticks each followed by the physics steps.
+
+    Returns the new state; the controller's and the joint-limit map's arrays are updated in place.
+    """
     (
         hand_position,
         hand_quat,
@@ -226,9 +267,37 @@ def run_ticks(
         commanded_quat,
         commanded_gripper,
         braking,
+        safe_step_sq_m2,
     ) = state
     qpos = physics.qpos
     qvel = physics.qvel
+    # Once per step: Jacobian, joint inertia, posture torque, rate map, joint-limit map.
+    jacp, jacr = physics.jacp, physics.jacr
+    _mj_jac_site(model_address, data_address, jacp.ctypes.data, jacr.ctypes.data, constants.tcp_site)
+    jacobian = controller.jacobian
+    jacobian[:3] = jacp[:, :7]
+    jacobian[3:] = jacr[:, :7]
+    unit_solution = physics.unit_solution
+    _mj_solve_m(model_address, data_address, unit_solution.ctypes.data, physics.unit_dofs.ctypes.data, 7)
+    inertia = np.empty(7)
+    for joint in range(7):
+        inertia[joint] = 1.0 / unit_solution[joint, joint]
+    safe_step_sq_m2 = update_posture(
+        jacobian,
+        inertia,
+        qpos[:7].copy(),
+        qvel[:7].copy(),
+        controller.posture_rad,
+        controller.speed_limits_rad_s,
+        constants.posture,
+        controller.posture_torque,
+        controller.brake_gain,
+        controller.rate_map,
+    )
+    for joint in range(7):
+        physics.ctrl[physics.posture_actuators[joint]] = controller.posture_torque[joint]
+    braking = False
+    update_joint_limit_map(jacobian, joint_limits.joint_index, joint_limits.force_per_torque)
     for _ in range(n_ticks):
         # Feedback from the state the last physics step left.
         guiding = assist_weight > 0.0 or guidance != ZERO3
@@ -243,10 +312,10 @@ def run_ticks(
         )
         _, joint_force = joint_limit_force(
             qpos,
-            joint_index,
-            free_lower_rad,
-            free_upper_rad,
-            force_per_torque,
+            joint_limits.joint_index,
+            joint_limits.free_lower_rad,
+            joint_limits.free_upper_rad,
+            joint_limits.force_per_torque,
             constants.joint_limit_stiffness_nm_per_rad,
         )
         tcp = physics.tcp_position
@@ -345,7 +414,7 @@ def run_ticks(
             commanded_quat,
             desired_position,
             desired_quat,
-            rate_map,
+            controller.rate_map,
             safe_step_sq_m2,
             constants.controller,
         )
@@ -353,11 +422,16 @@ def run_ticks(
         mocap_quat = physics.mocap_quat
         mocap_quat[0], mocap_quat[1], mocap_quat[2], mocap_quat[3] = commanded_quat
         written, braking = overspeed_brake_torque(
-            qvel, speed_limits_rad_s, brake_gain, posture_torque, braking, brake_torque
+            qvel,
+            controller.speed_limits_rad_s,
+            controller.brake_gain,
+            controller.posture_torque,
+            braking,
+            controller.brake_torque,
         )
         if written:
             for joint in range(7):
-                physics.ctrl[physics.posture_actuators[joint]] = brake_torque[joint]
+                physics.ctrl[physics.posture_actuators[joint]] = controller.brake_torque[joint]
         if gripper != commanded_gripper:
             commanded_gripper = gripper
             physics.ctrl[constants.gripper_actuator] = gripper_opening_m(gripper)
@@ -391,6 +465,7 @@ def run_ticks(
         commanded_quat,
         commanded_gripper,
         braking,
+        safe_step_sq_m2,
     )
 
 
@@ -401,6 +476,8 @@ def bind_run_ticks(*args: Any) -> Callable[..., TickState]:
     dispatcher's type resolution, which walks every tuple argument in Python and costs more
     than the ticks themselves: the caller must keep passing arguments of the same types.
     """
+    if not isinstance(run_ticks, numba.core.registry.CPUDispatcher):
+        return run_ticks  # NUMBA_DISABLE_JIT: the plain Python function
     signature = tuple(numba.typeof(argument) for argument in args)
     if signature not in run_ticks.overloads:
         run_ticks.compile(signature)

@@ -135,11 +135,12 @@ class GloveboxPhysics:
         self.ft_reading_view = data.sensordata[self._force_adr : self._force_adr + 6]
         self._mocap_position_view = data.mocap_pos[self.tcp_target_mocap]
         self._mocap_quat_view = data.mocap_quat[self.tcp_target_mocap]
-        self._unit_dofs = np.eye(7, model.nv)
-        self._unit_solution = np.zeros((7, model.nv))
+        # Scratch for the Jacobian and the joint inertia (the compiled haptic loop uses it too).
+        self.unit_dofs = np.eye(7, model.nv)
+        self.unit_solution_scratch = np.zeros((7, model.nv))
         self._arm_diagonal = (np.arange(7), np.arange(7))
-        self._jacp = np.zeros((3, model.nv))
-        self._jacr = np.zeros((3, model.nv))
+        self.jacp_scratch = np.zeros((3, model.nv))
+        self.jacr_scratch = np.zeros((3, model.nv))
         if np.any(model.opt.gravity[:2] != 0.0):
             raise RuntimeError("the wrist tare assumes vertical gravity")
         self.gripper_support_n = -self.gripper_subtree_mass_kg * float(model.opt.gravity[2])
@@ -228,10 +229,10 @@ class GloveboxPhysics:
 
     def tcp_jacobian(self) -> FloatArray:
         """TCP Jacobian over the arm joints, world frame, rows (linear [m/rad], angular), (6, 7)."""
-        mujoco.mj_jacSite(self.model, self.data, self._jacp, self._jacr, self.tcp_site)
+        mujoco.mj_jacSite(self.model, self.data, self.jacp_scratch, self.jacr_scratch, self.tcp_site)
         jacobian = np.empty((6, 7))
-        jacobian[:3] = self._jacp[:, :7]
-        jacobian[3:] = self._jacr[:, :7]
+        jacobian[:3] = self.jacp_scratch[:, :7]
+        jacobian[3:] = self.jacr_scratch[:, :7]
         return jacobian
 
     def wrist_wrench_world(self) -> FloatArray:
@@ -264,8 +265,8 @@ class GloveboxPhysics:
 
         Armature included; as of the last forward pass.
         """
-        mujoco.mj_solveM(self.model, self.data, self._unit_solution, self._unit_dofs)
-        return 1.0 / self._unit_solution[self._arm_diagonal]
+        mujoco.mj_solveM(self.model, self.data, self.unit_solution_scratch, self.unit_dofs)
+        return 1.0 / self.unit_solution_scratch[self._arm_diagonal]
 
     def joint_limit_margin_rad(self) -> FloatArray:
         """Distance of each arm joint to its nearer limit [rad], shape (7,); inf if continuous."""

@@ -179,6 +179,69 @@ def overspeed_brake_torque(
     return True, over
 
 
+class PostureConstants(NamedTuple):
+    """The once-per-step posture and brake settings as plain floats (see :func:`update_posture`)."""
+
+    stiffness_nm_per_rad: float
+    damping_nms_per_rad: float
+    projection_damping_sq_m2: float
+    overspeed_brake_fraction: float
+    tick_s: float
+
+
+@jitable
+def update_posture(
+    jacobian: FloatArray,
+    joint_inertia: FloatArray,
+    joint_position_rad: FloatArray,
+    joint_velocity_rad_s: FloatArray,
+    posture_rad: FloatArray,
+    speed_limits_rad_s: FloatArray,
+    constants: PostureConstants,
+    posture_torque_out_nm: FloatArray,
+    brake_gain_out: FloatArray,
+    rate_map_out: FloatArray,
+) -> float:
+    """Once per env step: the null-space posture torque, the brake gains and the joint-rate map.
+
+    Posture: tau = (I - J^T (J J^T + d^2 I)^-1 J) tau_0 with tau_0 = K (q_0 - q) - D dq, the
+    part of the posture pull that does not disturb the TCP. Joint rates: the commanded TCP
+    twist maps to joint rates through the damped pseudo-inverse J^T (J J^T + d^2 I)^-1.
+
+    Args:
+        jacobian: TCP Jacobian over the arm joints, rows linear then angular, (6, 7).
+        joint_inertia: inertia each arm joint feels [kg m^2], (7,).
+        joint_position_rad: arm joint positions [rad], (7,).
+        joint_velocity_rad_s: arm joint velocities [rad/s], (7,).
+        posture_rad: the posture held [rad], (7,).
+        speed_limits_rad_s: joint speed limits [rad/s], (7,).
+        constants: gains and the tick.
+        posture_torque_out_nm: receives the posture torque [N m], (7,).
+        brake_gain_out: receives the brake gains [N m s/rad], (7,).
+        rate_map_out: receives joint rate per unit TCP twist as a fraction of each joint's
+            limit, (7, 6).
+
+    Returns:
+        The squared TCP motion per tick [m^2, rad^2] below which no joint can reach its limit.
+    """
+    torque = constants.stiffness_nm_per_rad * (posture_rad - joint_position_rad)
+    torque -= constants.damping_nms_per_rad * joint_velocity_rad_s
+    # J^+ = J^T (J J^T + d^2 I)^-1, the damped pseudo-inverse (7, 6).
+    pseudo_inverse = jacobian.T @ np.linalg.inv(jacobian @ jacobian.T + constants.projection_damping_sq_m2 * np.eye(6))
+    posture_torque_out_nm[:] = torque - jacobian.T @ (pseudo_inverse.T @ torque)
+    # Brake gain: removes the given share of the excess speed in one tick.
+    brake_gain_out[:] = constants.overspeed_brake_fraction * joint_inertia / constants.tick_s
+    frobenius_sq = 0.0
+    for joint in range(7):
+        for axis in range(6):
+            rate = pseudo_inverse[joint, axis] / speed_limits_rad_s[joint]
+            rate_map_out[joint, axis] = rate
+            frobenius_sq += rate * rate
+    # By Cauchy-Schwarz no joint can exceed its limit while |twist|^2 (per tick: |step|^2)
+    # stays below 1 / max row norm^2; the Frobenius norm bounds that from the safe side.
+    return constants.tick_s * constants.tick_s / frobenius_sq
+
+
 @jitable
 def gripper_opening_m(gripper_closure: float) -> float:
     """Per-finger opening [m] for a closure command, 0 open to 1 closed (clipped)."""
@@ -202,7 +265,6 @@ class SlaveController:
             max_turn_cos_half=math.cos(0.5 * max_turn_rad),
             tick_s=float(haptic_dt_s),
         )
-        self._dt = haptic_dt_s
         self.speed_limits_rad_s = GEN3_JOINT_SPEED_LIMIT_RAD_S.astype(np.float64)
         #: Per env step (see :meth:`begin_step`): the joint-rate map (7, 6), the squared motion
         #: per tick that is safe without it [m^2], the brake gains [N m s/rad] and the posture
@@ -221,7 +283,13 @@ class SlaveController:
         self.posture_rad = np.zeros(7)
         #: TCP Jacobian (6, 7) as of the last posture update (once per env step).
         self.jacobian = np.zeros((6, 7))
-        self._projection_damping_sq = np.eye(6) * params.posture_projection_damping**2
+        self.posture_constants = PostureConstants(
+            stiffness_nm_per_rad=float(params.posture_stiffness_nm_per_rad),
+            damping_nms_per_rad=float(params.posture_damping_nms_per_rad),
+            projection_damping_sq_m2=params.posture_projection_damping**2,
+            overspeed_brake_fraction=float(params.overspeed_brake_fraction),
+            tick_s=float(haptic_dt_s),
+        )
 
     @property
     def braking(self) -> bool:
@@ -255,30 +323,25 @@ class SlaveController:
     def begin_step(self) -> None:
         """Once per env step: refresh the Jacobian, the joint-rate map and the posture torque.
 
-        Posture: tau = (I - J^T (J J^T + d^2 I)^-1 J) tau_0 with tau_0 = K (q_0 - q) - D dq, the
-        part of the posture pull that does not disturb the TCP. Joint rates: the commanded TCP
-        twist maps to joint rates through the damped pseudo-inverse J^T (J J^T + d^2 I)^-1.
+        See :func:`update_posture`; the compiled haptic loop does the same at the start of its
+        ticks.
         """
         physics = self.physics
-        params = self.params
-        q = physics.qpos_view[:7]
-        torque = params.posture_stiffness_nm_per_rad * (self.posture_rad - q)
-        torque -= params.posture_damping_nms_per_rad * physics.qvel_view[:7]
-        jacobian = physics.tcp_jacobian()
-        self.jacobian = jacobian
-        # J^+ = J^T (J J^T + d^2 I)^-1, the damped pseudo-inverse (7, 6).
-        pseudo_inverse = jacobian.T @ np.linalg.inv(jacobian @ jacobian.T + self._projection_damping_sq)
-        self.posture_torque_nm = torque - jacobian.T @ (pseudo_inverse.T @ torque)
+        self.jacobian[:] = physics.tcp_jacobian()
+        self.safe_step_sq_m2 = update_posture(
+            self.jacobian,
+            physics.arm_joint_inertia(),
+            physics.qpos_view[:7].copy(),
+            physics.qvel_view[:7].copy(),
+            self.posture_rad,
+            self.speed_limits_rad_s,
+            self.posture_constants,
+            self.posture_torque_nm,
+            self.brake_gain_nms_per_rad,
+            self.rate_map,
+        )
         physics.set_posture_torque(self.posture_torque_nm)
         self._braking = False
-        # Brake gain [N m s/rad]: removes the given share of the excess speed in one tick.
-        inertia = physics.arm_joint_inertia()
-        self.brake_gain_nms_per_rad = params.overspeed_brake_fraction * inertia / self._dt
-        # Rows: joint rate per unit TCP twist, as a fraction of that joint's speed limit.
-        self.rate_map = np.ascontiguousarray(pseudo_inverse / GEN3_JOINT_SPEED_LIMIT_RAD_S[:, None])
-        # By Cauchy-Schwarz no joint can exceed its limit while |twist|^2 (per tick: |step|^2)
-        # stays below 1 / max row norm^2; the Frobenius norm bounds that from the safe side.
-        self.safe_step_sq_m2 = self._dt * self._dt / float(np.vdot(self.rate_map, self.rate_map))
 
     def _brake_overspeed_joints(self) -> None:
         """Add a damping torque on joints moving faster than their speed limit (else none).

@@ -25,6 +25,8 @@ from glovebox_env.haptic_kernel import (
     ASSIST_GRIPPER_ONLY,
     ASSIST_POSE,
     ASSIST_TWIST,
+    ControllerArrays,
+    JointLimitArrays,
     PhysicsArrays,
     StepInput,
     TickConstants,
@@ -119,12 +121,14 @@ class TeleopLoop:
             joint_limit_stiffness_nm_per_rad=self.joint_limits.stiffness_nm_per_rad,
             gripper_support_n=physics.gripper_support_n,
             gripper_actuator=int(physics.gripper_actuator_index),
+            tcp_site=int(physics.tcp_site),
+            posture=self.controller.posture_constants,
         )
         # Bound on the first step, once the argument types are known (see bind_run_ticks).
         self._run_ticks: Callable[..., TickState] | None = None
         data = physics.data
         mocap = physics.tcp_target_mocap
-        self._arrays = PhysicsArrays(
+        self._physics_arrays = PhysicsArrays(
             tcp_position=physics.tcp_position_view,
             tcp_quat=physics.tcp_quat_view,
             ft_rotation_flat=physics.ft_rotation_flat_view,
@@ -137,6 +141,31 @@ class TeleopLoop:
             mocap_quat=data.mocap_quat[mocap],
             ctrl=data.ctrl,
             posture_actuators=physics.posture_actuator_index.astype(np.int64),
+            jacp=physics.jacp_scratch,
+            jacr=physics.jacr_scratch,
+            unit_dofs=physics.unit_dofs,
+            unit_solution=physics.unit_solution_scratch,
+        )
+        # The controller re-assigns posture_rad at each reset; these bundles are rebuilt there.
+        self._controller_arrays = self._bundle_controller_arrays()
+        joint_limits = self.joint_limits
+        self._joint_limit_arrays = JointLimitArrays(
+            joint_index=joint_limits.joint_index,
+            free_lower_rad=joint_limits.free_lower_rad,
+            free_upper_rad=joint_limits.free_upper_rad,
+            force_per_torque=joint_limits.force_per_torque,
+        )
+
+    def _bundle_controller_arrays(self) -> ControllerArrays:
+        controller = self.controller
+        return ControllerArrays(
+            jacobian=controller.jacobian,
+            posture_rad=controller.posture_rad,
+            speed_limits_rad_s=controller.speed_limits_rad_s,
+            rate_map=controller.rate_map,
+            brake_gain=controller.brake_gain_nms_per_rad,
+            posture_torque=controller.posture_torque_nm,
+            brake_torque=controller.brake_torque_nm,
         )
 
     def reset(self) -> None:
@@ -153,6 +182,7 @@ class TeleopLoop:
         )
         target = (self.master.target_position_world_m, self.master.target_quat_world)
         self.controller.reset(position_world_m=target[0], quat_world=target[1])
+        self._controller_arrays = self._bundle_controller_arrays()
         self.joint_limits.update_mapping(self.controller.jacobian)
         self._delay.reset(*target)
         self.renderer.reset()
@@ -188,9 +218,6 @@ class TeleopLoop:
             # With the hand off the handle the gripper keeps its last command.
             self._gripper_closure = operator.gripper_closure
         self.handle.begin_step(velocity_m_s=operator.velocity_m_s, rate_rad_s=operator.rate_rad_s)
-        controller.begin_step()
-        self.joint_limits.update_mapping(controller.jacobian)
-        joint_limits = self.joint_limits
         arguments = (
             self.physics.model._address,
             self.physics.data._address,
@@ -198,17 +225,9 @@ class TeleopLoop:
             self._tick_state(),
             self._step_input(),
             self._constants,
-            self._arrays,
-            joint_limits.joint_index,
-            joint_limits.free_lower_rad,
-            joint_limits.free_upper_rad,
-            joint_limits.force_per_torque,
-            controller.rate_map,
-            controller.safe_step_sq_m2,
-            controller.speed_limits_rad_s,
-            controller.brake_gain_nms_per_rad,
-            controller.posture_torque_nm,
-            controller.brake_torque_nm,
+            self._physics_arrays,
+            self._controller_arrays,
+            self._joint_limit_arrays,
             self._delay.buffer,
         )
         if self._run_ticks is None:
@@ -289,6 +308,7 @@ class TeleopLoop:
             commanded_quat_world=controller.commanded_quat_world,
             commanded_gripper=float(controller.gripper_closure),
             braking=controller.braking,
+            safe_step_sq_m2=float(controller.safe_step_sq_m2),
         )
 
     def _take_tick_state(self, state: TickState) -> None:
@@ -325,6 +345,7 @@ class TeleopLoop:
         controller.commanded_quat_world = state.commanded_quat_world
         controller.gripper_closure = state.commanded_gripper
         controller.braking = state.braking
+        controller.safe_step_sq_m2 = state.safe_step_sq_m2
 
     def reanchor_operator(self) -> tuple[Vec3, Quat]:
         """Re-anchor the operator's mapping at the current desired target; the new operator target.
