@@ -16,6 +16,7 @@ in about a minute, and later processes load it.
 
 from __future__ import annotations
 
+import ctypes
 import glob
 import os
 from collections.abc import Callable
@@ -51,25 +52,35 @@ from glovebox_env.spatial import ZERO3, FloatArray, Quat, Vec3, clamp_norm, quat
 from glovebox_env.workspace import WorkspaceBounds, clamp_to_workspace
 
 
-def _load_mujoco_library() -> None:
-    # The bindings' extension modules have loaded this library already; this makes its symbols
-    # visible to the compiled code, which calls mj_step by name.
+def _mujoco_library_path() -> str:
     folder = os.path.dirname(mujoco.__file__)
     candidates = sorted(glob.glob(os.path.join(folder, "libmujoco*")) + glob.glob(os.path.join(folder, "mujoco.dll")))
     if not candidates:
         raise ImportError(f"no MuJoCo shared library next to the mujoco package in {folder}")
-    llvm.load_library_permanently(candidates[0])
+    return candidates[0]
 
 
-_load_mujoco_library()
 # MuJoCo's C functions, pointers passed as integers (the bindings' _address, arrays' data).
-_mj_step = types.ExternalFunction("mj_step", types.void(types.intp, types.intp))
-_mj_jac_site = types.ExternalFunction(
-    "mj_jacSite", types.void(types.intp, types.intp, types.intp, types.intp, types.int32)
-)
-_mj_solve_m = types.ExternalFunction(
-    "mj_solveM", types.void(types.intp, types.intp, types.intp, types.intp, types.int32)
-)
+_POINTER, _INT = types.intp, types.int32
+if numba.config.DISABLE_JIT:
+    # NUMBA_DISABLE_JIT=1 runs the loop as plain Python (to debug it): the same C functions
+    # through ctypes.
+    _library = ctypes.CDLL(_mujoco_library_path())
+    _mj_step = _library.mj_step
+    _mj_step.argtypes = [ctypes.c_void_p] * 2
+    _mj_jac_site = _library.mj_jacSite
+    _mj_jac_site.argtypes = [ctypes.c_void_p] * 4 + [ctypes.c_int]
+    _mj_solve_m = _library.mj_solveM
+    _mj_solve_m.argtypes = [ctypes.c_void_p] * 4 + [ctypes.c_int]
+    for _function in (_mj_step, _mj_jac_site, _mj_solve_m):
+        _function.restype = None
+else:
+    # The bindings' extension modules have loaded this library already; this makes its
+    # symbols visible to the compiled code, which calls the functions by name.
+    llvm.load_library_permanently(_mujoco_library_path())
+    _mj_step = types.ExternalFunction("mj_step", types.void(_POINTER, _POINTER))
+    _mj_jac_site = types.ExternalFunction("mj_jacSite", types.void(_POINTER, _POINTER, _POINTER, _POINTER, _INT))
+    _mj_solve_m = types.ExternalFunction("mj_solveM", types.void(_POINTER, _POINTER, _POINTER, _POINTER, _INT))
 
 #: What the assist command asks of the arm: nothing (gripper only), a twist or a pose target.
 ASSIST_GRIPPER_ONLY, ASSIST_TWIST, ASSIST_POSE = 0, 1, 2

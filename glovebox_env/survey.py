@@ -14,6 +14,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from glovebox_env.errors import ConfigurationError
@@ -156,58 +157,96 @@ class GridSurvey:
         """Fit one buried source plus background to the readings (None with fewer than 4).
 
         Model: rate = B + S / ((x - xs)^2 + (y - ys)^2 + (z - zd)^2) with zd the assumed
-        source depth; (xs, ys, S, B) by damped Gauss-Newton from the hottest reading.
+        source depth; (xs, ys, S, B) by damped Gauss-Newton from the hottest reading (see
+        :func:`fit_buried_source`).
         """
         if len(self._readings) < 4:
             return None
-        data = np.asarray(self._readings)
-        px, py, pz, rate = data.T
-        hottest = int(np.argmax(rate))
-        depth = self.source_depth_m
-        background = float(np.percentile(rate, 10))
-        distance_sq = (pz[hottest] - depth) ** 2
-        params = np.array([px[hottest], py[hottest], max(rate[hottest] - background, 1e-6) * distance_sq, background])
-        damping = 1e-3
-        scale = max(float(np.max(rate)), 1.0)
-
-        def residuals(p: FloatArray) -> FloatArray:
-            d2 = np.maximum((px - p[0]) ** 2 + (py - p[1]) ** 2 + (pz - depth) ** 2, DETECTOR_RADIUS_M**2)
-            return (p[3] + p[2] / d2 - rate) / scale
-
-        # The residuals of the current parameters are kept from the step that accepted them.
-        r = residuals(params)
-        cost = float(r @ r)
-        for _ in range(iterations):
-            d2 = np.maximum((px - params[0]) ** 2 + (py - params[1]) ** 2 + (pz - depth) ** 2, DETECTOR_RADIUS_M**2)
-            jacobian = (
-                np.column_stack(
-                    (
-                        2.0 * params[2] * (px - params[0]) / d2**2,
-                        2.0 * params[2] * (py - params[1]) / d2**2,
-                        1.0 / d2,
-                        np.ones_like(d2),
-                    )
-                )
-                / scale
-            )
-            normal = jacobian.T @ jacobian
-            step = np.linalg.solve(normal + damping * np.diag(np.diag(normal) + 1e-12), -jacobian.T @ r)
-            candidate = params + step
-            candidate_r = residuals(candidate)
-            candidate_cost = float(candidate_r @ candidate_r)
-            if candidate_cost < cost:
-                params, cost, r = candidate, candidate_cost, candidate_r
-                damping = max(damping / 3.0, 1e-9)
-                if np.linalg.norm(step[:2]) < 1e-6:
-                    break
-            else:
-                damping *= 4.0
+        x, y, strength, background = fit_buried_source(
+            np.asarray(self._readings), self.source_depth_m, iterations, DETECTOR_RADIUS_M**2
+        )
         return HotspotEstimate(
-            position_world_m=(float(params[0]), float(params[1]), depth),
-            strength_cps_at_1m=float(params[2]),
-            background_cps=float(params[3]),
+            position_world_m=(float(x), float(y), self.source_depth_m),
+            strength_cps_at_1m=float(strength),
+            background_cps=float(background),
             readings=len(self._readings),
         )
+
+
+@numba.njit(cache=True)
+def _scaled_residuals(
+    readings: FloatArray, params: FloatArray, depth_m: float, min_distance_sq_m2: float, scale: float
+) -> FloatArray:
+    """(model - reading) / scale for each reading, (n,)."""
+    residuals = np.empty(readings.shape[0])
+    for i in range(readings.shape[0]):
+        dx, dy, dz = readings[i, 0] - params[0], readings[i, 1] - params[1], readings[i, 2] - depth_m
+        distance_sq = max(dx * dx + dy * dy + dz * dz, min_distance_sq_m2)
+        residuals[i] = (params[3] + params[2] / distance_sq - readings[i, 3]) / scale
+    return residuals
+
+
+@numba.njit(cache=True)
+def fit_buried_source(
+    readings: FloatArray, depth_m: float, iterations: int, min_distance_sq_m2: float
+) -> tuple[float, float, float, float]:
+    """Damped Gauss-Newton fit of one point source at a known depth plus background.
+
+    Compiled: the grid survey refits after every reading (ten a second), on up to a few hundred
+    readings.
+
+    Args:
+        readings: detector x, y, z [m] and count rate [counts/s] per reading, (n, 4), n >= 4.
+        depth_m: the source's assumed z [m].
+        iterations: most Gauss-Newton steps (tried ones, accepted or not).
+        min_distance_sq_m2: the model's distances are floored at this (the detector's size).
+
+    Returns:
+        (source x [m], source y [m], strength [counts/s at 1 m], background [counts/s]),
+        started from the hottest reading and the 10th percentile of the rates.
+    """
+    rate = readings[:, 3]
+    hottest = int(np.argmax(rate))
+    background = np.percentile(rate, 10.0)
+    distance_sq = (readings[hottest, 2] - depth_m) ** 2
+    params = np.array(
+        [readings[hottest, 0], readings[hottest, 1], max(rate[hottest] - background, 1e-6) * distance_sq, background]
+    )
+    damping = 1e-3
+    scale = max(np.max(rate), 1.0)
+    # The residuals of the current parameters are kept from the step that accepted them.
+    residuals = _scaled_residuals(readings, params, depth_m, min_distance_sq_m2, scale)
+    cost = np.dot(residuals, residuals)
+    for _ in range(iterations):
+        normal = np.zeros((4, 4))
+        gradient = np.zeros(4)
+        row = np.empty(4)
+        for i in range(readings.shape[0]):
+            dx, dy, dz = readings[i, 0] - params[0], readings[i, 1] - params[1], readings[i, 2] - depth_m
+            d2 = max(dx * dx + dy * dy + dz * dz, min_distance_sq_m2)
+            row[0] = 2.0 * params[2] * dx / (d2 * d2) / scale
+            row[1] = 2.0 * params[2] * dy / (d2 * d2) / scale
+            row[2] = 1.0 / d2 / scale
+            row[3] = 1.0 / scale
+            for a in range(4):
+                gradient[a] += row[a] * residuals[i]
+                for b in range(4):
+                    normal[a, b] += row[a] * row[b]
+        damped = normal.copy()
+        for a in range(4):
+            damped[a, a] += damping * (normal[a, a] + 1e-12)
+        step = np.linalg.solve(damped, -gradient)
+        candidate = params + step
+        candidate_residuals = _scaled_residuals(readings, candidate, depth_m, min_distance_sq_m2, scale)
+        candidate_cost = np.dot(candidate_residuals, candidate_residuals)
+        if candidate_cost < cost:
+            params, cost, residuals = candidate, candidate_cost, candidate_residuals
+            damping = max(damping / 3.0, 1e-9)
+            if math.sqrt(step[0] * step[0] + step[1] * step[1]) < 1e-6:
+                break
+        else:
+            damping *= 4.0
+    return params[0], params[1], params[2], params[3]
 
 
 class CylinderSurfaceCoverage:
