@@ -2,7 +2,9 @@
 
 Runs whole trials of each preset in one process (``glovebox_env.generation.run_trial``, the
 function the ``glovebox generate`` workers run) at each fidelity
-(:data:`~glovebox_env.fidelity.FIDELITIES`) and reports simulated time over wall time. For scale
+(:data:`~glovebox_env.fidelity.FIDELITIES`) and reports simulated time over wall time, after one
+untimed trial of the preset (a worker pays for loading the compiled haptic loop and hotspot fit
+once, at its first trial, not per trial). For scale
 it also times raw ``mj_step`` at each fidelity's physics timestep on the same model (the
 ceiling any generator on this model and timestep has).
 
@@ -37,6 +39,7 @@ def raw_real_time_factor(fidelity: Fidelity, *, steps: int = 20000) -> float:
 def preset_real_time_factor(preset: str, *, trials: int, fidelity: str) -> tuple[int, float, float]:
     """(trials, simulated s, wall s) of whole trials of ``preset`` at ``fidelity``."""
     specs = trial_specs(preset, trials=trials, seed=0, fidelity=fidelity)[: max(trials, 2)]
+    run_trial(trial_specs(preset, trials=1, seed=1, fidelity=fidelity)[0])  # warm-up, untimed
     simulated = 0.0
     start = time.perf_counter()
     for spec in specs:

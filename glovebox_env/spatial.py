@@ -48,6 +48,11 @@ def norm_sq(vector: VectorLike) -> float:
     return x * x + y * y + z * z
 
 
+def norm(vector: FloatArray) -> float:
+    """Euclidean norm of a 1-D array, as ``np.linalg.norm`` computes it, at a fraction of its cost."""
+    return math.sqrt(float(vector @ vector))
+
+
 @jitable
 def clamp_norm(vector: VectorLike, limit: float) -> Vec3:
     """``vector`` scaled down so that its Euclidean norm is at most ``limit``."""

@@ -30,7 +30,7 @@ from glovebox_env.master_params import MasterParams
 from glovebox_env.operators.persona import Persona
 from glovebox_env.operators.reindexing import heading_out, recentred
 from glovebox_env.plans import Waypoint
-from glovebox_env.spatial import FloatArray, quat_error_world, rotate_world, rotvec_from_quat
+from glovebox_env.spatial import FloatArray, norm, norm_sq, quat_error_world, rotate_world, rotvec_from_quat
 
 if TYPE_CHECKING:
     from glovebox_env.env import GloveboxEnv
@@ -109,7 +109,7 @@ class HumanOperator:
         self._expected_force = np.zeros(3)
         self._tremor_phase = rng.uniform(0.0, 2.0 * math.pi, size=3)
         self._tremor_axis = rng.normal(size=3)
-        self._tremor_axis /= np.linalg.norm(self._tremor_axis)
+        self._tremor_axis /= norm(self._tremor_axis)
         self._time_s = 0.0
         self._reach: _Reach | None = None
         self._dwell_left_s = 0.0
@@ -155,10 +155,10 @@ class HumanOperator:
         if not corrective and self._aim_off and self.rng.random() < self.persona.mistake_probability:
             # Aiming errors are sideways: a person misjudges where, more than how low.
             direction = np.append(self.rng.normal(size=2), 0.0)
-            goal = goal + self.persona.mistake_m * direction / np.linalg.norm(direction)
-        distance = float(np.linalg.norm(goal - start))
+            goal = goal + self.persona.mistake_m * direction / norm(direction)
+        distance = norm(goal - start)
         rotation = np.array(quat_error_world(waypoint.quat_world, observation["ee_pose"][3:]))
-        angle = float(np.linalg.norm(rotation))
+        angle = norm(rotation)
         bits = math.log2(2.0 * distance / max(waypoint.tolerance_m, 1e-3) + 1.0)
         duration = self.persona.fitts_a_s + self.persona.fitts_b_s * bits
         # A minimum-jerk reach peaks at 1.875 D / T: no faster than the person's peak speed.
@@ -232,8 +232,8 @@ class HumanOperator:
         rate = rate + TRACKING_GAIN_PER_S * np.array(quat_error_world(reference_quat, observation["ee_pose"][3:]))
 
         if tau >= 1.0:
-            error = float(np.linalg.norm(np.asarray(waypoint.position_world_m) - observation["ee_pose"][:3]))
-            rotation_error = float(np.linalg.norm(quat_error_world(waypoint.quat_world, observation["ee_pose"][3:])))
+            error = norm(np.asarray(waypoint.position_world_m) - observation["ee_pose"][:3])
+            rotation_error = math.sqrt(norm_sq(quat_error_world(waypoint.quat_world, observation["ee_pose"][3:])))
             if error < waypoint.tolerance_m and rotation_error < ROTATION_TOLERANCE_RAD:
                 self._mode = _Mode.DWELL
                 self._dwell_left_s = waypoint.dwell_s
@@ -266,8 +266,8 @@ class HumanOperator:
 
     def _humanise(self, velocity: FloatArray, rate: FloatArray) -> tuple[FloatArray, FloatArray]:
         persona = self.persona
-        speed = float(np.linalg.norm(velocity))
-        angular = float(np.linalg.norm(rate))
+        speed = norm(velocity)
+        angular = norm(rate)
         alpha = min(1.0, self.dt_s / NOISE_TIME_CONSTANT_S)
         draw = self.rng.normal(size=6)
         scale = np.array([speed] * 3 + [angular] * 3) * persona.noise_fraction / math.sqrt(alpha)
@@ -283,7 +283,7 @@ class HumanOperator:
         alpha = min(1.0, self.dt_s / LOAD_ADAPTATION_S)
         self._expected_force += alpha * (force_now - self._expected_force)
         force = force_now - self._expected_force
-        magnitude = float(np.linalg.norm(force))
+        magnitude = norm(force)
         if magnitude <= self.persona.yield_force_n:
             return velocity
         direction = force / magnitude
@@ -291,5 +291,6 @@ class HumanOperator:
         return velocity - pushing * direction if pushing < 0.0 else velocity
 
     def _write_motion(self, action: np.ndarray, velocity: FloatArray, rate: FloatArray) -> None:
-        action[0:3] = np.clip(velocity / self.params.max_handle_speed_m_s, -1.0, 1.0)
-        action[3:6] = np.clip(rate / self.params.max_handle_rate_rad_s, -1.0, 1.0)
+        # np.minimum/np.maximum: np.clip's own checks cost more than the clipping of six values.
+        action[0:3] = np.minimum(np.maximum(velocity / self.params.max_handle_speed_m_s, -1.0), 1.0)
+        action[3:6] = np.minimum(np.maximum(rate / self.params.max_handle_rate_rad_s, -1.0), 1.0)

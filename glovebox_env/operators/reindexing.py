@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from glovebox_env.master_params import MasterParams
-from glovebox_env.spatial import FloatArray
+from glovebox_env.spatial import FloatArray, norm
 
 
 def heading_out(
@@ -25,7 +25,7 @@ def heading_out(
     half = params.workspace_half_extent_m
     moving_out = (np.abs(handle_position_m) > threshold * half) & (np.sign(velocity_m_s) == np.sign(handle_position_m))
     turning_out = bool(
-        np.linalg.norm(handle_rotation_rad) > threshold * params.rotation_range_rad
+        norm(handle_rotation_rad) > threshold * params.rotation_range_rad
         and float(rate_rad_s @ handle_rotation_rad) > 0.0
     )
     return bool(moving_out.any()) or turning_out
@@ -36,6 +36,6 @@ def recentred(
 ) -> bool:
     """Whether the hand is back within ``fraction`` of the centre and of the neutral rotation."""
     return bool(
-        np.linalg.norm(handle_position_m, np.inf) < fraction * params.workspace_half_extent_m
-        and np.linalg.norm(handle_rotation_rad) < fraction * params.rotation_range_rad
+        float(np.max(np.abs(handle_position_m))) < fraction * params.workspace_half_extent_m
+        and norm(handle_rotation_rad) < fraction * params.rotation_range_rad
     )
