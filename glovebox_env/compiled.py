@@ -9,7 +9,11 @@ nopython version of them, so the interpreted and the compiled paths cannot drift
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import hashlib
+import inspect
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from types import ModuleType
 from typing import Any, TypeVar, cast
 
 from numba.extending import register_jitable
@@ -20,3 +24,31 @@ F = TypeVar("F", bound=Callable[..., Any])
 def jitable(function: F) -> F:
     """Mark ``function`` callable from compiled code as well; it is returned unchanged."""
     return cast(F, register_jitable(function))
+
+
+def drop_stale_cache(dispatcher: Any, *, sources: Sequence[ModuleType]) -> None:
+    """Drop a cached compiled function when any of the modules it inlines has changed.
+
+    Numba checks only the file that defines the function before it loads a cached build; the
+    :func:`jitable` functions it inlines from other modules would go stale unnoticed. This keeps
+    a digest of all the ``sources`` beside the cache and empties the function's cache index
+    when it differs, so the next call compiles afresh. Where there is no cache (or it cannot be
+    written) this does nothing.
+    """
+    cache = getattr(dispatcher, "_cache", None)
+    cache_path = getattr(cache, "cache_path", None)
+    if cache is None or cache_path is None:
+        return
+    digest = hashlib.sha256()
+    for module in sources:
+        source_file = inspect.getsourcefile(module)
+        if source_file is not None:
+            digest.update(Path(source_file).read_bytes())
+    stamp = Path(cache_path) / f"{dispatcher.__module__}.{dispatcher.__name__}.sources"
+    try:
+        if stamp.exists() and stamp.read_text() == digest.hexdigest():
+            return
+        cache.flush()
+        stamp.write_text(digest.hexdigest())
+    except OSError:
+        return

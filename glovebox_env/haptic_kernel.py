@@ -19,6 +19,7 @@ from __future__ import annotations
 import ctypes
 import glob
 import os
+import sys
 from collections.abc import Callable
 from typing import Any, NamedTuple
 
@@ -28,7 +29,18 @@ import numba
 import numpy as np
 from numba import types
 
-from glovebox_env.compiled import jitable
+from glovebox_env import (
+    compiled,
+    delay_line,
+    force_rendering,
+    master_device,
+    master_handle,
+    slave_controller,
+    spatial,
+    workspace,
+)
+from glovebox_env import physics as physics_module
+from glovebox_env.compiled import drop_stale_cache, jitable
 from glovebox_env.delay_line import delay_push
 from glovebox_env.force_rendering import (
     IntArray,
@@ -478,6 +490,23 @@ def run_ticks(
         braking,
         safe_step_sq_m2,
     )
+
+
+drop_stale_cache(
+    run_ticks,
+    sources=[
+        sys.modules[__name__],
+        compiled,
+        delay_line,
+        force_rendering,
+        master_device,
+        master_handle,
+        physics_module,
+        slave_controller,
+        spatial,
+        workspace,
+    ],
+)
 
 
 def bind_run_ticks(*args: Any) -> Callable[..., TickState]:

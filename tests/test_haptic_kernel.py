@@ -85,3 +85,54 @@ def test_the_loop_compiles_once_whatever_the_scenario():
         env.close()
     # Arguments of drifting types would compile (and bind) a new overload each time.
     assert len(run_ticks.signatures) == 1
+
+
+KERNEL_MODULE = textwrap.dedent(
+    """
+    import os
+    import sys
+
+    import numba
+
+    import dependency
+    from glovebox_env.compiled import drop_stale_cache
+
+
+    @numba.njit(cache=True)
+    def compiled_value():
+        return dependency.value()
+
+
+    if os.environ.get("GUARD") == "1":
+        drop_stale_cache(compiled_value, sources=[sys.modules[__name__], dependency])
+    print(compiled_value())
+    """
+)
+DEPENDENCY = textwrap.dedent(
+    """
+    from glovebox_env.compiled import jitable
+
+
+    @jitable
+    def value():
+        return {}
+    """
+)
+
+
+def test_a_cached_build_is_dropped_when_an_inlined_module_changes(tmp_path):
+    (tmp_path / "kernel.py").write_text(KERNEL_MODULE)
+
+    def run(*, guard):
+        env = {**os.environ, "PYTHONPATH": str(tmp_path), "GUARD": "1" if guard else "0", "NUMBA_DISABLE_JIT": "0"}
+        result = subprocess.run(
+            [sys.executable, "kernel.py"], cwd=tmp_path, env=env, check=True, capture_output=True, text=True
+        )
+        return float(result.stdout.strip())
+
+    (tmp_path / "dependency.py").write_text(DEPENDENCY.format("1.0"))
+    assert run(guard=True) == 1.0
+    (tmp_path / "dependency.py").write_text(DEPENDENCY.format("2.0"))
+    # Numba alone checks only kernel.py, which has not changed: it loads the stale build.
+    assert run(guard=False) == 1.0
+    assert run(guard=True) == 2.0
