@@ -9,6 +9,10 @@ radiation, observation, info, wrappers). For scale it also times the same number
 ``mj_step`` calls on the same model from the episode's start state. The timers themselves add
 a few microseconds per step.
 
+A second table isolates the loop: ``TeleopLoop.run`` with the hand still, against bare
+``mj_step(model, data, n)`` (n physics steps per control step) from a copy of the same state,
+best of 7 rounds of 500 steps each; the difference is what the loop costs beyond its physics.
+
 Usage: python benchmarks/step_cost_breakdown.py [--tasks post_in,grid_survey] [--fidelity reference,fast]
 """
 
@@ -26,7 +30,7 @@ import numpy as np
 import glovebox_env  # noqa: F401  (registers Glovebox-v0)
 from glovebox_env.fidelity import fidelity_named
 from glovebox_env.operators import NAMED_PERSONAS, HumanOperator
-from glovebox_env.teleop import TeleopLoop
+from glovebox_env.teleop import OperatorInput, TeleopLoop
 
 SECONDS: dict[str, float] = {"teleop": 0.0}
 
@@ -83,6 +87,38 @@ def breakdown(task: str, fidelity: str, *, seeds: int = 3) -> tuple[float, dict[
     return steps * 0.01 / wall, parts
 
 
+def loop_overhead(fidelity: str, *, rounds: int = 7, steps: int = 500) -> tuple[float, float]:
+    """(TeleopLoop.run, bare mj_step for the same control step) in microseconds, best of ``rounds``."""
+    env = gym.make("Glovebox-v0", task="post_in", **fidelity_named(fidelity).env_kwargs())
+    env.reset(seed=0)
+    core = env.unwrapped
+    still = OperatorInput(
+        velocity_m_s=(0.0, 0.0, 0.0),
+        rate_rad_s=(0.0, 0.0, 0.0),
+        clutch_pressed=False,
+        gripper_closure=0.0,
+        deadman_engaged=True,
+    )
+    for _ in range(50):
+        core.teleop.run(still)
+    model, data = core.physics.model, core.physics.data
+    n_physics = core.clocks.physics_steps_per_control_step
+    best_loop = best_bare = float("inf")
+    for _ in range(rounds):
+        bare_data = mujoco.MjData(model)
+        mujoco.mj_copyData(bare_data, model, data)
+        start = time.perf_counter()
+        for _ in range(steps):
+            core.teleop.run(still)
+        best_loop = min(best_loop, (time.perf_counter() - start) / steps)
+        start = time.perf_counter()
+        for _ in range(steps):
+            mujoco.mj_step(model, bare_data, n_physics)
+        best_bare = min(best_bare, (time.perf_counter() - start) / steps)
+    env.close()
+    return best_loop * 1e6, best_bare * 1e6
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--tasks", default="post_in,grid_survey", help="comma-separated tasks")
@@ -101,6 +137,11 @@ def main() -> None:
                 f"{parts[key]:.0f}" for key in ("haptic loop with physics", "operator", "rest of env.step", "total")
             )
             print(f"| {fidelity} | {task} | {factor:.1f}x | {cells} | {parts['bare mj_step']:.0f} |")
+    print("\n| fidelity | TeleopLoop.run us | bare mj_step us | loop beyond its physics us |")
+    print("|---|---|---|---|")
+    for fidelity in args.fidelity.split(","):
+        loop_us, bare_us = loop_overhead(fidelity)
+        print(f"| {fidelity} | {loop_us:.1f} | {bare_us:.1f} | {loop_us - bare_us:.1f} |")
 
 
 if __name__ == "__main__":

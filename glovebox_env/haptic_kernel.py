@@ -11,7 +11,7 @@ them together; :class:`~glovebox_env.teleop.TeleopLoop` packs the components' st
 MuJoCo is stepped through its C API (``mj_step`` on the addresses of the Python bindings'
 ``MjModel`` and ``MjData``), so no tick returns to the interpreter. The compiled code is cached
 on disk next to this file (or in ``NUMBA_CACHE_DIR``): the first use on a machine compiles it,
-in about a minute, and later processes load it.
+in about 15 s, and later processes load it.
 """
 
 from __future__ import annotations
