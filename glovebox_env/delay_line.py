@@ -23,6 +23,14 @@ def delay_push(buffer: FloatArray, head: int, position_m: Vec3, quat: Quat) -> t
     return leaving_position, leaving_quat, (head + 1) % buffer.shape[0]
 
 
+@jitable
+def delay_fill(buffer: FloatArray, position_m: Vec3, quat: Quat) -> None:
+    """Fill the ring ``buffer`` (delay, 7) with one pose: position [m] then quaternion."""
+    for row in range(buffer.shape[0]):
+        buffer[row, 0], buffer[row, 1], buffer[row, 2] = position_m
+        buffer[row, 3], buffer[row, 4], buffer[row, 5], buffer[row, 6] = quat
+
+
 class CommandDelay:
     """Returns the pose pushed ``delay_ticks`` pushes ago (the initial pose until then)."""
 
@@ -37,7 +45,7 @@ class CommandDelay:
 
     def reset(self, position_m: Vec3, quat: Quat) -> None:
         """Fill the line with one pose."""
-        self.buffer[:] = (*position_m, *quat)
+        delay_fill(self.buffer, position_m, quat)
         self.head = 0
 
     def push(self, position_m: Vec3, quat: Quat) -> tuple[Vec3, Quat]:

@@ -41,7 +41,7 @@ from glovebox_env import (
 )
 from glovebox_env import physics as physics_module
 from glovebox_env.compiled import drop_stale_cache, jitable
-from glovebox_env.delay_line import delay_push
+from glovebox_env.delay_line import delay_fill, delay_push
 from glovebox_env.force_rendering import (
     IntArray,
     RenderConstants,
@@ -398,11 +398,7 @@ def run_ticks(
                         constants.workspace,
                     )
                     excess, clamped = ZERO3, False
-                    for row in range(delay_buffer.shape[0]):
-                        delay_buffer[row, 0], delay_buffer[row, 1], delay_buffer[row, 2] = master_position
-                        delay_buffer[row, 3], delay_buffer[row, 4], delay_buffer[row, 5], delay_buffer[row, 6] = (
-                            master_quat
-                        )
+                    delay_fill(delay_buffer, master_position, master_quat)
                     delay_head = 0
                     target_position, target_quat = master_position, master_quat
                 assist_weight = 0.0

@@ -1,10 +1,10 @@
 """The haptic loop: operator hand -> master -> (delay) -> blend with assist -> slave -> physics.
 
-One :meth:`TeleopLoop.run` call is one env step: the buttons and the once-per-step updates
-(Jacobian, posture torque, joint-limit map) in Python, then ``clocks.haptic_ticks_per_control_step``
-haptic ticks in the compiled :func:`~glovebox_env.haptic_kernel.run_ticks`, each rendering
-feedback from the current state, moving the handle, mapping it through the master, commanding
-the slave and stepping the physics ``clocks.physics_steps_per_haptic_tick`` times. The
+One :meth:`TeleopLoop.run` call is one env step: the buttons in Python, then the compiled
+:func:`~glovebox_env.haptic_kernel.run_ticks`: the once-per-step updates (Jacobian, posture
+torque, joint-limit map) and ``clocks.haptic_ticks_per_control_step`` haptic ticks, each
+rendering feedback from the current state, moving the handle, mapping it through the master,
+commanding the slave and stepping the physics ``clocks.physics_steps_per_haptic_tick`` times. The
 components (handle, master, renderer, controller) hold the loop's state between steps, as
 their own attributes, and run the same tick arithmetic when called on their own.
 """
