@@ -4,11 +4,13 @@ Runs whole trials of each preset in one process (``glovebox_env.generation.run_t
 function the ``glovebox generate`` workers run) at each fidelity
 (:data:`~glovebox_env.fidelity.FIDELITIES`) and reports simulated time over wall time, after one
 untimed trial of the preset (a worker pays for loading the compiled haptic loop and hotspot fit
-once, at its first trial, not per trial). For scale
+once, at its first trial, not per trial). Each preset's trials run ``--rounds`` times and the
+fastest round counts (as timeit does: this shared machine's load only ever slows a round). For
+scale
 it also times raw ``mj_step`` at each fidelity's physics timestep on the same model (the
 ceiling any generator on this model and timestep has).
 
-Usage: python benchmarks/generation_speed.py [--trials 2] [--fidelity reference,fast]
+Usage: python benchmarks/generation_speed.py [--trials 2] [--rounds 3] [--fidelity reference,fast]
 """
 
 from __future__ import annotations
@@ -36,21 +38,25 @@ def raw_real_time_factor(fidelity: Fidelity, *, steps: int = 20000) -> float:
     return steps * timestep_s / (time.perf_counter() - start)
 
 
-def preset_real_time_factor(preset: str, *, trials: int, fidelity: str) -> tuple[int, float, float]:
-    """(trials, simulated s, wall s) of whole trials of ``preset`` at ``fidelity``."""
+def preset_real_time_factor(preset: str, *, trials: int, fidelity: str, rounds: int) -> tuple[int, float, float]:
+    """(trials, simulated s, wall s of the fastest round) of whole trials of ``preset`` at ``fidelity``."""
     specs = trial_specs(preset, trials=trials, seed=0, fidelity=fidelity)[: max(trials, 2)]
     run_trial(trial_specs(preset, trials=1, seed=1, fidelity=fidelity)[0])  # warm-up, untimed
-    simulated = 0.0
-    start = time.perf_counter()
-    for spec in specs:
-        for recorded in run_trial(spec):
-            simulated += float(recorded.manifest["duration_s"])
-    return len(specs), simulated, time.perf_counter() - start
+    simulated, best_wall = 0.0, float("inf")
+    for _ in range(rounds):
+        simulated = 0.0
+        start = time.perf_counter()
+        for spec in specs:
+            for recorded in run_trial(spec):
+                simulated += float(recorded.manifest["duration_s"])
+        best_wall = min(best_wall, time.perf_counter() - start)
+    return len(specs), simulated, best_wall
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--trials", type=int, default=2, help="trials per preset (default 2)")
+    parser.add_argument("--rounds", type=int, default=3, help="rounds per preset, the fastest counts (default 3)")
     parser.add_argument("--fidelity", default="reference,fast", help="comma-separated fidelities")
     args = parser.parse_args()
     fidelities = args.fidelity.split(",")
@@ -64,7 +70,9 @@ def main() -> None:
         )
         table[fidelity] = [f"{raw:.1f}x"]
         for preset in PRESETS:
-            count, simulated, wall = preset_real_time_factor(preset, trials=args.trials, fidelity=fidelity)
+            count, simulated, wall = preset_real_time_factor(
+                preset, trials=args.trials, fidelity=fidelity, rounds=args.rounds
+            )
             print(
                 f"{fidelity}: {preset}: {count} trials, {simulated:.0f} s simulated in {wall:.1f} s wall: "
                 f"{simulated / wall:.1f}x real time per core"

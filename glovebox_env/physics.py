@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import copy
+import functools
 from importlib import resources
 from pathlib import Path
 
@@ -66,6 +68,19 @@ def glovebox_model_path() -> Path:
     return Path(str(_ASSETS / "glovebox.xml"))
 
 
+@functools.lru_cache(maxsize=8)
+def _compiled_model(path: str, modified_ns: int, size: int) -> mujoco.MjModel:
+    # One XML parse and compile per file version and process: dataset workers build an env per
+    # trial, and for data 1's 4-5 s trials the parse (about 9 ms) is a tenth of the wall time.
+    return mujoco.MjModel.from_xml_path(path)
+
+
+def _load_model(path: Path) -> mujoco.MjModel:
+    """A private copy of the compiled model at ``path`` (its options may then be changed)."""
+    status = path.stat()
+    return copy.deepcopy(_compiled_model(str(path), status.st_mtime_ns, status.st_size))
+
+
 class GloveboxPhysics:
     """Owns ``MjModel`` / ``MjData`` and reads them out under names with units.
 
@@ -82,7 +97,7 @@ class GloveboxPhysics:
         arm, sleep on their own).
         """
         path = glovebox_model_path() if model_path is None else model_path
-        self.model = mujoco.MjModel.from_xml_path(str(path))
+        self.model = _load_model(path)
         if timestep_s is not None:
             self.model.opt.timestep = timestep_s
         if sleep_resting_bodies:

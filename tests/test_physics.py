@@ -4,7 +4,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from glovebox_env.physics import JOINT_STATE_CHANNELS, RECORDED_JOINT_NAMES, GloveboxPhysics
+from glovebox_env.physics import JOINT_STATE_CHANNELS, RECORDED_JOINT_NAMES, GloveboxPhysics, glovebox_model_path
 
 
 @pytest.fixture
@@ -76,3 +76,34 @@ def test_arm_joint_inertia_is_the_effective_inertia_from_the_mass_matrix(physics
     np.testing.assert_allclose(physics.arm_joint_inertia(), expected, rtol=1e-9)
     assert np.all(physics.arm_joint_inertia() <= np.diag(full)[:7] + 1e-12)
     assert np.all(physics.arm_joint_inertia() >= 0.05)  # armature included
+
+
+def test_each_physics_gets_its_own_model_from_one_parse(monkeypatch, tmp_path):
+    source = glovebox_model_path().read_text()
+    path = tmp_path / "glovebox.xml"
+    # The MJCF includes its sibling files by relative path: keep them reachable.
+    for sibling in glovebox_model_path().parent.iterdir():
+        (tmp_path / sibling.name).write_bytes(sibling.read_bytes())
+    path.write_text(source)
+    parses = []
+    original = mujoco.MjModel.from_xml_path
+
+    def counting(filename, *args, **kwargs):
+        parses.append(filename)
+        return original(filename, *args, **kwargs)
+
+    monkeypatch.setattr(mujoco.MjModel, "from_xml_path", counting)
+    first = GloveboxPhysics(model_path=path)
+    fast = GloveboxPhysics(model_path=path, timestep_s=0.002, sleep_resting_bodies=True)
+    again = GloveboxPhysics(model_path=path)
+    assert parses == [str(path)]
+    # Options set on one copy stay there.
+    assert first.model.opt.timestep == again.model.opt.timestep == 0.0005
+    assert fast.model.opt.timestep == 0.002
+    assert fast.model.opt.enableflags & mujoco.mjtEnableBit.mjENBL_SLEEP
+    assert not again.model.opt.enableflags & mujoco.mjtEnableBit.mjENBL_SLEEP
+    # A changed file is parsed again.
+    path.write_text(source.replace('timestep="0.0005"', 'timestep="0.001"'))
+    changed = GloveboxPhysics(model_path=path)
+    assert len(parses) == 2
+    assert changed.model.opt.timestep == 0.001
