@@ -81,18 +81,24 @@ class LimiterConstants(NamedTuple):
 
 
 @jitable
+def _allowed_magnitude(mean_square: float, constants: LimiterConstants) -> float:
+    """The peak while cool, falling linearly to the continuous value from the onset to twice it."""
+    if mean_square <= constants.heat_onset:
+        return constants.peak
+    heat = min(1.0, max(0.0, (mean_square - constants.heat_onset) / constants.heat_onset))
+    return constants.peak + heat * (constants.continuous - constants.peak)
+
+
+@jitable
 def limit_magnitude(vector: VectorLike, mean_square: float, constants: LimiterConstants) -> tuple[Vec3, float, bool]:
     """One time step of the limiter: (capped vector, new mean square, whether it was capped).
 
-    The allowed magnitude is the peak while the heating estimate ``mean_square`` is below the
-    onset, and falls linearly to the continuous value as it reaches twice the onset.
+    The allowed magnitude follows the heating estimate ``mean_square`` (see
+    :func:`_allowed_magnitude`).
     """
     x, y, z = vector
     magnitude_sq = x * x + y * y + z * z
-    limit = constants.peak
-    if mean_square > constants.heat_onset:
-        heat = min(1.0, max(0.0, (mean_square - constants.heat_onset) / constants.heat_onset))
-        limit = constants.peak + heat * (constants.continuous - constants.peak)
+    limit = _allowed_magnitude(mean_square, constants)
     saturated = magnitude_sq > limit * limit
     if saturated:
         factor = limit / math.sqrt(magnitude_sq)
@@ -122,9 +128,7 @@ class MagnitudeLimiter:
     @property
     def limit(self) -> float:
         """Magnitude allowed now: peak while cool, falling to continuous as heat builds up."""
-        onset = self.constants.heat_onset
-        heat = min(1.0, max(0.0, (self.mean_square - onset) / onset))
-        return self.peak + heat * (self.continuous - self.peak)
+        return _allowed_magnitude(self.mean_square, self.constants)
 
     def cool(self) -> None:
         """One step with zero output."""

@@ -51,7 +51,7 @@ from glovebox_env.force_rendering import (
 )
 from glovebox_env.master_device import anchor_at, map_handle_position
 from glovebox_env.master_handle import Deflection, HandleConstants, advance_handle
-from glovebox_env.physics import tared_wrist_wrench
+from glovebox_env.physics import arm_inertia, arm_jacobian, tared_wrist_wrench
 from glovebox_env.slave_controller import (
     ControllerConstants,
     PostureConstants,
@@ -298,13 +298,11 @@ def run_ticks(
     jacp, jacr = physics.jacp, physics.jacr
     _mj_jac_site(model_address, data_address, jacp.ctypes.data, jacr.ctypes.data, constants.tcp_site)
     jacobian = controller.jacobian
-    jacobian[:3] = jacp[:, :7]
-    jacobian[3:] = jacr[:, :7]
+    arm_jacobian(jacp, jacr, jacobian)
     unit_solution = physics.unit_solution
     _mj_solve_m(model_address, data_address, unit_solution.ctypes.data, physics.unit_dofs.ctypes.data, 7)
     inertia = np.empty(7)
-    for joint in range(7):
-        inertia[joint] = 1.0 / unit_solution[joint, joint]
+    arm_inertia(unit_solution, inertia)
     safe_step_sq_m2 = update_posture(
         jacobian,
         inertia,

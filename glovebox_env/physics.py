@@ -81,6 +81,20 @@ def _load_model(path: Path) -> mujoco.MjModel:
     return copy.deepcopy(_compiled_model(str(path), status.st_mtime_ns, status.st_size))
 
 
+@jitable
+def arm_jacobian(jacp: FloatArray, jacr: FloatArray, out: FloatArray) -> None:
+    """The arm's columns of mj_jacSite's (3, nv) halves into ``out`` (6, 7): linear then angular."""
+    out[:3] = jacp[:, :7]
+    out[3:] = jacr[:, :7]
+
+
+@jitable
+def arm_inertia(unit_solution: FloatArray, out: FloatArray) -> None:
+    """1 / (M^-1)_ii for the arm joints into ``out`` (7,), from mj_solveM on the first 7 unit dofs."""
+    for joint in range(7):
+        out[joint] = 1.0 / unit_solution[joint, joint]
+
+
 class GloveboxPhysics:
     """Owns ``MjModel`` / ``MjData`` and reads them out under names with units.
 
@@ -153,7 +167,6 @@ class GloveboxPhysics:
         # Scratch for the Jacobian and the joint inertia (the compiled haptic loop uses it too).
         self.unit_dofs = np.eye(7, model.nv)
         self.unit_solution_scratch = np.zeros((7, model.nv))
-        self._arm_diagonal = (np.arange(7), np.arange(7))
         self.jacp_scratch = np.zeros((3, model.nv))
         self.jacr_scratch = np.zeros((3, model.nv))
         if np.any(model.opt.gravity[:2] != 0.0):
@@ -246,8 +259,7 @@ class GloveboxPhysics:
         """TCP Jacobian over the arm joints, world frame, rows (linear [m/rad], angular), (6, 7)."""
         mujoco.mj_jacSite(self.model, self.data, self.jacp_scratch, self.jacr_scratch, self.tcp_site)
         jacobian = np.empty((6, 7))
-        jacobian[:3] = self.jacp_scratch[:, :7]
-        jacobian[3:] = self.jacr_scratch[:, :7]
+        arm_jacobian(self.jacp_scratch, self.jacr_scratch, jacobian)
         return jacobian
 
     def wrist_wrench_world(self) -> FloatArray:
@@ -281,7 +293,9 @@ class GloveboxPhysics:
         Armature included; as of the last forward pass.
         """
         mujoco.mj_solveM(self.model, self.data, self.unit_solution_scratch, self.unit_dofs)
-        return 1.0 / self.unit_solution_scratch[self._arm_diagonal]
+        inertia = np.empty(7)
+        arm_inertia(self.unit_solution_scratch, inertia)
+        return inertia
 
     def joint_limit_margin_rad(self) -> FloatArray:
         """Distance of each arm joint to its nearer limit [rad], shape (7,); inf if continuous."""
