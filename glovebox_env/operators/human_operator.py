@@ -30,7 +30,18 @@ from glovebox_env.master_params import MasterParams
 from glovebox_env.operators.persona import Persona
 from glovebox_env.operators.reindexing import heading_out, recentred
 from glovebox_env.plans import Waypoint
-from glovebox_env.spatial import FloatArray, norm, norm_sq, quat_error_world, rotate_world, rotvec_from_quat
+from glovebox_env.spatial import (
+    ZERO3,
+    FloatArray,
+    Quat,
+    Vec3,
+    norm_sq,
+    quat,
+    quat_error_world,
+    rotate_world,
+    rotvec_from_quat,
+    vec3,
+)
 
 if TYPE_CHECKING:
     from glovebox_env.env import GloveboxEnv
@@ -60,10 +71,10 @@ class _Mode(enum.Enum):
 class _Reach:
     """One minimum-jerk movement: from where the TCP was to the goal, over ``duration_s``."""
 
-    start_m: FloatArray
-    goal_m: FloatArray
-    start_quat: FloatArray
-    rotation_rad: FloatArray
+    start_m: Vec3
+    goal_m: Vec3
+    start_quat: Quat
+    rotation_rad: Vec3
     duration_s: float
     elapsed_s: float = 0.0
 
@@ -105,11 +116,14 @@ class HumanOperator:
         self.clutch_count = 0
         self._mode = _Mode.WAIT
         self._wait_s = self._reaction()
-        self._noise = np.zeros(6)
-        self._expected_force = np.zeros(3)
-        self._tremor_phase = rng.uniform(0.0, 2.0 * math.pi, size=3)
-        self._tremor_axis = rng.normal(size=3)
-        self._tremor_axis /= norm(self._tremor_axis)
+        # Per-step state as plain floats: numpy's per-call cost on 3-vectors is most of the
+        # operator's time otherwise.
+        self._noise: list[float] = [0.0] * 6
+        self._expected_force_n: Vec3 = ZERO3
+        self._tremor_phase_rad = float(rng.uniform(0.0, 2.0 * math.pi, size=3)[0])
+        ax, ay, az = rng.normal(size=3).tolist()
+        length = math.sqrt(ax * ax + ay * ay + az * az)
+        self._tremor_axis: Vec3 = (ax / length, ay / length, az / length)
         self._time_s = 0.0
         self._reach: _Reach | None = None
         self._dwell_left_s = 0.0
@@ -150,25 +164,25 @@ class HumanOperator:
 
     def _start_reach(self, observation: dict[str, np.ndarray], *, corrective: bool) -> None:
         waypoint = self.waypoints[self.index]
-        start = observation["ee_pose"][:3].copy()
-        goal = np.asarray(waypoint.position_world_m, float)
+        pose = observation["ee_pose"].tolist()
+        start, start_quat = vec3(pose[:3]), quat(pose[3:])
+        gx, gy, gz = vec3(waypoint.position_world_m)
         if not corrective and self._aim_off and self.rng.random() < self.persona.mistake_probability:
             # Aiming errors are sideways: a person misjudges where, more than how low.
-            direction = np.append(self.rng.normal(size=2), 0.0)
-            goal = goal + self.persona.mistake_m * direction / norm(direction)
-        distance = norm(goal - start)
-        rotation = np.array(quat_error_world(waypoint.quat_world, observation["ee_pose"][3:]))
-        angle = norm(rotation)
+            dx, dy = self.rng.normal(size=2).tolist()
+            length = math.sqrt(dx * dx + dy * dy)
+            mistake = self.persona.mistake_m
+            gx, gy = gx + mistake * dx / length, gy + mistake * dy / length
+        goal = (gx, gy, gz)
+        distance = math.dist(goal, start)
+        rotation = quat_error_world(waypoint.quat_world, start_quat)
+        angle = math.sqrt(norm_sq(rotation))
         bits = math.log2(2.0 * distance / max(waypoint.tolerance_m, 1e-3) + 1.0)
         duration = self.persona.fitts_a_s + self.persona.fitts_b_s * bits
         # A minimum-jerk reach peaks at 1.875 D / T: no faster than the person's peak speed.
         duration = max(duration, 1.875 * distance / self.persona.peak_speed_m_s, 1.875 * angle / PEAK_RATE_RAD_S, 0.2)
         self._reach = _Reach(
-            start_m=start,
-            goal_m=goal,
-            start_quat=observation["ee_pose"][3:].copy(),
-            rotation_rad=rotation,
-            duration_s=duration,
+            start_m=start, goal_m=goal, start_quat=start_quat, rotation_rad=rotation, duration_s=duration
         )
         self._mode = _Mode.REACH
 
@@ -182,8 +196,9 @@ class HumanOperator:
         action[ACTION_GRIPPER] = 2.0 * waypoint.gripper_closure - 1.0
         if self.done:
             return action
-        handle_position = observation["master_pose"][:3]
-        handle_rotation = np.array(rotvec_from_quat(observation["master_pose"][3:]))
+        master_pose = observation["master_pose"].tolist()
+        handle_position = vec3(master_pose[:3])
+        handle_rotation = rotvec_from_quat(master_pose[3:])
         persona = self.persona
 
         if self._mode is _Mode.CLUTCH:
@@ -197,9 +212,9 @@ class HumanOperator:
                 self._wait_s = 0.5 * self._reaction()
                 return action
             action[ACTION_CLUTCH] = 1.0
-            velocity = -4.0 * handle_position
-            rate = -4.0 * handle_rotation
-            self._write_motion(action, velocity, rate)
+            hx, hy, hz = handle_position
+            rx, ry, rz = handle_rotation
+            self._write_motion(action, (-4.0 * hx, -4.0 * hy, -4.0 * hz), (-4.0 * rx, -4.0 * ry, -4.0 * rz))
             return action
 
         if self._mode is _Mode.WAIT:
@@ -223,17 +238,22 @@ class HumanOperator:
         duration = reach.duration_s
         tau = reach.elapsed_s / duration
         fraction, rate_fraction = _minimum_jerk(tau)
-        reference = reach.start_m + (reach.goal_m - reach.start_m) * fraction
-        velocity = (reach.goal_m - reach.start_m) * rate_fraction / duration
-        velocity = velocity + TRACKING_GAIN_PER_S * (reference - observation["ee_pose"][:3])
-        rate = reach.rotation_rad * rate_fraction / duration
-        # Rotation: follow the profile from the start orientation, corrected likewise.
-        reference_quat = rotate_world(reach.start_quat, reach.rotation_rad * fraction)
-        rate = rate + TRACKING_GAIN_PER_S * np.array(quat_error_world(reference_quat, observation["ee_pose"][3:]))
+        pose = observation["ee_pose"].tolist()
+        tcp, tcp_quat = vec3(pose[:3]), quat(pose[3:])
+        # Follow the profile from the start, with a proportional correction towards it.
+        velocity = _tracking(reach.start_m, reach.goal_m, tcp, fraction, rate_fraction, duration)
+        rx, ry, rz = reach.rotation_rad
+        reference_quat = rotate_world(reach.start_quat, (rx * fraction, ry * fraction, rz * fraction))
+        ex, ey, ez = quat_error_world(reference_quat, tcp_quat)
+        rate = (
+            rx * rate_fraction / duration + TRACKING_GAIN_PER_S * ex,
+            ry * rate_fraction / duration + TRACKING_GAIN_PER_S * ey,
+            rz * rate_fraction / duration + TRACKING_GAIN_PER_S * ez,
+        )
 
         if tau >= 1.0:
-            error = norm(np.asarray(waypoint.position_world_m) - observation["ee_pose"][:3])
-            rotation_error = math.sqrt(norm_sq(quat_error_world(waypoint.quat_world, observation["ee_pose"][3:])))
+            error = math.dist(waypoint.position_world_m, tcp)
+            rotation_error = math.sqrt(norm_sq(quat_error_world(waypoint.quat_world, tcp_quat)))
             if error < waypoint.tolerance_m and rotation_error < ROTATION_TOLERANCE_RAD:
                 self._mode = _Mode.DWELL
                 self._dwell_left_s = waypoint.dwell_s
@@ -243,10 +263,10 @@ class HumanOperator:
                 self._start_reach(observation, corrective=True)
 
         velocity, rate = self._humanise(velocity, rate)
-        velocity = self._yield(
-            velocity, observation["feedback_wrench"] if feedback_wrench_master is None else feedback_wrench_master
-        )
-        hand_velocity = velocity / self.params.motion_scale
+        feedback = observation["feedback_wrench"] if feedback_wrench_master is None else feedback_wrench_master
+        velocity = self._yield(velocity, vec3(feedback[:3]))
+        scale = self.params.motion_scale
+        hand_velocity = (velocity[0] / scale, velocity[1] / scale, velocity[2] / scale)
         if heading_out(
             handle_position_m=handle_position,
             handle_rotation_rad=handle_rotation,
@@ -264,33 +284,61 @@ class HumanOperator:
         self._write_motion(action, hand_velocity, rate)
         return action
 
-    def _humanise(self, velocity: FloatArray, rate: FloatArray) -> tuple[FloatArray, FloatArray]:
+    def _humanise(self, velocity: Vec3, rate: Vec3) -> tuple[Vec3, Vec3]:
         persona = self.persona
-        speed = norm(velocity)
-        angular = norm(rate)
+        speed = math.sqrt(norm_sq(velocity))
+        angular = math.sqrt(norm_sq(rate))
         alpha = min(1.0, self.dt_s / NOISE_TIME_CONSTANT_S)
-        draw = self.rng.normal(size=6)
-        scale = np.array([speed] * 3 + [angular] * 3) * persona.noise_fraction / math.sqrt(alpha)
-        self._noise += alpha * (draw * scale - self._noise)
+        draw = self.rng.normal(size=6).tolist()
+        # Low-passed noise with a standard deviation proportional to the speed asked for.
+        root_alpha = math.sqrt(alpha)
+        scales = (speed * persona.noise_fraction / root_alpha, angular * persona.noise_fraction / root_alpha)
+        noise = self._noise
+        for axis in range(6):
+            noise[axis] += alpha * (draw[axis] * scales[axis // 3] - noise[axis])
         omega = 2.0 * math.pi * persona.tremor_frequency_hz
-        tremor = persona.tremor_amplitude_m * omega * math.cos(omega * self._time_s + float(self._tremor_phase[0]))
-        return velocity + self._noise[:3] + tremor * self._tremor_axis, rate + self._noise[3:]
+        tremor = persona.tremor_amplitude_m * omega * math.cos(omega * self._time_s + self._tremor_phase_rad)
+        tx, ty, tz = self._tremor_axis
+        vx, vy, vz = velocity
+        wx, wy, wz = rate
+        return (
+            (vx + noise[0] + tremor * tx, vy + noise[1] + tremor * ty, vz + noise[2] + tremor * tz),
+            (wx + noise[3], wy + noise[4], wz + noise[5]),
+        )
 
-    def _yield(self, velocity: FloatArray, feedback_wrench_master: FloatArray) -> FloatArray:
+    def _yield(self, velocity: Vec3, feedback_force_master_n: Vec3) -> Vec3:
         # A steady load (a carried object's weight) is held, not yielded to: the person reacts to
         # the force beyond what it has got used to over the last half second.
-        force_now = np.asarray(feedback_wrench_master[:3], float)
         alpha = min(1.0, self.dt_s / LOAD_ADAPTATION_S)
-        self._expected_force += alpha * (force_now - self._expected_force)
-        force = force_now - self._expected_force
-        magnitude = norm(force)
+        ex, ey, ez = self._expected_force_n
+        fx, fy, fz = feedback_force_master_n
+        ex, ey, ez = ex + alpha * (fx - ex), ey + alpha * (fy - ey), ez + alpha * (fz - ez)
+        self._expected_force_n = (ex, ey, ez)
+        dx, dy, dz = fx - ex, fy - ey, fz - ez
+        magnitude = math.sqrt(dx * dx + dy * dy + dz * dz)
         if magnitude <= self.persona.yield_force_n:
             return velocity
-        direction = force / magnitude
-        pushing = float(velocity @ direction)
-        return velocity - pushing * direction if pushing < 0.0 else velocity
+        dx, dy, dz = dx / magnitude, dy / magnitude, dz / magnitude
+        vx, vy, vz = velocity
+        pushing = vx * dx + vy * dy + vz * dz
+        if pushing >= 0.0:
+            return velocity
+        return (vx - pushing * dx, vy - pushing * dy, vz - pushing * dz)
 
-    def _write_motion(self, action: np.ndarray, velocity: FloatArray, rate: FloatArray) -> None:
-        # np.minimum/np.maximum: np.clip's own checks cost more than the clipping of six values.
-        action[0:3] = np.minimum(np.maximum(velocity / self.params.max_handle_speed_m_s, -1.0), 1.0)
-        action[3:6] = np.minimum(np.maximum(rate / self.params.max_handle_rate_rad_s, -1.0), 1.0)
+    def _write_motion(self, action: np.ndarray, velocity: Vec3, rate: Vec3) -> None:
+        speed = self.params.max_handle_speed_m_s
+        turn = self.params.max_handle_rate_rad_s
+        action[0:6] = [_unit_clip(value / speed) for value in velocity] + [_unit_clip(value / turn) for value in rate]
+
+
+def _unit_clip(value: float) -> float:
+    return -1.0 if value < -1.0 else 1.0 if value > 1.0 else value
+
+
+def _tracking(start: Vec3, goal: Vec3, tcp: Vec3, fraction: float, rate_fraction: float, duration_s: float) -> Vec3:
+    """Velocity [m/s] along the minimum-jerk profile plus the correction towards its reference."""
+    out = []
+    for s, g, p in zip(start, goal, tcp, strict=True):
+        reference = s + (g - s) * fraction
+        out.append((g - s) * rate_fraction / duration_s + TRACKING_GAIN_PER_S * (reference - p))
+    return (out[0], out[1], out[2])

@@ -1,19 +1,23 @@
-"""When and how a person re-indexes the master: the clutch habit shared by the operators."""
+"""When and how a person re-indexes the master: the clutch habit shared by the operators.
+
+The vectors are 3-sequences of floats (tuples, or numpy rows); the checks run every env step,
+so they use plain float arithmetic.
+"""
 
 from __future__ import annotations
 
-import numpy as np
+import math
 
 from glovebox_env.master_params import MasterParams
-from glovebox_env.spatial import FloatArray, norm
+from glovebox_env.spatial import VectorLike
 
 
 def heading_out(
     *,
-    handle_position_m: FloatArray,
-    handle_rotation_rad: FloatArray,
-    velocity_m_s: FloatArray,
-    rate_rad_s: FloatArray,
+    handle_position_m: VectorLike,
+    handle_rotation_rad: VectorLike,
+    velocity_m_s: VectorLike,
+    rate_rad_s: VectorLike,
     threshold: float,
     params: MasterParams,
 ) -> bool:
@@ -22,20 +26,24 @@ def heading_out(
     ``threshold`` is a fraction of the workspace half-extent (per axis) and of the rotation
     range; only motion that goes further out counts.
     """
-    half = params.workspace_half_extent_m
-    moving_out = (np.abs(handle_position_m) > threshold * half) & (np.sign(velocity_m_s) == np.sign(handle_position_m))
-    turning_out = bool(
-        norm(handle_rotation_rad) > threshold * params.rotation_range_rad
-        and float(rate_rad_s @ handle_rotation_rad) > 0.0
-    )
-    return bool(moving_out.any()) or turning_out
+    edge = threshold * params.workspace_half_extent_m
+    for position, velocity in zip(handle_position_m, velocity_m_s, strict=True):
+        # Further out along an axis already past the edge (a zero velocity is not moving out).
+        if abs(position) > edge and (velocity > 0.0 if position > 0.0 else velocity < 0.0):
+            return True
+    rx, ry, rz = handle_rotation_rad
+    wx, wy, wz = rate_rad_s
+    turned = math.sqrt(rx * rx + ry * ry + rz * rz)
+    return turned > threshold * params.rotation_range_rad and wx * rx + wy * ry + wz * rz > 0.0
 
 
 def recentred(
-    *, handle_position_m: FloatArray, handle_rotation_rad: FloatArray, fraction: float, params: MasterParams
+    *, handle_position_m: VectorLike, handle_rotation_rad: VectorLike, fraction: float, params: MasterParams
 ) -> bool:
     """Whether the hand is back within ``fraction`` of the centre and of the neutral rotation."""
+    x, y, z = handle_position_m
+    rx, ry, rz = handle_rotation_rad
     return bool(
-        float(np.max(np.abs(handle_position_m))) < fraction * params.workspace_half_extent_m
-        and norm(handle_rotation_rad) < fraction * params.rotation_range_rad
+        max(abs(x), abs(y), abs(z)) < fraction * params.workspace_half_extent_m
+        and math.sqrt(rx * rx + ry * ry + rz * rz) < fraction * params.rotation_range_rad
     )
