@@ -37,6 +37,9 @@ class ContactReport:
         return len(self.pairs)
 
 
+NO_UNSAFE_CONTACTS = ContactReport(pairs=(), max_normal_force_n=0.0)
+
+
 class ContactMonitor:
     """Classifies the model's geoms once, then reports unsafe contacts cheaply."""
 
@@ -57,25 +60,30 @@ class ContactMonitor:
 
         bodies = model.geom_bodyid
         self.moving = np.array([in_robot(int(b)) or int(b) in payload for b in bodies])
-        # unsafe_pair[g1, g2]: a contact between g1 and g2 is a safety contact.
-        self.unsafe_pair = np.outer(self.unsafe, self.moving) | np.outer(self.moving, self.unsafe)
+        # (g1, g2) geom pairs whose contact is a safety contact, in either order. Most steps
+        # have a few contacts and none unsafe: a set lookup per contact is the cheap test.
+        unsafe_pair = np.outer(self.unsafe, self.moving) | np.outer(self.moving, self.unsafe)
+        self._unsafe_pairs = {(int(g1), int(g2)) for g1, g2 in np.argwhere(unsafe_pair)}
         self._force = np.zeros(6)
 
     def report(self, data: mujoco.MjData) -> ContactReport:
         """Unsafe contacts in ``data`` (as of its last forward pass)."""
         ncon = data.ncon
         if ncon == 0:
-            return ContactReport(pairs=(), max_normal_force_n=0.0)
-        geoms = data.contact.geom[:ncon]
-        flags = self.unsafe_pair[geoms[:, 0], geoms[:, 1]]
-        if not np.count_nonzero(flags):
-            return ContactReport(pairs=(), max_normal_force_n=0.0)
+            return NO_UNSAFE_CONTACTS
+        unsafe_pairs = self._unsafe_pairs
+        flagged = [
+            (index, g1, g2)
+            for index, (g1, g2) in enumerate(data.contact.geom[:ncon].tolist())
+            if (g1, g2) in unsafe_pairs
+        ]
+        if not flagged:
+            return NO_UNSAFE_CONTACTS
         pairs = []
         max_force = 0.0
-        for index in np.flatnonzero(flags):
-            g1, g2 = (int(g) for g in geoms[index])
+        for index, g1, g2 in flagged:
             mover, surface = (g2, g1) if self.unsafe[g1] else (g1, g2)
             pairs.append((self.geom_names[mover], self.geom_names[surface]))
-            mujoco.mj_contactForce(self.model, data, int(index), self._force)
+            mujoco.mj_contactForce(self.model, data, index, self._force)
             max_force = max(max_force, abs(float(self._force[0])))
         return ContactReport(pairs=tuple(pairs), max_normal_force_n=max_force)

@@ -179,7 +179,7 @@ class GloveboxEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         self.probe = ProbeCounter(integration_time_s=probe_integration_time_s, step_s=self.clocks.dt)
         self._canister_source = self.physics.data.site("canister_source").xpos
         self._source_positions = np.zeros((1, 3))
-        self._probe_detector = self.physics.data.site("probe_detector").xpos
+        self._probe_detector = self.physics.probe_detector_view
         self.render_mode = render_mode
         self.metadata = {**self.metadata, "render_fps": self.clocks.render_fps}
         self._renderer = SceneRenderer(

@@ -20,12 +20,16 @@ class GraspDetector:
         self.model = model
         self._left = int(mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, FINGER_PADS[0]))
         self._right = int(mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, FINGER_PADS[1]))
-        self._payload_of_geom: dict[int, str] = {}
+        # (geom1, geom2) of a contact -> (whether the left pad, payload) for pad-payload pairs.
+        self._pad_touch: dict[tuple[int, int], tuple[bool, str]] = {}
         for name in PAYLOAD_BODIES:
             body = int(mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, name))
             for geom in range(model.ngeom):
                 if int(model.geom_bodyid[geom]) == body:
-                    self._payload_of_geom[geom] = name
+                    for pad in (self._left, self._right):
+                        touch = (pad == self._left, name)
+                        self._pad_touch[(pad, geom)] = touch
+                        self._pad_touch[(geom, pad)] = touch
         self._held: str | None = None
 
     def reset(self) -> None:
@@ -40,15 +44,12 @@ class GraspDetector:
             return None
         touched_left: set[str] = set()
         touched_right: set[str] = set()
+        pad_touch = self._pad_touch
         for geom1, geom2 in data.contact.geom[:ncon].tolist():
-            for pad, other in ((geom1, geom2), (geom2, geom1)):
-                payload = self._payload_of_geom.get(other)
-                if payload is None:
-                    continue
-                if pad == self._left:
-                    touched_left.add(payload)
-                elif pad == self._right:
-                    touched_right.add(payload)
+            touch = pad_touch.get((geom1, geom2))
+            if touch is not None:
+                left, payload = touch
+                (touched_left if left else touched_right).add(payload)
         both = touched_left & touched_right
         if both:
             self._held = min(both)

@@ -159,6 +159,9 @@ class GloveboxPhysics:
         self.ft_rotation_flat_view = data.site_xmat[self.ft_site]
         self.ft_position_view = data.site_xpos[self.ft_site]
         self.gripper_com_view = data.subtree_com[self.gripper_body]
+        probe_detector = int(mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, "probe_detector"))
+        self.probe_detector_view = data.site_xpos[probe_detector]
+        self._body_views: dict[str, tuple[FloatArray, FloatArray]] = {}
         if self._torque_adr != self._force_adr + 3:
             raise RuntimeError("the ft_force and ft_torque sensors must be adjacent")
         self.ft_reading_view = data.sensordata[self._force_adr : self._force_adr + 6]
@@ -236,6 +239,21 @@ class GloveboxPhysics:
         state[16:23] = data.qfrc_actuator[:7]
         state[23] = data.actuator_force[self.gripper_actuator_index]
         return state
+
+    def body_pose_views(self, name: str) -> tuple[FloatArray, FloatArray]:
+        """Row views of body ``name``'s position [m] (3,) and rotation matrix, row-major (9,), world frame.
+
+        The tasks score every step from object poses; a view looked up once costs a fraction of
+        the bindings' named accessors.
+        """
+        views = self._body_views.get(name)
+        if views is None:
+            body = int(mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, name))
+            if body < 0:
+                raise KeyError(f"no body named {name!r} in the model")
+            views = (self.data.xpos[body], self.data.xmat[body])
+            self._body_views[name] = views
+        return views
 
     def tcp_position_world_m(self) -> FloatArray:
         """TCP (between the finger pads) position, world frame [m], shape (3,)."""

@@ -89,12 +89,35 @@ class GridSurvey:
         self._sum = np.zeros((ny, nx))
         self._count = np.zeros((ny, nx), dtype=int)
         self._visited = np.zeros((ny, nx), dtype=bool)
-        self._readings: list[tuple[float, float, float, float]] = []
+        # Kept with the visits: the task asks for both every step.
+        self._visited_count = 0
+        self._first_unvisited_center_m = self._center_m(0)
+        # Readings as rows (x, y, z [m], rate [counts/s]) of a buffer that doubles when full:
+        # the hotspot is refitted after every reading, and rebuilding an array of them each
+        # time would cost more than the compiled fit.
+        self._readings = np.empty((64, 4))
+        self._reading_count = 0
 
     def visit(self, cell: tuple[int, int]) -> None:
         """Mark a (column, row) cell as passed over at survey height, with or without a reading."""
         column, row = cell
+        self._mark_visited(row, column)
+
+    def _mark_visited(self, row: int, column: int) -> None:
+        if self._visited[row, column]:
+            return
         self._visited[row, column] = True
+        self._visited_count += 1
+        unvisited = np.flatnonzero(~self._visited)
+        nx, ny = self.cells
+        self._first_unvisited_center_m = self._center_m(int(unvisited[0]) if unvisited.size else nx * ny - 1)
+
+    def _center_m(self, index: int) -> tuple[float, float]:
+        """(x, y) centre [m] of the cell with row-major ``index``."""
+        nx, ny = self.cells
+        row, column = divmod(index, nx)
+        (x0, x1), (y0, y1) = self.x_range_m, self.y_range_m
+        return x0 + (column + 0.5) * (x1 - x0) / nx, y0 + (row + 0.5) * (y1 - y0) / ny
 
     def visited_cells(self) -> FloatArray:
         """Boolean (ny, nx): cells passed over at survey height."""
@@ -102,7 +125,7 @@ class GridSurvey:
 
     def cell_of(self, position_world_m: VectorLike) -> tuple[int, int] | None:
         """(column, row) of the cell under a detector position, or None if it does not count."""
-        x, y, z = (float(value) for value in position_world_m)
+        x, y, z = position_world_m
         if abs(z - self.survey_height_m) > self.height_tolerance_m:
             return None
         (x0, x1), (y0, y1) = self.x_range_m, self.y_range_m
@@ -123,15 +146,17 @@ class GridSurvey:
         column, row = cell
         self._sum[row, column] += rate_cps
         self._count[row, column] += 1
-        self._visited[row, column] = True
-        x, y, z = (float(value) for value in position_world_m)
-        self._readings.append((x, y, z, float(rate_cps)))
+        self._mark_visited(row, column)
+        if self._reading_count == len(self._readings):
+            self._readings = np.concatenate((self._readings, np.empty_like(self._readings)))
+        self._readings[self._reading_count] = (*position_world_m, rate_cps)
+        self._reading_count += 1
         return True
 
     @property
     def coverage(self) -> float:
         """Fraction of cells passed over at survey height (visited or read), 0 to 1."""
-        return float(np.count_nonzero(self._visited)) / self._visited.size
+        return self._visited_count / self._visited.size
 
     def dose_map(self) -> FloatArray:
         """Mean count rate per cell [counts/s], shape (ny, nx); NaN where not surveyed."""
@@ -146,12 +171,7 @@ class GridSurvey:
 
     def first_unvisited_center_m(self) -> tuple[float, float]:
         """(x, y) centre [m] of the first cell not yet passed over, row by row; the last cell's when all are."""
-        unvisited = np.flatnonzero(~self._visited)
-        nx, ny = self.cells
-        index = int(unvisited[0]) if unvisited.size else nx * ny - 1
-        row, column = divmod(index, nx)
-        (x0, x1), (y0, y1) = self.x_range_m, self.y_range_m
-        return x0 + (column + 0.5) * (x1 - x0) / nx, y0 + (row + 0.5) * (y1 - y0) / ny
+        return self._first_unvisited_center_m
 
     def estimate_hotspot(self, *, iterations: int = 50) -> HotspotEstimate | None:
         """Fit one buried source plus background to the readings (None with fewer than 4).
@@ -160,16 +180,17 @@ class GridSurvey:
         source depth; (xs, ys, S, B) by damped Gauss-Newton from the hottest reading (see
         :func:`fit_buried_source`).
         """
-        if len(self._readings) < 4:
+        count = self._reading_count
+        if count < 4:
             return None
         x, y, strength, background = fit_buried_source(
-            np.asarray(self._readings), self.source_depth_m, iterations, DETECTOR_RADIUS_M**2
+            self._readings[:count], self.source_depth_m, iterations, DETECTOR_RADIUS_M**2
         )
         return HotspotEstimate(
             position_world_m=(float(x), float(y), self.source_depth_m),
             strength_cps_at_1m=float(strength),
             background_cps=float(background),
-            readings=len(self._readings),
+            readings=count,
         )
 
 

@@ -12,7 +12,7 @@ import numpy as np
 
 from glovebox_env.physics import GloveboxPhysics
 from glovebox_env.plans import TOOL_DOWN_QUAT, Waypoint
-from glovebox_env.spatial import Vec3, vec3
+from glovebox_env.spatial import Vec3
 from glovebox_env.tasks.base import GloveboxTask
 from glovebox_env.tasks.scene import (
     CANISTER_GRASP_HEIGHT_M,
@@ -43,11 +43,12 @@ def _down(position: Vec3, closure: float, **kwargs: float) -> Waypoint:
 
 
 def _body_position(physics: GloveboxPhysics, name: str) -> Vec3:
-    return vec3(physics.data.body(name).xpos)
+    x, y, z = physics.body_pose_views(name)[0].tolist()
+    return (x, y, z)
 
 
 def _tilt_rad(physics: GloveboxPhysics, name: str) -> float:
-    z_axis_z = float(physics.data.body(name).xmat[8])
+    z_axis_z = float(physics.body_pose_views(name)[1][8])
     return math.acos(max(-1.0, min(1.0, z_axis_z)))
 
 

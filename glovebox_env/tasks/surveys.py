@@ -42,7 +42,8 @@ GRID_CELLS = (6, 4)
 
 
 def _detector(physics: GloveboxPhysics) -> Vec3:
-    return vec3(physics.data.site("probe_detector").xpos)
+    x, y, z = physics.probe_detector_view.tolist()
+    return (x, y, z)
 
 
 def _tcp_over(detector: Vec3, offset: Vec3 = (0.0, 0.0, DETECTOR_BELOW_TCP_M)) -> Vec3:
@@ -92,15 +93,15 @@ class RadiationSurveyTask(GloveboxTask):
     def observe(self, physics: GloveboxPhysics, held: str | None) -> None:
         if held != "probe":
             return
-        canister = physics.data.body("canister")
-        offset = np.asarray(_detector(physics)) - canister.xpos
-        self.coverage.record(canister.xmat.reshape(3, 3).T @ offset)
+        position, rotation = physics.body_pose_views("canister")
+        offset = physics.probe_detector_view - position
+        self.coverage.record(rotation.reshape(3, 3).T @ offset)
 
     def extra_info(self) -> dict[str, object]:
         return {"survey_coverage": self.coverage.coverage}
 
     def phase(self, physics: GloveboxPhysics, held: str | None) -> tuple[str, Vec3]:
-        x, y, _ = vec3(physics.data.body("canister").xpos)
+        x, y, _ = physics.body_pose_views("canister")[0].tolist()
         return "survey", _tcp_over((x, y, CANISTER_HEIGHT_M + self.STANDOFF_M))
 
     def succeeded(self, physics: GloveboxPhysics, held: str | None) -> bool:
