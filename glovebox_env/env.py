@@ -36,6 +36,9 @@ NEAR_JOINT_LIMIT_RAD = 0.1
 #: The canister's source as the probe sees it [counts/s at 1 m], and the room background.
 CANISTER_STRENGTH_CPS_AT_1M = 30.0
 BACKGROUND_CPS = 2.0
+#: The MultiBinary observations' two values (copied into each observation).
+_ON = np.ones(1, dtype=np.int8)
+_OFF = np.zeros(1, dtype=np.int8)
 
 
 def _pose_box(size: int) -> spaces.Box:
@@ -318,10 +321,10 @@ class GloveboxEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         return {
             "joint_state": self.physics.joint_state(),
             "ee_pose": self.physics.ee_pose(),
-            "ee_target_pose": np.array((*controller.commanded_position_world_m, *controller.commanded_quat_world)),
-            "master_pose": np.array((*handle.handle_position_m, *handle.handle_quat)),
-            "clutch": np.array([master.indexing], dtype=np.int8),
-            "deadman": np.array([master.state is not MasterState.RELEASED], dtype=np.int8),
+            "ee_target_pose": np.array(controller.commanded_position_world_m + controller.commanded_quat_world),
+            "master_pose": np.array(handle.handle_position_m + handle.handle_quat),
+            "clutch": (_ON if master.indexing else _OFF).copy(),
+            "deadman": (_OFF if master.state is MasterState.RELEASED else _ON).copy(),
             "wrist_wrench": self.physics.wrist_wrench(),
             "feedback_wrench": np.array(teleop.renderer.wrench_master),
         }
