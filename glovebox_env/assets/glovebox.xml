@@ -116,7 +116,11 @@
       <freejoint name="probe_joint"/>
       <geom name="probe_head" type="cylinder" fromto="0 0 -0.05 0 0 0" size="0.028" mass="0.2"
             rgba="0.9 0.9 0.2 1" friction="1.2 0.02 0.002" condim="4"/>
-      <geom name="probe_handle" type="cylinder" fromto="0 0 0 0 0 0.1" size="0.016" mass="0.1"
+      <!-- The handle is a capsule over the same 0-0.1 m, radius 16 mm: the finger pads grip
+           its straight part (0.016-0.084 m) as they would a cylinder's side. MuJoCo collides a
+           capsule with a box in closed form; a cylinder needs its general convex search, on
+           every physics step that the probe is held. -->
+      <geom name="probe_handle" type="capsule" fromto="0 0 0.016 0 0 0.084" size="0.016" mass="0.1"
             rgba="0.15 0.15 0.15 1" friction="1.2 0.02 0.002" condim="4"/>
       <site name="probe_detector" pos="0 0 -0.05" size="0.005" rgba="1 0 0 1" group="4"/>
     </body>
