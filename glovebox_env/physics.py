@@ -155,7 +155,6 @@ class GloveboxPhysics:
         self.qvel_view = data.qvel
         self.tcp_position_view = data.site_xpos[self.tcp_site]
         self.tcp_quat_view = data.xquat[self.gripper_body]
-        self._ft_rotation_view = data.site_xmat[self.ft_site].reshape(3, 3)
         self.ft_rotation_flat_view = data.site_xmat[self.ft_site]
         self.ft_position_view = data.site_xpos[self.ft_site]
         self.gripper_com_view = data.subtree_com[self.gripper_body]
@@ -289,10 +288,15 @@ class GloveboxPhysics:
         """
         return np.array(self.wrist_wrench_world_tuple())
 
-    def wrist_wrench_world_tuple(self) -> tuple[float, float, float, float, float, float]:
-        """:meth:`wrist_wrench_world` as a 6-tuple of floats (for the haptic loop)."""
+    def wrist_wrench_world_tuple(
+        self, rotation_flat: list[float] | None = None
+    ) -> tuple[float, float, float, float, float, float]:
+        """:meth:`wrist_wrench_world` as a 6-tuple of floats (for the haptic loop).
+
+        ``rotation_flat``: the force-torque site's rotation, row-major, if the caller has it.
+        """
         return tared_wrist_wrench(
-            self.ft_rotation_flat_view.tolist(),
+            self.ft_rotation_flat_view.tolist() if rotation_flat is None else rotation_flat,
             self.ft_reading_view.tolist(),
             self.gripper_com_view.tolist(),
             self.ft_position_view.tolist(),
@@ -301,9 +305,20 @@ class GloveboxPhysics:
 
     def wrist_wrench(self) -> FloatArray:
         """:meth:`wrist_wrench_world` in the force-torque site's frame, shape (6,)."""
-        wrench_world = self.wrist_wrench_world()
-        # Rotating both halves at once: (2, 3) @ R gives each row as R^T v.
-        return (wrench_world.reshape(2, 3) @ self._ft_rotation_view).reshape(6)
+        r = self.ft_rotation_flat_view.tolist()
+        fx, fy, fz, tx, ty, tz = self.wrist_wrench_world_tuple(r)
+        # R^T v for each half (R: site to world, row-major), in floats: numpy's per-call cost
+        # on a 3 x 3 product is most of this read-out's otherwise.
+        return np.array(
+            (
+                r[0] * fx + r[3] * fy + r[6] * fz,
+                r[1] * fx + r[4] * fy + r[7] * fz,
+                r[2] * fx + r[5] * fy + r[8] * fz,
+                r[0] * tx + r[3] * ty + r[6] * tz,
+                r[1] * tx + r[4] * ty + r[7] * tz,
+                r[2] * tx + r[5] * ty + r[8] * tz,
+            )
+        )
 
     def arm_joint_inertia(self) -> FloatArray:
         """Inertia each arm joint feels with the others free [kg m^2], (7,): 1 / (M^-1)_ii.
