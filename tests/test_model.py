@@ -66,7 +66,7 @@ def test_pinned_model_sizes(model):
         "nu": 14,
         "nbody": 15,
         "njnt": 11,
-        "ngeom": 59,
+        "ngeom": 64,
         "nsite": 9,
         "ncam": 3,
         "nsensor": 2,

@@ -41,6 +41,14 @@
   <default>
     <default class="glovebox">
       <geom type="box" material="wall_material" contype="1" conaffinity="1" group="1"/>
+      <!-- What is drawn of a face that collides as a plane: the slab, no contacts. -->
+      <default class="glovebox_visual">
+        <geom contype="0" conaffinity="0"/>
+      </default>
+      <!-- A face that collides as a plane: the half-space behind the inner surface, not drawn. -->
+      <default class="glovebox_face">
+        <geom type="plane" size="0.6 0.45 0.05" group="3" rgba="0 0 0 0"/>
+      </default>
     </default>
   </default>
 
@@ -52,16 +60,26 @@
     <camera name="front_camera" pos="0 -1.45 0.72" xyaxes="1 0 0 0 0.35 1" fovy="50"/>
     <camera name="top_camera" pos="0 0 0.88" xyaxes="1 0 0 0 1 0" fovy="90"/>
 
-    <geom name="floor" class="glovebox" pos="0 0 -0.01" size="0.62 0.42 0.01" material="floor_material"/>
-    <geom name="ceiling" class="glovebox" pos="0 0 0.91" size="0.62 0.42 0.01"/>
-    <geom name="wall_back" class="glovebox" pos="0 0.41 0.45" size="0.62 0.01 0.45"/>
-    <geom name="wall_left" class="glovebox" pos="-0.61 0 0.45" size="0.01 0.4 0.45"/>
+    <!-- Floor, ceiling, back wall, left wall and front panel collide as planes at their inner
+         faces: nothing reaches behind them, and MuJoCo tests a plane against each moving geom in
+         closed form, where five large boxes would send every moving geom through a
+         bounding-volume search of the world's geoms on every physics step. The slabs are
+         drawn as before. The right wall, with the posting port in it, stays boxes. -->
+    <geom name="visual_floor" class="glovebox_visual" pos="0 0 -0.01" size="0.62 0.42 0.01" material="floor_material"/>
+    <geom name="visual_ceiling" class="glovebox_visual" pos="0 0 0.91" size="0.62 0.42 0.01"/>
+    <geom name="visual_wall_back" class="glovebox_visual" pos="0 0.41 0.45" size="0.62 0.01 0.45"/>
+    <geom name="visual_wall_left" class="glovebox_visual" pos="-0.61 0 0.45" size="0.01 0.4 0.45"/>
+    <geom name="floor" class="glovebox_face" pos="0 0 0" zaxis="0 0 1"/>
+    <geom name="ceiling" class="glovebox_face" pos="0 0 0.9" zaxis="0 0 -1"/>
+    <geom name="wall_back" class="glovebox_face" pos="0 0.4 0.45" zaxis="0 -1 0"/>
+    <geom name="wall_left" class="glovebox_face" pos="-0.6 0 0.45" zaxis="1 0 0"/>
     <!-- Right wall, built around the square that the posting-port flange fills. -->
     <geom name="wall_right_lower" class="glovebox" pos="0.61 0 0.105" size="0.01 0.4 0.105"/>
     <geom name="wall_right_upper" class="glovebox" pos="0.61 0 0.655" size="0.01 0.4 0.245"/>
     <geom name="wall_right_front" class="glovebox" pos="0.61 -0.25 0.31" size="0.01 0.15 0.1"/>
     <geom name="wall_right_rear" class="glovebox" pos="0.61 0.25 0.31" size="0.01 0.15 0.1"/>
-    <geom name="panel" class="glovebox" pos="0 -0.41 0.45" size="0.62 0.01 0.45" material="panel_material"/>
+    <geom name="visual_panel" class="glovebox_visual" pos="0 -0.41 0.45" size="0.62 0.01 0.45" material="panel_material"/>
+    <geom name="panel" class="glovebox_face" pos="0 -0.4 0.45" zaxis="0 1 0"/>
 
     <!-- Glove ports: the ring and cuff on the panel, and the glove hanging into the box. -->
     <geom name="glove_port_left" class="glovebox" type="cylinder" fromto="-0.28 -0.40 0.5 -0.28 -0.38 0.5"
