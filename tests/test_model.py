@@ -104,6 +104,34 @@ def test_base_shoulder_pair_is_excluded(model):
     assert frozenset((base, shoulder)) in pairs
 
 
+@pytest.mark.parametrize("face", ["floor", "ceiling", "wall_back", "wall_left", "panel"])
+def test_plane_faces_lie_on_the_drawn_slabs_inner_faces_and_face_inwards(model, face):
+    data = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, data)
+    plane, slab = model.geom(face), model.geom(f"visual_{face}")
+    assert plane.type[0] == mujoco.mjtGeom.mjGEOM_PLANE and plane.contype[0] and plane.conaffinity[0]
+    assert slab.contype[0] == 0 and slab.conaffinity[0] == 0 and slab.rgba[3] > 0.0 and plane.rgba[3] == 0.0
+    normal = data.geom_xmat[plane.id].reshape(3, 3)[:, 2]
+    centre = np.array([0.0, 0.0, 0.45])  # the interior's centre
+    point = data.geom_xpos[plane.id]
+    assert float(normal @ (centre - point)) > 0.3, "the plane's normal must point into the box"
+    # The slab's inner face: its centre less its half-thickness along the normal.
+    slab_centre = data.geom_xpos[slab.id]
+    half_thickness = float(np.min(model.geom_size[slab.id]))
+    np.testing.assert_allclose(float(normal @ (slab_centre - point)), -half_thickness, atol=1e-9)
+
+
+def test_the_home_scene_touches_none_of_the_wall_planes(model):
+    """The planes are half-spaces: nothing of the home scene (arm, canister on the tray, probe
+    in its holder) lies behind one."""
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, model.key("home").id)
+    mujoco.mj_forward(model, data)
+    faces = {model.geom(name).id for name in ("ceiling", "wall_back", "wall_left", "panel")}
+    touched = {int(g) for pair in data.contact.geom[: data.ncon] for g in pair} & faces
+    assert not touched
+
+
 def test_home_keyframe_is_the_gen3_home_pose_and_contact_free_for_the_arm(model):
     data = mujoco.MjData(model)
     mujoco.mj_resetDataKeyframe(model, data, model.key("home").id)
