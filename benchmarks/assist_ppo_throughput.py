@@ -14,7 +14,11 @@ Both settings run again at the ``fast`` fidelity (2 ms physics, one step per hap
 objects asleep until touched). For scale, each env is also stepped alone with zero actions
 (the residual's zero action is the rule-based assist) for ``--steps`` steps in the first round.
 
-Usage: python benchmarks/assist_ppo_throughput.py [--steps 4096] [--rounds 2]
+``--envs N`` (N > 1) trains every candidate, Pusher-v5 included, on N copies in SB3's
+SubprocVecEnv instead (each copy in its own process, one torch thread each; a rollout is then
+2048 steps of each copy), to price the envs with the machine's cores stepping them side by side.
+
+Usage: python benchmarks/assist_ppo_throughput.py [--steps 4096] [--rounds 2] [--envs 1]
 """
 
 from __future__ import annotations
@@ -28,14 +32,27 @@ import gymnasium as gym
 import numpy as np
 import torch
 from stable_baselines3 import PPO
-from stable_baselines3.common.vec_env import DummyVecEnv
+from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
 
 import glovebox_env  # noqa: F401  (registers GloveboxAssist-v0)
 
 
-def ppo_steps_per_s(make_env: Callable[[], gym.Env], *, steps: int, seed: int) -> float:
-    """Env steps per second of PPO's ``learn`` for ``steps`` env steps (env construction excluded)."""
-    venv = DummyVecEnv([make_env])
+def _single_threaded(make_env: Callable[[], gym.Env]) -> gym.Env:
+    """``make_env()`` in a process whose torch runs one thread (the recogniser's inference)."""
+    torch.set_num_threads(1)
+    return make_env()
+
+
+def ppo_steps_per_s(make_env: Callable[[], gym.Env], *, steps: int, seed: int, envs: int = 1) -> float:
+    """Env steps per second of PPO's ``learn`` for ``steps`` env steps (env construction excluded).
+
+    ``envs`` > 1: that many copies, each in its own process (SubprocVecEnv).
+    """
+    venv: VecEnv
+    if envs == 1:
+        venv = DummyVecEnv([make_env])
+    else:
+        venv = SubprocVecEnv([partial(_single_threaded, make_env) for _ in range(envs)])
     model = PPO("MlpPolicy", venv, seed=seed, device="cpu", verbose=0)
     start = time.perf_counter()
     model.learn(total_timesteps=steps)
@@ -64,9 +81,12 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=4096, help="env steps per run (default 4096: two rollouts)")
     parser.add_argument("--rounds", type=int, default=2, help="alternating rounds (default 2)")
     parser.add_argument("--task", default="grid_survey", help="GloveboxAssist-v0 task (default grid_survey)")
+    parser.add_argument("--envs", type=int, default=1, help="env copies; > 1 runs them in subprocesses (default 1)")
     args = parser.parse_args()
+    if args.envs < 1:
+        parser.error(f"--envs must be at least 1, got {args.envs}")
     torch.set_num_threads(1)
-    candidates: dict[str, Callable[[], gym.Env]] = {"Pusher-v5": lambda: gym.make("Pusher-v5")}
+    candidates: dict[str, Callable[[], gym.Env]] = {"Pusher-v5": partial(gym.make, "Pusher-v5")}
     seconds_per_step = {"Pusher-v5": 0.05}
     for fidelity in ("reference", "fast"):
         for period in (10, 1):
@@ -79,11 +99,12 @@ def main() -> None:
     best = dict.fromkeys(candidates, 0.0)
     for round_index in range(args.rounds):
         for name, make_env in candidates.items():
-            rate = ppo_steps_per_s(make_env, steps=args.steps, seed=round_index)
+            rate = ppo_steps_per_s(make_env, steps=args.steps, seed=round_index, envs=args.envs)
             best[name] = max(best[name], rate)
             print(f"round {round_index + 1}: {name}: {rate:,.0f} env steps/s")
     baseline = best["Pusher-v5"]
-    print(f"\nPPO, {args.steps} env steps per run, best of {args.rounds} rounds, one thread:")
+    layout = "one env" if args.envs == 1 else f"{args.envs} envs in subprocesses"
+    print(f"\nPPO, {args.steps} env steps per run, {layout}, best of {args.rounds} rounds, one torch thread:")
     print("| env | env steps/s | ratio to Pusher-v5 | simulated s per wall s | env alone steps/s |")
     print("|---|---|---|---|---|")
     for name, rate in best.items():
