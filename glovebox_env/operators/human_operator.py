@@ -120,6 +120,7 @@ class HumanOperator:
         # operator's time otherwise.
         self._noise: list[float] = [0.0] * 6
         self._expected_force_n: Vec3 = ZERO3
+        # Three phases drawn, one used: seeded operators keep the random stream they had.
         self._tremor_phase_rad = float(rng.uniform(0.0, 2.0 * math.pi, size=3)[0])
         ax, ay, az = rng.normal(size=3).tolist()
         length = math.sqrt(ax * ax + ay * ay + az * az)
