@@ -16,6 +16,7 @@ from pathlib import Path
 from types import ModuleType
 from typing import Any, TypeVar, cast
 
+import numba
 from numba.extending import register_jitable
 
 F = TypeVar("F", bound=Callable[..., Any])
@@ -52,3 +53,21 @@ def drop_stale_cache(dispatcher: Any, *, sources: Sequence[ModuleType]) -> None:
         stamp.write_text(digest.hexdigest())
     except OSError:
         return
+
+
+def bind(function: Callable[..., Any], *args: Any) -> Callable[..., Any]:
+    """``function`` (a ``numba.njit`` dispatcher) compiled (or loaded) for the types of ``args``, as a direct call.
+
+    ``args`` are a full argument list; nothing runs here. The returned function skips the
+    dispatcher's type resolution, which walks every tuple argument in Python and can cost more
+    than the compiled work itself: the caller must keep passing arguments of the same types
+    (floats as floats, tuples of the same lengths, arrays of the same dtype and layout).
+    Under ``NUMBA_DISABLE_JIT`` it returns the plain Python function.
+    """
+    if not isinstance(function, numba.core.registry.CPUDispatcher):
+        return function
+    signature = tuple(numba.typeof(argument) for argument in args)
+    if signature not in function.overloads:
+        function.compile(signature)
+    entry_point: Callable[..., Any] = function.overloads[signature].entry_point
+    return entry_point

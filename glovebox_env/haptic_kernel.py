@@ -40,7 +40,7 @@ from glovebox_env import (
     workspace,
 )
 from glovebox_env import physics as physics_module
-from glovebox_env.compiled import drop_stale_cache, jitable
+from glovebox_env.compiled import bind, drop_stale_cache, jitable
 from glovebox_env.delay_line import delay_fill, delay_push
 from glovebox_env.force_rendering import (
     IntArray,
@@ -504,16 +504,9 @@ drop_stale_cache(
 
 
 def bind_run_ticks(*args: Any) -> Callable[..., TickState]:
-    """:func:`run_ticks` compiled (or loaded) for the types of ``args``, as a direct call.
+    """:func:`run_ticks` compiled (or loaded) for the types of ``args``, as a direct call (see :func:`~glovebox_env.compiled.bind`).
 
-    ``args`` are a full argument list; nothing runs here. The returned function skips the
-    dispatcher's type resolution, which walks every tuple argument in Python and costs more
-    than the ticks themselves: the caller must keep passing arguments of the same types.
+    The dispatcher's type resolution walks every tuple argument and costs more than the ticks
+    themselves.
     """
-    if not isinstance(run_ticks, numba.core.registry.CPUDispatcher):
-        return run_ticks  # NUMBA_DISABLE_JIT: the plain Python function
-    signature = tuple(numba.typeof(argument) for argument in args)
-    if signature not in run_ticks.overloads:
-        run_ticks.compile(signature)
-    entry_point: Callable[..., TickState] = run_ticks.overloads[signature].entry_point
-    return entry_point
+    return bind(run_ticks, *args)

@@ -120,3 +120,74 @@ def test_every_named_persona_completes_every_task_at_both_fidelities(task):
     # one and not at the other), so the fast fidelity is held to the reference's means.
     assert means["fast"][0] == pytest.approx(means["reference"][0], rel=0.1)
     assert means["fast"][1] == pytest.approx(means["reference"][1], rel=0.15, abs=0.5)
+
+
+def _random_reach_arguments(rng, constants):
+    """Arguments of one reach step: poses near a random reach, the handle near its edge, some force."""
+
+    def unit_quat():
+        q = rng.normal(size=4)
+        return tuple((q / np.linalg.norm(q)).tolist())
+
+    start, goal = tuple(rng.uniform(-0.3, 0.3, 3).tolist()), tuple(rng.uniform(-0.3, 0.3, 3).tolist())
+    return (
+        start,
+        goal,
+        unit_quat(),
+        tuple(rng.uniform(-0.5, 0.5, 3).tolist()),
+        float(rng.uniform(0.3, 2.0)),
+        float(rng.uniform(0.0, 1.0)),
+        float(rng.uniform(0.0, 1.9)),
+        tuple(rng.uniform(-0.3, 0.3, 3).tolist()) + unit_quat(),
+        tuple(rng.uniform(-0.06, 0.06, 3).tolist()) + unit_quat(),
+        tuple(rng.normal(0.0, 8.0, 3).tolist()),
+        tuple(rng.normal(0.0, 0.01, 6).tolist()),
+        tuple(rng.normal(0.0, 4.0, 3).tolist()),
+        tuple(rng.normal(size=6).tolist()),
+        float(rng.uniform(0.0, 30.0)),
+        constants,
+    )
+
+
+def test_the_compiled_reach_motion_computes_what_its_python_source_does():
+    from glovebox_env.compiled import bind
+    from glovebox_env.operators.motion_kernel import reach_motion
+
+    env = gym.make("Glovebox-v0", task="post_in")
+    env.reset(seed=0)
+    operator = HumanOperator.for_env(env.unwrapped, persona=NAMED_PERSONAS["shaky"], rng=np.random.default_rng(0))
+    rng = np.random.default_rng(7)
+    interpreted = getattr(reach_motion, "py_func", reach_motion)
+    compiled = None
+    clutched = 0
+    for _ in range(300):
+        arguments = _random_reach_arguments(rng, operator._constants)
+        compiled = compiled or bind(reach_motion, *arguments)
+        expected = interpreted(*arguments)
+        assert compiled(*arguments) == expected  # the same floats, bit for bit
+        motion, clutch, _, _ = expected
+        assert all(-1.0 <= value <= 1.0 for value in motion)
+        clutched += clutch
+    # The random cases reach both outcomes of the clutch check.
+    assert 0 < clutched < 300
+    env.close()
+
+
+def test_the_operator_stops_pushing_into_an_unexpected_force_but_not_into_a_steady_load():
+    from glovebox_env.operators.motion_kernel import yielded
+
+    env = gym.make("Glovebox-v0", task="post_in")
+    env.reset(seed=0)
+    operator = HumanOperator.for_env(env.unwrapped, persona=NAMED_PERSONAS["steady"], rng=np.random.default_rng(0))
+    constants = operator._constants
+    env.close()
+    # A 20 N push back along -x while moving +x: the +x motion goes, the sideways motion stays.
+    velocity, expected = yielded((0.1, 0.05, 0.0), (-20.0, 0.0, 0.0), (0.0, 0.0, 0.0), constants)
+    assert velocity[0] == pytest.approx(0.0, abs=1e-12)
+    assert velocity[1] == 0.05
+    assert -20.0 < expected[0] < 0.0  # it starts getting used to the force
+    # Moving away from the force is left alone.
+    assert yielded((-0.1, 0.0, 0.0), (-20.0, 0.0, 0.0), (0.0, 0.0, 0.0), constants)[0] == (-0.1, 0.0, 0.0)
+    # A load it has adapted to (a carried canister's weight) is held, not yielded to.
+    load = (0.0, 0.0, -15.0)
+    assert yielded((0.0, 0.0, -0.1), load, load, constants)[0] == (0.0, 0.0, -0.1)

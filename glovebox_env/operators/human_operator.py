@@ -21,14 +21,17 @@ from __future__ import annotations
 
 import enum
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
 
+from glovebox_env.compiled import bind
 from glovebox_env.master_params import MasterParams
+from glovebox_env.operators.motion_kernel import Motion6, MotionConstants, motion_action, reach_motion
 from glovebox_env.operators.persona import Persona
-from glovebox_env.operators.reindexing import heading_out, recentred
+from glovebox_env.operators.reindexing import recentred
 from glovebox_env.plans import Waypoint
 from glovebox_env.spatial import (
     ZERO3,
@@ -38,7 +41,6 @@ from glovebox_env.spatial import (
     norm_sq,
     quat,
     quat_error_world,
-    rotate_world,
     rotvec_from_quat,
     vec3,
 )
@@ -116,15 +118,32 @@ class HumanOperator:
         self.clutch_count = 0
         self._mode = _Mode.WAIT
         self._wait_s = self._reaction()
-        # Per-step state as plain floats: numpy's per-call cost on 3-vectors is most of the
-        # operator's time otherwise.
-        self._noise: list[float] = [0.0] * 6
+        # The reach's per-step state, as floats for the compiled motion (motion_kernel).
+        self._noise: Motion6 = (0.0,) * 6
         self._expected_force_n: Vec3 = ZERO3
         # Three phases drawn, one used: seeded operators keep the random stream they had.
-        self._tremor_phase_rad = float(rng.uniform(0.0, 2.0 * math.pi, size=3)[0])
+        tremor_phase_rad = float(rng.uniform(0.0, 2.0 * math.pi, size=3)[0])
         ax, ay, az = rng.normal(size=3).tolist()
         length = math.sqrt(ax * ax + ay * ay + az * az)
-        self._tremor_axis: Vec3 = (ax / length, ay / length, az / length)
+        threshold = persona.clutch_threshold
+        self._constants = MotionConstants(
+            tracking_gain_per_s=TRACKING_GAIN_PER_S,
+            noise_alpha=min(1.0, dt_s / NOISE_TIME_CONSTANT_S),
+            noise_fraction=persona.noise_fraction,
+            tremor_amplitude_m=persona.tremor_amplitude_m,
+            tremor_frequency_hz=persona.tremor_frequency_hz,
+            tremor_phase_rad=tremor_phase_rad,
+            tremor_axis=(ax / length, ay / length, az / length),
+            load_alpha=min(1.0, dt_s / LOAD_ADAPTATION_S),
+            yield_force_n=persona.yield_force_n,
+            motion_scale=master_params.motion_scale,
+            max_handle_speed_m_s=master_params.max_handle_speed_m_s,
+            max_handle_rate_rad_s=master_params.max_handle_rate_rad_s,
+            clutch_edge_m=threshold * master_params.workspace_half_extent_m,
+            clutch_turn_rad=threshold * master_params.rotation_range_rad,
+        )
+        # Bound on the first reach step, once the argument types are known (see compiled.bind).
+        self._reach_motion: Callable[..., tuple[Motion6, bool, Motion6, Vec3]] | None = None
         self._time_s = 0.0
         self._reach: _Reach | None = None
         self._dwell_left_s = 0.0
@@ -197,16 +216,15 @@ class HumanOperator:
         action[ACTION_GRIPPER] = 2.0 * waypoint.gripper_closure - 1.0
         if self.done:
             return action
-        master_pose = observation["master_pose"].tolist()
-        handle_position = vec3(master_pose[:3])
-        handle_rotation = rotvec_from_quat(master_pose[3:])
-        persona = self.persona
+        master_pose = tuple(observation["master_pose"].tolist())
 
         if self._mode is _Mode.CLUTCH:
+            handle_position = vec3(master_pose[:3])
+            handle_rotation = rotvec_from_quat(master_pose[3:])
             if recentred(
                 handle_position_m=handle_position,
                 handle_rotation_rad=handle_rotation,
-                fraction=persona.recentre_fraction,
+                fraction=self.persona.recentre_fraction,
                 params=self.params,
             ):
                 self._mode = _Mode.WAIT
@@ -215,7 +233,8 @@ class HumanOperator:
             action[ACTION_CLUTCH] = 1.0
             hx, hy, hz = handle_position
             rx, ry, rz = handle_rotation
-            self._write_motion(action, (-4.0 * hx, -4.0 * hy, -4.0 * hz), (-4.0 * rx, -4.0 * ry, -4.0 * rz))
+            velocity, rate = (-4.0 * hx, -4.0 * hy, -4.0 * hz), (-4.0 * rx, -4.0 * ry, -4.0 * rz)
+            action[0:6] = motion_action(velocity, rate, self._constants)
             return action
 
         if self._mode is _Mode.WAIT:
@@ -236,110 +255,50 @@ class HumanOperator:
         reach = self._reach
         assert reach is not None
         reach.elapsed_s += self.dt_s
-        duration = reach.duration_s
-        tau = reach.elapsed_s / duration
+        tau = reach.elapsed_s / reach.duration_s
         fraction, rate_fraction = _minimum_jerk(tau)
-        pose = observation["ee_pose"].tolist()
-        tcp, tcp_quat = vec3(pose[:3]), quat(pose[3:])
-        # Follow the profile from the start, with a proportional correction towards it.
-        velocity = _tracking(reach.start_m, reach.goal_m, tcp, fraction, rate_fraction, duration)
-        rx, ry, rz = reach.rotation_rad
-        reference_quat = rotate_world(reach.start_quat, (rx * fraction, ry * fraction, rz * fraction))
-        ex, ey, ez = quat_error_world(reference_quat, tcp_quat)
-        rate = (
-            rx * rate_fraction / duration + TRACKING_GAIN_PER_S * ex,
-            ry * rate_fraction / duration + TRACKING_GAIN_PER_S * ey,
-            rz * rate_fraction / duration + TRACKING_GAIN_PER_S * ez,
-        )
-
+        pose = tuple(observation["ee_pose"].tolist())
         if tau >= 1.0:
+            tcp, tcp_quat = pose[:3], pose[3:]
             error = math.dist(waypoint.position_world_m, tcp)
             rotation_error = math.sqrt(norm_sq(quat_error_world(waypoint.quat_world, tcp_quat)))
             if error < waypoint.tolerance_m and rotation_error < ROTATION_TOLERANCE_RAD:
                 self._mode = _Mode.DWELL
                 self._dwell_left_s = waypoint.dwell_s
                 return action
-            if tau >= 1.5:  # the reach is over and missed: a corrective sub-movement
+            if tau >= 1.5:  # the reach is over and missed: a corrective sub-movement from the next step
                 self._aim_off = False
                 self._start_reach(observation, corrective=True)
 
-        velocity, rate = self._humanise(velocity, rate)
+        # This step still follows the reach it started with (``reach``).
         feedback = observation["feedback_wrench"] if feedback_wrench_master is None else feedback_wrench_master
-        velocity = self._yield(velocity, vec3(feedback[:3]))
-        scale = self.params.motion_scale
-        hand_velocity = (velocity[0] / scale, velocity[1] / scale, velocity[2] / scale)
-        if heading_out(
-            handle_position_m=handle_position,
-            handle_rotation_rad=handle_rotation,
-            velocity_m_s=hand_velocity,
-            rate_rad_s=rate,
-            threshold=persona.clutch_threshold,
-            params=self.params,
-        ):
+        draw = tuple(self.rng.normal(size=6).tolist())
+        arguments = (
+            reach.start_m,
+            reach.goal_m,
+            reach.start_quat,
+            reach.rotation_rad,
+            reach.duration_s,
+            fraction,
+            rate_fraction,
+            pose,
+            master_pose,
+            vec3(feedback[:3]),
+            self._noise,
+            self._expected_force_n,
+            draw,
+            self._time_s,
+            self._constants,
+        )
+        if self._reach_motion is None:
+            self._reach_motion = bind(reach_motion, *arguments)
+        motion, clutch, self._noise, self._expected_force_n = self._reach_motion(*arguments)
+        if clutch:
             self._mode = _Mode.CLUTCH
             self.clutch_count += 1
             action[ACTION_CLUTCH] = 1.0
             # After re-indexing the person plans the rest of the reach afresh.
             self._aim_off = False
             return action
-        self._write_motion(action, hand_velocity, rate)
+        action[0:6] = motion
         return action
-
-    def _humanise(self, velocity: Vec3, rate: Vec3) -> tuple[Vec3, Vec3]:
-        persona = self.persona
-        speed = math.sqrt(norm_sq(velocity))
-        angular = math.sqrt(norm_sq(rate))
-        alpha = min(1.0, self.dt_s / NOISE_TIME_CONSTANT_S)
-        draw = self.rng.normal(size=6).tolist()
-        # Low-passed noise with a standard deviation proportional to the speed asked for.
-        root_alpha = math.sqrt(alpha)
-        scales = (speed * persona.noise_fraction / root_alpha, angular * persona.noise_fraction / root_alpha)
-        noise = self._noise
-        for axis in range(6):
-            noise[axis] += alpha * (draw[axis] * scales[axis // 3] - noise[axis])
-        omega = 2.0 * math.pi * persona.tremor_frequency_hz
-        tremor = persona.tremor_amplitude_m * omega * math.cos(omega * self._time_s + self._tremor_phase_rad)
-        tx, ty, tz = self._tremor_axis
-        vx, vy, vz = velocity
-        wx, wy, wz = rate
-        return (
-            (vx + noise[0] + tremor * tx, vy + noise[1] + tremor * ty, vz + noise[2] + tremor * tz),
-            (wx + noise[3], wy + noise[4], wz + noise[5]),
-        )
-
-    def _yield(self, velocity: Vec3, feedback_force_master_n: Vec3) -> Vec3:
-        # A steady load (a carried object's weight) is held, not yielded to: the person reacts to
-        # the force beyond what it has got used to over the last half second.
-        alpha = min(1.0, self.dt_s / LOAD_ADAPTATION_S)
-        ex, ey, ez = self._expected_force_n
-        fx, fy, fz = feedback_force_master_n
-        ex, ey, ez = ex + alpha * (fx - ex), ey + alpha * (fy - ey), ez + alpha * (fz - ez)
-        self._expected_force_n = (ex, ey, ez)
-        dx, dy, dz = fx - ex, fy - ey, fz - ez
-        magnitude = math.sqrt(dx * dx + dy * dy + dz * dz)
-        if magnitude <= self.persona.yield_force_n:
-            return velocity
-        dx, dy, dz = dx / magnitude, dy / magnitude, dz / magnitude
-        vx, vy, vz = velocity
-        pushing = vx * dx + vy * dy + vz * dz
-        if pushing >= 0.0:
-            return velocity
-        return (vx - pushing * dx, vy - pushing * dy, vz - pushing * dz)
-
-    def _write_motion(self, action: np.ndarray, velocity: Vec3, rate: Vec3) -> None:
-        speed = self.params.max_handle_speed_m_s
-        turn = self.params.max_handle_rate_rad_s
-        action[0:6] = [_unit_clip(value / speed) for value in velocity] + [_unit_clip(value / turn) for value in rate]
-
-
-def _unit_clip(value: float) -> float:
-    return -1.0 if value < -1.0 else 1.0 if value > 1.0 else value
-
-
-def _tracking(start: Vec3, goal: Vec3, tcp: Vec3, fraction: float, rate_fraction: float, duration_s: float) -> Vec3:
-    """Velocity [m/s] along the minimum-jerk profile plus the correction towards its reference."""
-    out = []
-    for s, g, p in zip(start, goal, tcp, strict=True):
-        reference = s + (g - s) * fraction
-        out.append((g - s) * rate_fraction / duration_s + TRACKING_GAIN_PER_S * (reference - p))
-    return (out[0], out[1], out[2])

@@ -8,8 +8,9 @@ from __future__ import annotations
 
 import math
 
+from glovebox_env.compiled import jitable
 from glovebox_env.master_params import MasterParams
-from glovebox_env.spatial import VectorLike
+from glovebox_env.spatial import Vec3, VectorLike
 
 
 def heading_out(
@@ -26,15 +27,40 @@ def heading_out(
     ``threshold`` is a fraction of the workspace half-extent (per axis) and of the rotation
     range; only motion that goes further out counts.
     """
-    edge = threshold * params.workspace_half_extent_m
-    for position, velocity in zip(handle_position_m, velocity_m_s, strict=True):
+    x, y, z = handle_position_m
+    rx, ry, rz = handle_rotation_rad
+    vx, vy, vz = velocity_m_s
+    wx, wy, wz = rate_rad_s
+    return motion_heads_out(
+        (x, y, z),
+        (rx, ry, rz),
+        (vx, vy, vz),
+        (wx, wy, wz),
+        threshold * params.workspace_half_extent_m,
+        threshold * params.rotation_range_rad,
+    )
+
+
+@jitable
+def motion_heads_out(
+    handle_position_m: Vec3,
+    handle_rotation_rad: Vec3,
+    velocity_m_s: Vec3,
+    rate_rad_s: Vec3,
+    edge_m: float,
+    turn_rad: float,
+) -> bool:
+    """:func:`heading_out` with the threshold applied: past ``edge_m`` on an axis, or ``turn_rad``."""
+    for axis in range(3):
+        position = handle_position_m[axis]
+        velocity = velocity_m_s[axis]
         # Further out along an axis already past the edge (a zero velocity is not moving out).
-        if abs(position) > edge and (velocity > 0.0 if position > 0.0 else velocity < 0.0):
+        if abs(position) > edge_m and (velocity > 0.0 if position > 0.0 else velocity < 0.0):
             return True
     rx, ry, rz = handle_rotation_rad
     wx, wy, wz = rate_rad_s
     turned = math.sqrt(rx * rx + ry * ry + rz * rz)
-    return turned > threshold * params.rotation_range_rad and wx * rx + wy * ry + wz * rz > 0.0
+    return turned > turn_rad and wx * rx + wy * ry + wz * rz > 0.0
 
 
 def recentred(
