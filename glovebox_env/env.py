@@ -19,7 +19,13 @@ from glovebox_env.grasp import GraspDetector
 from glovebox_env.master_device import MasterState
 from glovebox_env.master_handle import HandParams
 from glovebox_env.master_params import MasterParams
-from glovebox_env.physics import GloveboxPhysics
+from glovebox_env.physics import (
+    READOUT_EE_POSE,
+    READOUT_JOINT_LIMIT_MARGIN,
+    READOUT_JOINT_STATE,
+    READOUT_WRIST_WRENCH,
+    GloveboxPhysics,
+)
 from glovebox_env.radiation import PointSource, ProbeCounter, RadiationField
 from glovebox_env.rendering import SceneRenderer
 from glovebox_env.slave_controller import SlaveControllerParams
@@ -243,6 +249,7 @@ class GloveboxEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         self.teleop.reset()
         # Again, so forces and sensors reflect the TCP target the reset just set.
         self.physics.forward()
+        self.physics.read_out()
         contacts = self.contacts.report(self.physics.data)
         held = self.grasp.held_body(self.physics.data)
         outcome = self.task.evaluate(self.physics, contacts, held)
@@ -318,14 +325,16 @@ class GloveboxEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         controller = teleop.controller
         handle = teleop.handle
         master = teleop.master
+        # Filled by the haptic loop's last physics step (or by reset).
+        readout = self.physics.readout_arrays.out
         return {
-            "joint_state": self.physics.joint_state(),
-            "ee_pose": self.physics.ee_pose(),
+            "joint_state": readout[READOUT_JOINT_STATE].copy(),
+            "ee_pose": readout[READOUT_EE_POSE].copy(),
             "ee_target_pose": np.array(controller.commanded_position_world_m + controller.commanded_quat_world),
             "master_pose": np.array(handle.handle_position_m + handle.handle_quat),
             "clutch": (_ON if master.indexing else _OFF).copy(),
             "deadman": (_OFF if master.state is MasterState.RELEASED else _ON).copy(),
-            "wrist_wrench": self.physics.wrist_wrench(),
+            "wrist_wrench": readout[READOUT_WRIST_WRENCH].copy(),
             "feedback_wrench": np.array(teleop.renderer.wrench_master),
         }
 
@@ -353,7 +362,7 @@ class GloveboxEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
 
     def _info(self, reward_terms: dict[str, float], contacts: ContactReport) -> dict[str, Any]:
         teleop = self.teleop
-        margin = self.physics.joint_limit_margin_rad()
+        margin = self.physics.readout_arrays.out[READOUT_JOINT_LIMIT_MARGIN].copy()
         return {
             **reward_terms,
             "task": self.task.active_name,

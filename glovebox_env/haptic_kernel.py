@@ -51,7 +51,7 @@ from glovebox_env.force_rendering import (
 )
 from glovebox_env.master_device import anchor_at, map_handle_position
 from glovebox_env.master_handle import Deflection, HandleConstants, advance_handle
-from glovebox_env.physics import arm_inertia, arm_jacobian, tared_wrist_wrench
+from glovebox_env.physics import ReadoutArrays, arm_inertia, arm_jacobian, tared_wrist_wrench, write_readout
 from glovebox_env.slave_controller import (
     ControllerConstants,
     PostureConstants,
@@ -202,6 +202,8 @@ class PhysicsArrays(NamedTuple):
     jacr: FloatArray
     unit_dofs: FloatArray
     unit_solution: FloatArray
+    #: Filled after the last physics step: the env's per-step read-outs (see write_readout).
+    readout: ReadoutArrays
 
 
 class ControllerArrays(NamedTuple):
@@ -260,7 +262,8 @@ def run_ticks(
 ) -> TickState:
     """The once-per-step updates, then ``n_ticks`` haptic ticks each followed by the physics steps.
 
-    Returns the new state; the controller's and the joint-limit map's arrays are updated in place.
+    Returns the new state; the controller's and the joint-limit map's arrays and the physics
+    read-outs (``physics.readout``) are updated in place.
     """
     (
         hand_position,
@@ -454,6 +457,7 @@ def run_ticks(
             physics.ctrl[constants.gripper_actuator] = gripper_opening_m(gripper)
         for _ in range(constants.physics_steps_per_tick):
             _mj_step(model_address, data_address)
+    write_readout(physics.readout)
     return TickState(
         hand_position,
         hand_quat,

@@ -6,6 +6,7 @@ import copy
 import functools
 from importlib import resources
 from pathlib import Path
+from typing import NamedTuple
 
 import mujoco
 import numpy as np
@@ -95,6 +96,75 @@ def arm_inertia(unit_solution: FloatArray, out: FloatArray) -> None:
         out[joint] = 1.0 / unit_solution[joint, joint]
 
 
+#: Where :func:`write_readout` puts each read-out in its buffer of :data:`READOUT_SIZE` floats.
+READOUT_JOINT_STATE = slice(0, 24)
+READOUT_EE_POSE = slice(24, 31)
+READOUT_WRIST_WRENCH = slice(31, 37)
+READOUT_JOINT_LIMIT_MARGIN = slice(37, 44)
+READOUT_SIZE = 44
+
+
+class ReadoutArrays(NamedTuple):
+    """What :func:`write_readout` reads (views into MjData, the arm's limits) and where it writes."""
+
+    qpos: FloatArray
+    qvel: FloatArray
+    qfrc_actuator: FloatArray
+    actuator_force: FloatArray
+    tcp_position: FloatArray
+    tcp_quat: FloatArray
+    ft_rotation_flat: FloatArray
+    ft_reading: FloatArray
+    gripper_com: FloatArray
+    ft_position: FloatArray
+    #: The arm joints' limits [rad], -inf / inf for continuous joints, (7,) each.
+    arm_lower_rad: FloatArray
+    arm_upper_rad: FloatArray
+    gripper_qpos: int
+    gripper_dof: int
+    gripper_actuator: int
+    gripper_support_n: float
+    #: The read-outs, (READOUT_SIZE,), laid out as the READOUT_* slices say.
+    out: FloatArray
+
+
+@jitable
+def write_readout(arrays: ReadoutArrays) -> None:
+    """Fill ``arrays.out`` with the env's per-step read-outs of the current MjData.
+
+    The 24 joint-state channels (see :meth:`GloveboxPhysics.joint_state`), the TCP pose, the
+    tared wrist wrench in the force-torque site's frame and the arm joints' limit margins. The
+    compiled haptic loop calls this after its last physics step, so the env reads them without
+    a round of per-array copies in Python.
+    """
+    out = arrays.out
+    qpos = arrays.qpos
+    qvel = arrays.qvel
+    for joint in range(7):
+        out[joint] = qpos[joint]
+        out[8 + joint] = qvel[joint]
+        out[16 + joint] = arrays.qfrc_actuator[joint]
+        out[37 + joint] = min(qpos[joint] - arrays.arm_lower_rad[joint], arrays.arm_upper_rad[joint] - qpos[joint])
+    out[7] = qpos[arrays.gripper_qpos]
+    out[15] = qvel[arrays.gripper_dof]
+    out[23] = arrays.actuator_force[arrays.gripper_actuator]
+    for axis in range(3):
+        out[24 + axis] = arrays.tcp_position[axis]
+    for axis in range(4):
+        out[27 + axis] = arrays.tcp_quat[axis]
+    r = arrays.ft_rotation_flat
+    fx, fy, fz, tx, ty, tz = tared_wrist_wrench(
+        r, arrays.ft_reading, arrays.gripper_com, arrays.ft_position, arrays.gripper_support_n
+    )
+    # R^T v for each half (R: site to world, row-major).
+    out[31] = r[0] * fx + r[3] * fy + r[6] * fz
+    out[32] = r[1] * fx + r[4] * fy + r[7] * fz
+    out[33] = r[2] * fx + r[5] * fy + r[8] * fz
+    out[34] = r[0] * tx + r[3] * ty + r[6] * tz
+    out[35] = r[1] * tx + r[4] * ty + r[7] * tz
+    out[36] = r[2] * tx + r[5] * ty + r[8] * tz
+
+
 class GloveboxPhysics:
     """Owns ``MjModel`` / ``MjData`` and reads them out under names with units.
 
@@ -174,6 +244,25 @@ class GloveboxPhysics:
         if np.any(model.opt.gravity[:2] != 0.0):
             raise RuntimeError("the wrist tare assumes vertical gravity")
         self.gripper_support_n = -self.gripper_subtree_mass_kg * float(model.opt.gravity[2])
+        self.readout_arrays = ReadoutArrays(
+            qpos=data.qpos,
+            qvel=data.qvel,
+            qfrc_actuator=data.qfrc_actuator,
+            actuator_force=data.actuator_force,
+            tcp_position=self.tcp_position_view,
+            tcp_quat=self.tcp_quat_view,
+            ft_rotation_flat=self.ft_rotation_flat_view,
+            ft_reading=self.ft_reading_view,
+            gripper_com=self.gripper_com_view,
+            ft_position=self.ft_position_view,
+            arm_lower_rad=np.ascontiguousarray(self.arm_lower_rad, dtype=np.float64),
+            arm_upper_rad=np.ascontiguousarray(self.arm_upper_rad, dtype=np.float64),
+            gripper_qpos=self.gripper_qpos_index,
+            gripper_dof=self.gripper_dof_index,
+            gripper_actuator=self.gripper_actuator_index,
+            gripper_support_n=self.gripper_support_n,
+            out=np.zeros(READOUT_SIZE),
+        )
 
     # ------------------------------------------------------------------ state changes
     def reset_to_home(self) -> None:
@@ -220,6 +309,15 @@ class GloveboxPhysics:
         """Arm joint positions [rad], shape (7,)."""
         return self.data.qpos[:7].copy()
 
+    def read_out(self) -> FloatArray:
+        """Refresh and return the read-out buffer, (READOUT_SIZE,) (see :func:`write_readout`).
+
+        The env's step finds it filled by the haptic loop; this refreshes it from MjData as it is.
+        The array is reused: copy what must outlive the next step.
+        """
+        write_readout(self.readout_arrays)
+        return self.readout_arrays.out
+
     def joint_state(self) -> FloatArray:
         """The 24 recorded channels (see :data:`JOINT_STATE_CHANNELS`), shape (24,).
 
@@ -227,17 +325,7 @@ class GloveboxPhysics:
         efforts: the arm's joint actuator torques, gravity compensation included [N m], and
         the gripper actuator's force [N].
         """
-        data = self.data
-        state = np.empty(24)
-        qpos = data.qpos
-        qvel = data.qvel
-        state[:7] = qpos[:7]
-        state[7] = qpos[self.gripper_qpos_index]
-        state[8:15] = qvel[:7]
-        state[15] = qvel[self.gripper_dof_index]
-        state[16:23] = data.qfrc_actuator[:7]
-        state[23] = data.actuator_force[self.gripper_actuator_index]
-        return state
+        return self.read_out()[READOUT_JOINT_STATE].copy()
 
     def body_pose_views(self, name: str) -> tuple[FloatArray, FloatArray]:
         """Row views of body ``name``'s position [m] (3,) and rotation matrix, row-major (9,), world frame.
@@ -267,10 +355,7 @@ class GloveboxPhysics:
 
     def ee_pose(self) -> FloatArray:
         """TCP pose, world frame: position [m] then quaternion (w, x, y, z), shape (7,)."""
-        pose = np.empty(7)
-        pose[:3] = self.tcp_position_view
-        pose[3:] = self.tcp_quat_view
-        return pose
+        return self.read_out()[READOUT_EE_POSE].copy()
 
     def tcp_jacobian(self) -> FloatArray:
         """TCP Jacobian over the arm joints, world frame, rows (linear [m/rad], angular), (6, 7)."""
@@ -305,20 +390,7 @@ class GloveboxPhysics:
 
     def wrist_wrench(self) -> FloatArray:
         """:meth:`wrist_wrench_world` in the force-torque site's frame, shape (6,)."""
-        r = self.ft_rotation_flat_view.tolist()
-        fx, fy, fz, tx, ty, tz = self.wrist_wrench_world_tuple(r)
-        # R^T v for each half (R: site to world, row-major), in floats: numpy's per-call cost
-        # on a 3 x 3 product is most of this read-out's otherwise.
-        return np.array(
-            (
-                r[0] * fx + r[3] * fy + r[6] * fz,
-                r[1] * fx + r[4] * fy + r[7] * fz,
-                r[2] * fx + r[5] * fy + r[8] * fz,
-                r[0] * tx + r[3] * ty + r[6] * tz,
-                r[1] * tx + r[4] * ty + r[7] * tz,
-                r[2] * tx + r[5] * ty + r[8] * tz,
-            )
-        )
+        return self.read_out()[READOUT_WRIST_WRENCH].copy()
 
     def arm_joint_inertia(self) -> FloatArray:
         """Inertia each arm joint feels with the others free [kg m^2], (7,): 1 / (M^-1)_ii.
@@ -332,5 +404,4 @@ class GloveboxPhysics:
 
     def joint_limit_margin_rad(self) -> FloatArray:
         """Distance of each arm joint to its nearer limit [rad], shape (7,); inf if continuous."""
-        q = self.data.qpos[:7]
-        return np.minimum(q - self.arm_lower_rad, self.arm_upper_rad - q)
+        return self.read_out()[READOUT_JOINT_LIMIT_MARGIN].copy()

@@ -145,6 +145,7 @@ class TeleopLoop:
             jacr=physics.jacr_scratch,
             unit_dofs=physics.unit_dofs,
             unit_solution=physics.unit_solution_scratch,
+            readout=physics.readout_arrays,
         )
         # The controller re-assigns posture_rad at each reset; these bundles are rebuilt there.
         self._controller_arrays = self._bundle_controller_arrays()

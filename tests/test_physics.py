@@ -1,9 +1,11 @@
 """Physics read-outs: the 24 channels, wrist wrench tare, efforts against external loads."""
 
+import gymnasium as gym
 import mujoco
 import numpy as np
 import pytest
 
+import glovebox_env  # noqa: F401
 from glovebox_env.physics import JOINT_STATE_CHANNELS, RECORDED_JOINT_NAMES, GloveboxPhysics, glovebox_model_path
 
 
@@ -107,3 +109,29 @@ def test_each_physics_gets_its_own_model_from_one_parse(monkeypatch, tmp_path):
     changed = GloveboxPhysics(model_path=path)
     assert len(parses) == 2
     assert changed.model.opt.timestep == 0.001
+
+
+def test_the_haptic_loop_leaves_the_read_outs_the_physics_computes():
+    env = gym.make("Glovebox-v0", task="grasp_sensor")
+    observation, _ = env.reset(seed=2)
+    core = env.unwrapped
+    physics = core.physics
+    rng = np.random.default_rng(2)
+    for _ in range(40):
+        action = rng.uniform(-1.0, 1.0, 9)
+        action[8] = 1.0
+        observation, _, _, _, info = env.step(action)
+        # The compiled loop's read-outs, against the same read-outs recomputed here from MjData.
+        np.testing.assert_array_equal(observation["joint_state"], physics.joint_state())
+        np.testing.assert_array_equal(observation["ee_pose"], physics.ee_pose())
+        np.testing.assert_array_equal(observation["wrist_wrench"], physics.wrist_wrench())
+        np.testing.assert_array_equal(info["joint_limit_margin_rad"], physics.joint_limit_margin_rad())
+        data = physics.data
+        np.testing.assert_array_equal(observation["joint_state"][:7], data.qpos[:7])
+        np.testing.assert_array_equal(observation["joint_state"][8:15], data.qvel[:7])
+        np.testing.assert_array_equal(observation["ee_pose"][:3], physics.tcp_position_world_m())
+    # Observations are the caller's: the next step does not change them.
+    kept = observation["joint_state"].copy()
+    env.step(np.zeros(9))
+    np.testing.assert_array_equal(observation["joint_state"], kept)
+    env.close()
