@@ -40,6 +40,15 @@ class ContactReport:
 NO_UNSAFE_CONTACTS = ContactReport(pairs=(), max_normal_force_n=0.0)
 
 
+def contact_geoms(data: mujoco.MjData) -> list[list[int]]:
+    """The (geom1, geom2) ids of each contact in ``data``, as lists of ints (as of its last forward pass).
+
+    The contact and grasp checks both need them every step; reading them once is most of a
+    check's cost.
+    """
+    return data.contact.geom[: data.ncon].tolist() if data.ncon else []
+
+
 class ContactMonitor:
     """Classifies the model's geoms once, then reports unsafe contacts cheaply."""
 
@@ -66,17 +75,14 @@ class ContactMonitor:
         self._unsafe_pairs = {(int(g1), int(g2)) for g1, g2 in np.argwhere(unsafe_pair)}
         self._force = np.zeros(6)
 
-    def report(self, data: mujoco.MjData) -> ContactReport:
-        """Unsafe contacts in ``data`` (as of its last forward pass)."""
-        ncon = data.ncon
-        if ncon == 0:
+    def report(self, data: mujoco.MjData, *, geoms: list[list[int]] | None = None) -> ContactReport:
+        """Unsafe contacts in ``data`` (as of its last forward pass); ``geoms``: its :func:`contact_geoms`, if read."""
+        if geoms is None:
+            geoms = contact_geoms(data)
+        if not geoms:
             return NO_UNSAFE_CONTACTS
         unsafe_pairs = self._unsafe_pairs
-        flagged = [
-            (index, g1, g2)
-            for index, (g1, g2) in enumerate(data.contact.geom[:ncon].tolist())
-            if (g1, g2) in unsafe_pairs
-        ]
+        flagged = [(index, g1, g2) for index, (g1, g2) in enumerate(geoms) if (g1, g2) in unsafe_pairs]
         if not flagged:
             return NO_UNSAFE_CONTACTS
         pairs = []

@@ -12,7 +12,7 @@ from gymnasium import spaces
 
 from glovebox_env.assist import AssistCommand
 from glovebox_env.clocks import Clocks
-from glovebox_env.contacts import ContactMonitor, ContactReport
+from glovebox_env.contacts import ContactMonitor, ContactReport, contact_geoms
 from glovebox_env.errors import ConfigurationError, InvalidActionError
 from glovebox_env.force_rendering import FeedbackGains
 from glovebox_env.grasp import GraspDetector
@@ -187,7 +187,7 @@ class GloveboxEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         )
         self.probe = ProbeCounter(integration_time_s=probe_integration_time_s, step_s=self.clocks.dt)
         self._canister_source = self.physics.data.site("canister_source").xpos
-        self._source_positions = np.zeros((1, 3))
+        self._fixed_source_positions: list[list[float]] = []
         self._probe_detector = self.physics.probe_detector_view
         self.render_mode = render_mode
         self.metadata = {**self.metadata, "render_fps": self.clocks.render_fps}
@@ -250,8 +250,9 @@ class GloveboxEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         # Again, so forces and sensors reflect the TCP target the reset just set.
         self.physics.forward()
         self.physics.read_out()
-        contacts = self.contacts.report(self.physics.data)
-        held = self.grasp.held_body(self.physics.data)
+        geoms = contact_geoms(self.physics.data)
+        contacts = self.contacts.report(self.physics.data, geoms=geoms)
+        held = self.grasp.held_body(self.physics.data, geoms=geoms)
         outcome = self.task.evaluate(self.physics, contacts, held)
         info = self._info(outcome.reward_terms, contacts)
         info.update(self._probe_info(held, advance=False))
@@ -262,8 +263,9 @@ class GloveboxEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
 
     def step(self, action: np.ndarray) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
         self.teleop.run(self._operator_input(action))
-        contacts = self.contacts.report(self.physics.data)
-        held = self.grasp.held_body(self.physics.data)
+        geoms = contact_geoms(self.physics.data)
+        contacts = self.contacts.report(self.physics.data, geoms=geoms)
+        held = self.grasp.held_body(self.physics.data, geoms=geoms)
         outcome = self.task.evaluate(self.physics, contacts, held)
         reward = float(sum(outcome.reward_terms.values()))
         info = self._info(outcome.reward_terms, contacts)
@@ -345,16 +347,15 @@ class GloveboxEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         )
         fixed = self.task.radiation_sources()
         self.radiation = RadiationField(sources=[canister, *fixed], background_cps=BACKGROUND_CPS)
-        self._source_positions = np.array([(0.0, 0.0, 0.0)] + [source.position_world_m for source in fixed])
+        self._fixed_source_positions = [list(source.position_world_m) for source in fixed]
 
     def _probe_info(self, held: str | None, *, advance: bool) -> dict[str, Any]:
         if advance:
             rate = None
             if held == "probe":
-                self._source_positions[0] = self._canister_source
-                rate = self.radiation.expected_rate_cps(
-                    self._probe_detector, source_positions_world_m=self._source_positions
-                )
+                x, y, z = self._probe_detector.tolist()
+                sources = [self._canister_source.tolist(), *self._fixed_source_positions]
+                rate = self.radiation.rate_at_cps(x, y, z, sources)
             reading = self.probe.advance(rate, self.np_random)
             if self.probe.fresh and reading is not None:
                 self.task.record_reading(vec3(self._probe_detector), reading)

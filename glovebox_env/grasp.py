@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import mujoco
 
-from glovebox_env.contacts import PAYLOAD_BODIES
+from glovebox_env.contacts import PAYLOAD_BODIES, contact_geoms
 
 FINGER_PADS: tuple[str, str] = ("left_finger_pad", "right_finger_pad")
 
@@ -36,16 +36,20 @@ class GraspDetector:
         """Forget the held body (start of an episode)."""
         self._held = None
 
-    def held_body(self, data: mujoco.MjData) -> str | None:
-        """The payload in the gripper, or None (as of the last forward pass; call once a step)."""
-        ncon = data.ncon
-        if ncon == 0:
+    def held_body(self, data: mujoco.MjData, *, geoms: list[list[int]] | None = None) -> str | None:
+        """The payload in the gripper, or None (as of the last forward pass; call once a step).
+
+        ``geoms``: ``data``'s :func:`~glovebox_env.contacts.contact_geoms`, if already read.
+        """
+        if geoms is None:
+            geoms = contact_geoms(data)
+        if not geoms:
             self._held = None
             return None
         touched_left: set[str] = set()
         touched_right: set[str] = set()
         pad_touch = self._pad_touch
-        for geom1, geom2 in data.contact.geom[:ncon].tolist():
+        for geom1, geom2 in geoms:
             touch = pad_touch.get((geom1, geom2))
             if touch is not None:
                 left, payload = touch

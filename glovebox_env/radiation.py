@@ -104,9 +104,17 @@ class RadiationField:
         sources = self._positions if source_positions_world_m is None else np.asarray(source_positions_world_m, float)
         if sources.shape != self._positions.shape:
             raise ValueError(f"source positions must have shape {self._positions.shape}, got {sources.shape}")
+        return self.rate_at_cps(x, y, z, sources.tolist())
+
+    def rate_at_cps(self, x: float, y: float, z: float, source_positions_world_m: list[list[float]]) -> float:
+        """:meth:`expected_rate_cps` at (x, y, z) [m] with the sources at the given rows, unchecked.
+
+        For the env's per-step probe reading, whose inputs come from the simulation: a finite
+        point and one row per source, in this field's order.
+        """
         floor_sq = self.detector_radius_m**2
         total = 0.0
-        for (sx, sy, sz), strength in zip(sources.tolist(), self._strengths, strict=True):
+        for (sx, sy, sz), strength in zip(source_positions_world_m, self._strengths, strict=True):
             dx, dy, dz = x - sx, y - sy, z - sz
             total += strength / max(dx * dx + dy * dy + dz * dz, floor_sq)
         return self.background_cps + total

@@ -71,6 +71,9 @@ def test_the_single_point_rate_is_the_many_point_rate():
         many = field.expected_rates_cps(points, source_positions_world_m=sources)
         one = [field.expected_rate_cps(point, source_positions_world_m=sources) for point in points]
         np.testing.assert_array_equal(one, many)  # the same arithmetic, to the last bit
+    # The env's unchecked per-step path gives the same rates.
+    unchecked = [field.rate_at_cps(*point.tolist(), moved.tolist()) for point in points]
+    np.testing.assert_array_equal(unchecked, field.expected_rates_cps(points, source_positions_world_m=moved))
 
 
 def _grid():
