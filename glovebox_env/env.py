@@ -307,9 +307,11 @@ class GloveboxEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         if array.shape != (ACTION_SIZE,):
             raise InvalidActionError(f"action must have shape ({ACTION_SIZE},), got {array.shape}")
         values = array.tolist()
-        if not all(math.isfinite(value) for value in values):
+        # A finite sum has no NaN or inf in it; only a non-finite one needs the closer look.
+        if not math.isfinite(sum(values)):
             bad = [index for index, value in enumerate(values) if not math.isfinite(value)]
-            raise InvalidActionError(f"action contains NaN or inf at indices {bad}: {values}")
+            if bad:
+                raise InvalidActionError(f"action contains NaN or inf at indices {bad}: {values}")
         clipped = [-1.0 if value < -1.0 else 1.0 if value > 1.0 else value for value in values]
         params = self.master_params
         speed = params.max_handle_speed_m_s

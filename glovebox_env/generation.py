@@ -170,7 +170,10 @@ def _follow_plan_with_assist(env: gym.Env, plan: list[Waypoint]) -> Iterator[tup
 
 def run_trial(spec: TrialSpec) -> list[RecordedFile]:
     """Simulate one trial; the files it yields (several for a data-2 sequence)."""
-    env = gym.make("Glovebox-v0", task=spec.task, **fidelity_named(spec.fidelity).env_kwargs())
+    # The env is this package's own, checked by its tests: no passive checker layer on every step.
+    env = gym.make(
+        "Glovebox-v0", task=spec.task, disable_env_checker=True, **fidelity_named(spec.fidelity).env_kwargs()
+    )
     core = cast(GloveboxEnv, env.unwrapped)
     observation, info = env.reset(seed=spec.seed)
     rng = np.random.default_rng(spec.seed)

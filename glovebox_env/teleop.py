@@ -126,6 +126,10 @@ class TeleopLoop:
         )
         # Bound on the first step, once the argument types are known (see bind_run_ticks).
         self._run_ticks: Callable[..., TickState] | None = None
+        # The state the compiled ticks last returned, which the components were then given; it
+        # goes back in unchanged on the next step unless a method here changes the components
+        # in between (reset, re-anchoring, a button change), which sets it to None.
+        self._last_tick_state: TickState | None = None
         data = physics.data
         mocap = physics.tcp_target_mocap
         self._physics_arrays = PhysicsArrays(
@@ -193,6 +197,7 @@ class TeleopLoop:
         opening = float(physics.data.ctrl[physics.gripper_actuator_index])
         self._gripper_closure = 1.0 - opening / GRIPPER_OPENING_MAX_M
         self.desired_position_world_m, self.desired_quat_world = target
+        self._last_tick_state = None
 
     def set_assist(self, command: AssistCommand | None) -> None:
         """Set (or clear, with None) the assist command; it holds until changed."""
@@ -212,9 +217,11 @@ class TeleopLoop:
             hold_position_world_m=controller.commanded_position_world_m,
             hold_quat_world=controller.commanded_quat_world,
         )
-        if master.state is not previous_state and master.state is not MasterState.COUPLED:
-            # The hold reaches the slave at once: nothing still in flight may move it on.
-            self._delay.reset(master.target_position_world_m, master.target_quat_world)
+        if master.state is not previous_state:
+            self._last_tick_state = None  # the master re-anchored or froze
+            if master.state is not MasterState.COUPLED:
+                # The hold reaches the slave at once: nothing still in flight may move it on.
+                self._delay.reset(master.target_position_world_m, master.target_quat_world)
         if master.state is not MasterState.RELEASED:
             # With the hand off the handle the gripper keeps its last command.
             self._gripper_closure = operator.gripper_closure
@@ -223,7 +230,7 @@ class TeleopLoop:
             self.physics.model._address,
             self.physics.data._address,
             self.clocks.haptic_ticks_per_control_step,
-            self._tick_state(),
+            self._tick_state() if self._last_tick_state is None else self._last_tick_state,
             self._step_input(),
             self._constants,
             self._physics_arrays,
@@ -233,7 +240,8 @@ class TeleopLoop:
         )
         if self._run_ticks is None:
             self._run_ticks = bind_run_ticks(*arguments)
-        self._take_tick_state(self._run_ticks(*arguments))
+        self._last_tick_state = self._run_ticks(*arguments)
+        self._take_tick_state(self._last_tick_state)
 
     def _step_input(self) -> StepInput:
         handle = self.handle
@@ -355,6 +363,7 @@ class TeleopLoop:
         over from where the target is, so the blend never drags the arm back to where the
         operator's target was left.
         """
+        self._last_tick_state = None
         self.master.reanchor(
             target_position_world_m=self.desired_position_world_m, target_quat_world=self.desired_quat_world
         )

@@ -190,3 +190,28 @@ def test_joint_speeds_stay_within_the_gen3_limits_under_aggressive_input():
     assert np.all(peak <= 1.15 * GEN3_JOINT_SPEED_LIMIT_RAD_S), peak / GEN3_JOINT_SPEED_LIMIT_RAD_S
     assert np.max(peak / GEN3_JOINT_SPEED_LIMIT_RAD_S) > 0.3, "the test drove the arm hard"
     env.close()
+
+
+def test_the_state_handed_back_to_the_ticks_is_what_the_components_hold():
+    # The loop passes the ticks' last result straight back in; it must equal the state read
+    # afresh from the components, through clutching, dead-man releases, assists and re-anchoring.
+    from glovebox_env.assist import AssistCommand
+
+    env = gym.make("Glovebox-v0", task="post_in", master_params=MasterParams(command_delay_s=0.004))
+    env.reset(seed=5)
+    core = env.unwrapped
+    loop = core.teleop
+    rng = np.random.default_rng(5)
+    for step in range(120):
+        if step == 60:
+            core.set_assist(AssistCommand(blend_weight=0.5, twist_world=np.r_[0.02, 0.0, 0.0, 0.0, 0.0, 0.0]))
+        if step == 80:
+            core.set_assist(None)
+            core.reanchor_operator()
+        action = rng.uniform(-1.0, 1.0, 9)
+        action[6] = 1.0 if 20 <= step < 30 else -1.0
+        action[8] = -1.0 if 40 <= step < 45 else 1.0
+        env.step(action)
+        assert loop._last_tick_state is not None
+        assert loop._tick_state() == loop._last_tick_state
+    env.close()

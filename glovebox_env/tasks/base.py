@@ -96,8 +96,7 @@ class GloveboxTask(Task):
     def evaluate(self, physics: GloveboxPhysics, contacts: ContactReport, held: str | None) -> TaskStep:
         self.observe(physics, held)
         phase, goal = self.phase(physics, held)
-        tcp = physics.tcp_position_view
-        distance = math.dist(goal, (float(tcp[0]), float(tcp[1]), float(tcp[2])))
+        distance = math.dist(goal, physics.tcp_position_view.tolist())
         success = self.succeeded(physics, held)
         terms = {
             "reward_distance": -distance,
