@@ -31,14 +31,14 @@ IDENTITY_QUAT: Quat = (1.0, 0.0, 0.0, 0.0)
 
 def vec3(values: VectorLike) -> Vec3:
     """A ``Vec3`` from any 3-sequence (e.g. a numpy row)."""
-    x, y, z = (float(value) for value in values)
-    return (x, y, z)
+    x, y, z = values
+    return (float(x), float(y), float(z))
 
 
 def quat(values: VectorLike) -> Quat:
     """A ``Quat`` from any 4-sequence."""
-    w, x, y, z = (float(value) for value in values)
-    return (w, x, y, z)
+    w, x, y, z = values
+    return (float(w), float(x), float(y), float(z))
 
 
 @jitable
