@@ -1,0 +1,53 @@
+"""Digests of a fixed set of generated trials: to show that a speed-up changed no recording.
+
+Runs a spread of trials (every fifth trial of the ``operators`` preset at ``fast``, the first
+three of ``data3``, one ``data2`` sequence and three ``data1`` runs at ``fast``, and every ninth
+``operators`` trial at ``reference``) through ``glovebox_env.generation.run_trial`` and prints
+one SHA-256 of each recorded file's rows (float64 bytes, before any rounding for CSV) and
+manifest. Run it on two versions and compare the output: identical lines mean bit-identical
+recordings, so every fidelity check measured on one version holds for the other.
+
+Usage: python benchmarks/recording_digests.py [--out FILE]
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import sys
+
+from glovebox_env.generation import TrialSpec, run_trial, trial_specs
+
+
+def digest_specs() -> list[TrialSpec]:
+    """The trials this script digests, in a fixed order."""
+    specs = trial_specs("operators", trials=1, seed=0, fidelity="fast")[::5]
+    specs += trial_specs("data3", trials=1, seed=0, fidelity="fast")[:3]
+    specs += trial_specs("data2", trials=1, seed=0, fidelity="fast")
+    specs += trial_specs("data1", trials=1, seed=0, fidelity="fast")[:3]
+    specs += trial_specs("operators", trials=1, seed=0, fidelity="reference")[1::9]
+    return specs
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--out", help="also write the lines to this file")
+    args = parser.parse_args()
+    lines = []
+    specs = digest_specs()
+    for index, spec in enumerate(specs, start=1):
+        for recorded in run_trial(spec):
+            rows = hashlib.sha256(recorded.rows.tobytes()).hexdigest()[:16]
+            manifest = hashlib.sha256(json.dumps(recorded.manifest, sort_keys=True).encode()).hexdigest()[:16]
+            line = f"{spec.preset} {spec.fidelity} {spec.persona} {recorded.name} rows={rows} manifest={manifest}"
+            lines.append(line)
+            print(line, flush=True)
+        print(f"[{index}/{len(specs)}]", file=sys.stderr, flush=True)
+    if args.out:
+        with open(args.out, "w") as stream:
+            stream.write("\n".join(lines) + "\n")
+
+
+if __name__ == "__main__":
+    main()
