@@ -208,6 +208,35 @@ def _scaled_residuals(
 
 
 @numba.njit(cache=True)
+def _solve_in_place(matrix: FloatArray, rhs: FloatArray) -> None:
+    """Solve ``matrix @ x = rhs`` for a small square system by Gaussian elimination with partial pivoting.
+
+    ``rhs`` becomes x; ``matrix`` is overwritten. For the fit's 4 x 4 normal equations a LAPACK
+    call's set-up costs more than the elimination.
+    """
+    n = rhs.shape[0]
+    for column in range(n):
+        pivot = column
+        for candidate in range(column + 1, n):
+            if abs(matrix[candidate, column]) > abs(matrix[pivot, column]):
+                pivot = candidate
+        if pivot != column:
+            for k in range(n):
+                matrix[column, k], matrix[pivot, k] = matrix[pivot, k], matrix[column, k]
+            rhs[column], rhs[pivot] = rhs[pivot], rhs[column]
+        for below in range(column + 1, n):
+            factor = matrix[below, column] / matrix[column, column]
+            for k in range(column, n):
+                matrix[below, k] -= factor * matrix[column, k]
+            rhs[below] -= factor * rhs[column]
+    for column in range(n - 1, -1, -1):
+        total = rhs[column]
+        for k in range(column + 1, n):
+            total -= matrix[column, k] * rhs[k]
+        rhs[column] = total / matrix[column, column]
+
+
+@numba.njit(cache=True)
 def fit_buried_source(
     readings: FloatArray, depth_m: float, iterations: int, min_distance_sq_m2: float
 ) -> tuple[float, float, float, float]:
@@ -238,10 +267,14 @@ def fit_buried_source(
     # The residuals of the current parameters are kept from the step that accepted them.
     residuals = _scaled_residuals(readings, params, depth_m, min_distance_sq_m2, scale)
     cost = np.dot(residuals, residuals)
+    normal = np.empty((4, 4))
+    gradient = np.empty(4)
+    row = np.empty(4)
+    damped = np.empty((4, 4))
+    step = np.empty(4)
     for _ in range(iterations):
-        normal = np.zeros((4, 4))
-        gradient = np.zeros(4)
-        row = np.empty(4)
+        normal[:] = 0.0
+        gradient[:] = 0.0
         for i in range(readings.shape[0]):
             dx, dy, dz = readings[i, 0] - params[0], readings[i, 1] - params[1], readings[i, 2] - depth_m
             d2 = max(dx * dx + dy * dy + dz * dz, min_distance_sq_m2)
@@ -251,12 +284,16 @@ def fit_buried_source(
             row[3] = 1.0 / scale
             for a in range(4):
                 gradient[a] += row[a] * residuals[i]
-                for b in range(4):
+                for b in range(a, 4):  # the upper triangle; J^T J is symmetric
                     normal[a, b] += row[a] * row[b]
-        damped = normal.copy()
+        for a in range(4):
+            for b in range(a):
+                normal[a, b] = normal[b, a]
+        damped[:] = normal
         for a in range(4):
             damped[a, a] += damping * (normal[a, a] + 1e-12)
-        step = np.linalg.solve(damped, -gradient)
+            step[a] = -gradient[a]
+        _solve_in_place(damped, step)
         candidate = params + step
         candidate_residuals = _scaled_residuals(readings, candidate, depth_m, min_distance_sq_m2, scale)
         candidate_cost = np.dot(candidate_residuals, candidate_residuals)

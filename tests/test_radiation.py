@@ -228,3 +228,22 @@ def test_env_reports_the_held_probe_and_its_readings():
     assert expected > 2.0 * 2.0  # well above the 2 counts/s background
     assert np.mean(readings[::10]) == pytest.approx(expected, rel=0.25)
     env.close()
+
+
+def test_the_fits_small_solver_solves_like_lapack():
+    from glovebox_env.survey import _solve_in_place
+
+    rng = np.random.default_rng(4)
+    for _ in range(200):
+        jacobian = rng.normal(size=(30, 4)) * rng.uniform(0.01, 100.0, size=4)
+        matrix = jacobian.T @ jacobian + 1e-3 * np.eye(4)
+        rhs = rng.normal(size=4)
+        expected = np.linalg.solve(matrix, rhs)
+        solved = rhs.copy()
+        _solve_in_place(matrix.copy(), solved)
+        np.testing.assert_allclose(solved, expected, rtol=1e-9, atol=1e-12 * np.abs(expected).max())
+    # A zero on the diagonal needs the pivoting.
+    swapped = np.array([[0.0, 2.0, 0.0, 0.0], [1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 3.0, 1.0], [0.0, 0.0, 1.0, 2.0]])
+    solved = np.array([4.0, 1.0, 5.0, 5.0])
+    _solve_in_place(swapped.copy(), solved)
+    np.testing.assert_allclose(swapped @ solved, [4.0, 1.0, 5.0, 5.0])
