@@ -182,16 +182,12 @@ class TickState(NamedTuple):
 
 
 class PhysicsArrays(NamedTuple):
-    """Views into MjData the ticks read and write, and the arrays they work in."""
+    """Views into MjData the ticks read and write, and the arrays they work in.
 
-    tcp_position: FloatArray
-    tcp_quat: FloatArray
-    ft_rotation_flat: FloatArray
-    ft_reading: FloatArray
-    gripper_com: FloatArray
-    ft_position: FloatArray
-    qpos: FloatArray
-    qvel: FloatArray
+    The state the ticks read (joints, TCP pose, the force-torque site) comes through
+    ``readout``'s views, the ones the per-step read-outs are written from.
+    """
+
     mocap_position: FloatArray
     mocap_quat: FloatArray
     ctrl: FloatArray
@@ -202,7 +198,8 @@ class PhysicsArrays(NamedTuple):
     jacr: FloatArray
     unit_dofs: FloatArray
     unit_solution: FloatArray
-    #: Filled after the last physics step: the env's per-step read-outs (see write_readout).
+    #: MjData's views for the ticks and, filled after the last physics step, the env's
+    #: per-step read-outs (see write_readout).
     readout: ReadoutArrays
 
 
@@ -295,8 +292,9 @@ def run_ticks(
         braking,
         safe_step_sq_m2,
     ) = state
-    qpos = physics.qpos
-    qvel = physics.qvel
+    views = physics.readout
+    qpos = views.qpos
+    qvel = views.qvel
     # Once per step: Jacobian, joint inertia, posture torque, rate map, joint-limit map.
     jacp, jacr = physics.jacp, physics.jacr
     _mj_jac_site(model_address, data_address, jacp.ctypes.data, jacr.ctypes.data, constants.tcp_site)
@@ -328,10 +326,10 @@ def run_ticks(
         if guiding:
             guidance = slew_guidance(guidance, assist_weight, assist_position, operator_position, constants)
         contact = tared_wrist_wrench(
-            physics.ft_rotation_flat,
-            physics.ft_reading,
-            physics.gripper_com,
-            physics.ft_position,
+            views.ft_rotation_flat,
+            views.ft_reading,
+            views.gripper_com,
+            views.ft_position,
             constants.gripper_support_n,
         )
         _, joint_force = joint_limit_force(
@@ -342,8 +340,8 @@ def run_ticks(
             joint_limits.force_per_torque,
             constants.joint_limit_stiffness_nm_per_rad,
         )
-        tcp = physics.tcp_position
-        tcp_q = physics.tcp_quat
+        tcp = views.tcp_position
+        tcp_q = views.tcp_quat
         wrench, force_heat, torque_heat, saturated = render_wrench(
             contact,
             excess if clamped else ZERO3,

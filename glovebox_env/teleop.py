@@ -133,14 +133,6 @@ class TeleopLoop:
         data = physics.data
         mocap = physics.tcp_target_mocap
         self._physics_arrays = PhysicsArrays(
-            tcp_position=physics.tcp_position_view,
-            tcp_quat=physics.tcp_quat_view,
-            ft_rotation_flat=physics.ft_rotation_flat_view,
-            ft_reading=physics.ft_reading_view,
-            gripper_com=physics.gripper_com_view,
-            ft_position=physics.ft_position_view,
-            qpos=data.qpos,
-            qvel=data.qvel,
             mocap_position=data.mocap_pos[mocap],
             mocap_quat=data.mocap_quat[mocap],
             ctrl=data.ctrl,
