@@ -371,21 +371,14 @@ class GloveboxPhysics:
         (quasi-static tare: its inertial forces during fast motion remain as a small residual).
         A held object's weight appears as a downward force.
         """
-        return np.array(self.wrist_wrench_world_tuple())
-
-    def wrist_wrench_world_tuple(
-        self, rotation_flat: list[float] | None = None
-    ) -> tuple[float, float, float, float, float, float]:
-        """:meth:`wrist_wrench_world` as a 6-tuple of floats (for the haptic loop).
-
-        ``rotation_flat``: the force-torque site's rotation, row-major, if the caller has it.
-        """
-        return tared_wrist_wrench(
-            self.ft_rotation_flat_view.tolist() if rotation_flat is None else rotation_flat,
-            self.ft_reading_view.tolist(),
-            self.gripper_com_view.tolist(),
-            self.ft_position_view.tolist(),
-            self.gripper_support_n,
+        return np.array(
+            tared_wrist_wrench(
+                self.ft_rotation_flat_view.tolist(),
+                self.ft_reading_view.tolist(),
+                self.gripper_com_view.tolist(),
+                self.ft_position_view.tolist(),
+                self.gripper_support_n,
+            )
         )
 
     def wrist_wrench(self) -> FloatArray:
