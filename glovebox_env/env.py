@@ -250,9 +250,7 @@ class GloveboxEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         # Again, so forces and sensors reflect the TCP target the reset just set.
         self.physics.forward()
         self.physics.read_out()
-        geoms = contact_geoms(self.physics.data)
-        contacts = self.contacts.report(self.physics.data, geoms=geoms)
-        held = self.grasp.held_body(self.physics.data, geoms=geoms)
+        contacts, held = self._contacts_and_held()
         outcome = self.task.evaluate(self.physics, contacts, held)
         info = self._info(outcome.reward_terms, contacts)
         info.update(self._probe_info(held, advance=False))
@@ -263,9 +261,7 @@ class GloveboxEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
 
     def step(self, action: np.ndarray) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
         self.teleop.run(self._operator_input(action))
-        geoms = contact_geoms(self.physics.data)
-        contacts = self.contacts.report(self.physics.data, geoms=geoms)
-        held = self.grasp.held_body(self.physics.data, geoms=geoms)
+        contacts, held = self._contacts_and_held()
         outcome = self.task.evaluate(self.physics, contacts, held)
         reward = float(sum(outcome.reward_terms.values()))
         info = self._info(outcome.reward_terms, contacts)
@@ -323,6 +319,12 @@ class GloveboxEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
             gripper_closure=0.5 * (clipped[7] + 1.0),
             deadman_engaged=clipped[8] >= 0.0,
         )
+
+    def _contacts_and_held(self) -> tuple[ContactReport, str | None]:
+        """The unsafe contacts and the held payload, from one read of MjData's contacts."""
+        data = self.physics.data
+        geoms = contact_geoms(data)
+        return self.contacts.report(data, geoms=geoms), self.grasp.held_body(data, geoms=geoms)
 
     def _observation(self) -> dict[str, np.ndarray]:
         teleop = self.teleop
