@@ -14,6 +14,11 @@ Both settings run again at the ``fast`` fidelity (2 ms physics, one step per hap
 objects asleep until touched). For scale, each env is also stepped alone with zero actions
 (the residual's zero action is the rule-based assist) for ``--steps`` steps in the first round.
 
+On one env the table also splits each PPO step in two: the time spent inside the env's
+``step`` during ``learn`` (a timing wrapper around the env) and the rest, PPO's own work
+(policy forward passes, the rollout buffer, the updates). Both are slower than apart (PPO's
+torch work and the env take turns on one core and its caches).
+
 ``--envs N`` (N > 1) trains every candidate, Pusher-v5 included, on N copies in SB3's
 SubprocVecEnv instead (each copy in its own process, one torch thread each; a rollout is then
 2048 steps of each copy), to price the envs with the machine's cores stepping them side by side.
@@ -27,6 +32,7 @@ import argparse
 import time
 from collections.abc import Callable
 from functools import partial
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -43,14 +49,35 @@ def _single_threaded(make_env: Callable[[], gym.Env]) -> gym.Env:
     return make_env()
 
 
-def ppo_steps_per_s(make_env: Callable[[], gym.Env], *, steps: int, seed: int, envs: int = 1) -> float:
-    """Env steps per second of PPO's ``learn`` for ``steps`` env steps (env construction excluded).
+class StepTimer(gym.Wrapper):
+    """Adds up the wall-clock seconds spent in the wrapped env's ``step`` [s]."""
 
-    ``envs`` > 1: that many copies, each in its own process (SubprocVecEnv).
+    def __init__(self, env: gym.Env) -> None:
+        super().__init__(env)
+        self.step_s = 0.0
+        self.steps = 0
+
+    def step(self, action: Any) -> Any:
+        start = time.perf_counter()
+        result = self.env.step(action)
+        self.step_s += time.perf_counter() - start
+        self.steps += 1
+        return result
+
+
+def ppo_steps_per_s(
+    make_env: Callable[[], gym.Env], *, steps: int, seed: int, envs: int = 1
+) -> tuple[float, float | None]:
+    """(env steps per second of PPO's ``learn`` for ``steps`` env steps, s per env step spent in the env).
+
+    Env construction is excluded. ``envs`` > 1: that many copies, each in its own process
+    (SubprocVecEnv); the env's share is then not timed (None).
     """
     venv: VecEnv
+    timer: StepTimer | None = None
     if envs == 1:
-        venv = DummyVecEnv([make_env])
+        timer = StepTimer(make_env())
+        venv = DummyVecEnv([lambda: timer])
     else:
         venv = SubprocVecEnv([partial(_single_threaded, make_env) for _ in range(envs)])
     model = PPO("MlpPolicy", venv, seed=seed, device="cpu", verbose=0)
@@ -58,7 +85,8 @@ def ppo_steps_per_s(make_env: Callable[[], gym.Env], *, steps: int, seed: int, e
     model.learn(total_timesteps=steps)
     elapsed = time.perf_counter() - start
     venv.close()
-    return model.num_timesteps / elapsed
+    env_s = None if timer is None else timer.step_s / timer.steps
+    return model.num_timesteps / elapsed, env_s
 
 
 def env_steps_per_s(make_env: Callable[[], gym.Env], *, steps: int, seed: int) -> float:
@@ -97,20 +125,27 @@ def main() -> None:
             seconds_per_step[name] = 0.01 * period
     alone = {name: env_steps_per_s(make_env, steps=args.steps, seed=0) for name, make_env in candidates.items()}
     best = dict.fromkeys(candidates, 0.0)
+    inside: dict[str, float | None] = dict.fromkeys(candidates)
     for round_index in range(args.rounds):
         for name, make_env in candidates.items():
-            rate = ppo_steps_per_s(make_env, steps=args.steps, seed=round_index, envs=args.envs)
-            best[name] = max(best[name], rate)
+            rate, env_s = ppo_steps_per_s(make_env, steps=args.steps, seed=round_index, envs=args.envs)
+            if rate > best[name]:
+                best[name], inside[name] = rate, env_s
             print(f"round {round_index + 1}: {name}: {rate:,.0f} env steps/s")
     baseline = best["Pusher-v5"]
     layout = "one env" if args.envs == 1 else f"{args.envs} envs in subprocesses"
     print(f"\nPPO, {args.steps} env steps per run, {layout}, best of {args.rounds} rounds, one torch thread:")
-    print("| env | env steps/s | ratio to Pusher-v5 | simulated s per wall s | env alone steps/s |")
-    print("|---|---|---|---|---|")
+    print(
+        "| env | env steps/s | ratio to Pusher-v5 | simulated s per wall s | env alone steps/s "
+        "| ms per step: env alone | env inside PPO | PPO's own |"
+    )
+    print("|---|---|---|---|---|---|---|---|")
     for name, rate in best.items():
+        env_s = inside[name]
+        split = "- | -" if env_s is None else f"{env_s * 1e3:.3f} | {(1.0 / rate - env_s) * 1e3:.3f}"
         print(
             f"| {name} | {rate:,.0f} | {rate / baseline:.3f} | {rate * seconds_per_step[name]:.1f} | "
-            f"{alone[name]:,.0f} |"
+            f"{alone[name]:,.0f} | {1e3 / alone[name]:.3f} | {split} |"
         )
 
 
