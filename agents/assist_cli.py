@@ -143,7 +143,8 @@ def add_assist_commands(commands: argparse._SubParsersAction) -> None:
         description="Run simulated operators on each task under each condition (unassisted teleoperation; "
         "the online intent recogniser driving the arbiter and the autocompleter; the true task given to the "
         "arbiter: the upper bound) and write OUT/summary.md, OUT/summary.csv (means, 95 %% CIs, %% change "
-        "against unassisted), OUT/episodes.csv, OUT/effort.png and OUT/goal.json.",
+        "against unassisted), OUT/episodes.csv and OUT/effort.png, and with the unassisted condition among them OUT/goal.json (and "
+        "OUT/goal_learned.json for a learned assist).",
     )
     evaluate.add_argument("--model", help="intent model (.pt) for the intent condition; default: the shipped one")
     evaluate.add_argument("--arbiter", help="arbiter parameters (JSON from tune-arbiter); default: the shipped ones")
@@ -212,7 +213,7 @@ def add_assist_commands(commands: argparse._SubParsersAction) -> None:
         default="reference",
         help="simulation fidelity while training: reference (0.5 ms physics, the default) or fast (2 ms physics, "
         "resting objects asleep until touched, "
-        "about 1.8x the env steps per second); the effort study judges the policy at reference either way",
+        "1.3-2.1x the env steps per second); the effort study judges the policy at reference either way",
     )
     train.add_argument("--model", help="intent model (.pt); default: the shipped one")
     train.add_argument("--arbiter", help="arbiter parameters (JSON); default: the shipped ones")

@@ -177,7 +177,7 @@ def build_parser() -> argparse.ArgumentParser:
         choices=list(FIDELITIES),
         default="reference",
         help="simulation fidelity: reference (0.5 ms physics, the default) or fast (2 ms physics, resting "
-        "objects asleep until touched; 2.7-4.3x as fast, validated against reference in "
+        "objects asleep until touched; 2.5-4.3x as fast, validated against reference in "
         "docs/benchmarks.md); recorded per file in the manifest",
     )
     generate.add_argument("--quiet", action="store_true", help="no progress bar")

@@ -7,7 +7,7 @@ updates together). The two are timed in alternating rounds and the fastest round
 compared (interference from the rest of the machine only ever slows a round down).
 
 GloveboxAssist-v0 runs at its default decision period (10 control steps of 10 ms per env step)
-and, as a second row, at a decision every control step (``--period 1``): an env step of the
+and, as a second row, at a decision every control step: an env step of the
 first carries ten of Glovebox-v0's 100 Hz steps (each 20 physics steps of 0.5 ms, the operator
 model, the recogniser and the rule-based assist), so its ratio prices the simulation itself.
 Both settings run again at the ``fast`` fidelity (2 ms physics, one step per haptic tick, resting

@@ -6,7 +6,7 @@ throughput counts: 2 ms physics (one step per haptic tick; the haptic and contro
 unchanged, so the operator, the master and the recorded 100 Hz signals run on the same
 clocks), and free bodies at rest (the canister on its tray, the probe in its holder) sleep
 until something touches them, which skips their collision tests and dofs. MuJoCo never puts
-the actuated arm to sleep. ``fast`` generates data at 2.7-4.3x the simulated seconds per wall
+the actuated arm to sleep. ``fast`` generates data at 2.5-4.3x the simulated seconds per wall
 second of ``reference`` and keeps success, durations, clutching, contacts and the intent
 model's scores (validated against ``reference`` on every task and persona:
 docs/benchmarks.md, "Fidelities").
