@@ -265,17 +265,70 @@ def write_recording(directory: Path, recorded: RecordedFile) -> Path:
     return path
 
 
+#: Manifest columns that hold numbers, and how each must parse.
+_NUMERIC_COLUMNS = {"label": int, "seed": int, "duration_s": float, "clutch_count": int}
+
+
+def _check_manifest_row(row: dict, *, path: Path, line: int) -> None:
+    """A manifest row as :func:`_write_manifest` writes it, or a ConfigurationError naming its line."""
+    if None in row:
+        raise ConfigurationError(f"{path}, line {line}: more fields than the header's {len(row) - 1}")
+    missing = [column for column, value in row.items() if value is None]
+    if missing:
+        raise ConfigurationError(f"{path}, line {line}: no value for {missing} (a cut-off row?)")
+    for column, parse in _NUMERIC_COLUMNS.items():
+        try:
+            parse(row[column])
+        except ValueError:
+            raise ConfigurationError(f"{path}, line {line}: {column} {row[column]!r} is not a number") from None
+    if row["success"] not in ("True", "False"):
+        raise ConfigurationError(f"{path}, line {line}: success {row['success']!r} is neither True nor False")
+
+
 def read_manifest(directory: Path) -> list[dict[str, str]]:
-    """Rows of the manifest (empty if there is none yet); legacy rows read as fidelity "reference"."""
+    """Rows of the manifest (empty if there is none yet); legacy rows read as fidelity "reference".
+
+    A malformed manifest (not UTF-8, a row cut off or with extra fields, a number that does not
+    parse) raises a ConfigurationError naming the file and the line.
+    """
     path = directory / MANIFEST
     if not path.exists():
         return []
-    with path.open(newline="") as stream:
-        reader = csv.DictReader(stream)
-        columns = None if reader.fieldnames is None else tuple(reader.fieldnames)
-        if columns not in (MANIFEST_COLUMNS, _LEGACY_MANIFEST_COLUMNS):
-            raise ConfigurationError(f"{path} is not a glovebox manifest (columns {reader.fieldnames})")
-        return [{"fidelity": "reference", **row} for row in reader]
+    rows = []
+    try:
+        with path.open(newline="", encoding="utf-8") as stream:
+            reader = csv.DictReader(stream)
+            columns = None if reader.fieldnames is None else tuple(reader.fieldnames)
+            if columns not in (MANIFEST_COLUMNS, _LEGACY_MANIFEST_COLUMNS):
+                raise ConfigurationError(f"{path} is not a glovebox manifest (columns {reader.fieldnames})")
+            for row in reader:
+                _check_manifest_row(row, path=path, line=reader.line_num)
+                rows.append({"fidelity": "reference", **row})
+    except UnicodeDecodeError as error:
+        raise ConfigurationError(f"{path} is not UTF-8 text: {error}") from None
+    return rows
+
+
+def _check_same_trials(existing: list[dict[str, str]], specs: list[TrialSpec], *, path: Path) -> None:
+    """Refuse to resume into a folder whose trials are not the ones ``specs`` would write.
+
+    File names alone do not tell the presets apart (data 1 and data 2 both write
+    ``task1_trial01.csv``), nor runs with another ``--seed``: every recorded trial this run would
+    keep must have the task, operator and seed its spec asks for.
+    """
+    expected: dict[str, tuple[str, str, str]] = {}
+    for spec in specs:
+        for task in SEQUENCE_TASKS if spec.task == "sequence" else (spec.task,):
+            expected[_file_name(spec, task)] = (task, spec.persona, str(spec.seed))
+    for row in existing:
+        wanted = expected.get(row["file"])
+        found = (row["task"], row["persona"], row["seed"])
+        if wanted is not None and found != wanted:
+            raise ConfigurationError(
+                f"{path} records {row['file']} as task {found[0]}, persona {found[1]}, seed {found[2]}, but this "
+                f"{specs[0].preset} run would write it as task {wanted[0]}, persona {wanted[1]}, seed {wanted[2]} "
+                "(another preset or --seed?); generate into another folder"
+            )
 
 
 def _write_manifest(directory: Path, rows: list[dict[str, object]]) -> None:
@@ -319,6 +372,7 @@ def generate(
             f"{out / MANIFEST} holds trials simulated at fidelity {other}; "
             f"generate fidelity {fidelity!r} into another folder"
         )
+    _check_same_trials(existing, specs, path=out / MANIFEST)
     out.mkdir(parents=True, exist_ok=True)
     for stale in out.glob(".*.tmp"):  # left by an interrupted run
         stale.unlink()

@@ -110,15 +110,29 @@ def label_from_name(name: str) -> int:
     return int(match.group(1))
 
 
+#: The longest gap between two samples that resampling may bridge [s]; longer ones are a
+#: recording that stopped and went on (or time stamps not in seconds).
+MAX_SAMPLE_GAP_S = 0.25
+
+
 def _resample(time_s: NDArray[np.float64], values: NDArray[np.float64], source: str) -> NDArray[np.float32]:
+    """``values`` (T, C) at ``time_s`` (T,) [s] on the 100 Hz grid: as they are when already on it."""
     if time_s.size < 2:
         raise RecordingError(f"{source}: fewer than two samples")
-    if not np.all(np.diff(time_s) > 0.0):
+    steps = np.diff(time_s)
+    if not np.all(steps > 0.0):
         raise RecordingError(f"{source}: time stamps do not increase")
-    step = float(np.median(np.diff(time_s)))
-    if abs(step * SAMPLE_RATE_HZ - 1.0) < 1e-3:
+    widest = int(np.argmax(steps))
+    if steps[widest] > MAX_SAMPLE_GAP_S:
+        raise RecordingError(
+            f"{source}: {steps[widest]:.6g} s between the samples at {time_s[widest]:.6g} s and "
+            f"{time_s[widest + 1]:.6g} s (more than {MAX_SAMPLE_GAP_S} s: a gap in the recording, or time "
+            "stamps not in seconds)"
+        )
+    period = 1.0 / SAMPLE_RATE_HZ
+    if np.all(np.abs(steps - period) < 1e-3 * period):
         return values.astype(np.float32)
-    grid = np.arange(time_s[0], time_s[-1] + 1e-9, 1.0 / SAMPLE_RATE_HZ)
+    grid = np.arange(time_s[0], time_s[-1] + 1e-9, period)
     return np.column_stack([np.interp(grid, time_s, column) for column in values.T]).astype(np.float32)
 
 
@@ -130,20 +144,43 @@ def read_csv_recording(
     task: str | None = None,
     channels: Sequence[str] = JOINT_CHANNELS,
 ) -> Recording:
-    """One CSV trial: ``time_s`` and the given channels (label from the name unless given)."""
-    with path.open(newline="") as stream:
+    """One CSV trial: ``time_s`` and the given channels (label from the name unless given).
+
+    The file is UTF-8 (with or without a byte-order mark); blank lines may end it. Samples off
+    the 100 Hz grid are resampled onto it; a gap of more than :data:`MAX_SAMPLE_GAP_S` is an error.
+    """
+    try:
+        return _read_csv_recording(path, label=label, group=group, task=task, channels=channels)
+    except UnicodeDecodeError as error:
+        raise RecordingError(f"{path}: not UTF-8 text ({error})") from None
+
+
+def _read_csv_recording(
+    path: Path, *, label: int | None, group: str | None, task: str | None, channels: Sequence[str]
+) -> Recording:
+    with path.open(newline="", encoding="utf-8-sig") as stream:
         reader = csv.reader(stream)
         try:
             header = next(reader)
         except StopIteration:
             raise RecordingError(f"{path}: empty file") from None
-        columns = {name.strip(): index for index, name in enumerate(header)}
+        names = [name.strip() for name in header]
+        repeated = sorted({name for name in names if names.count(name) > 1} & {"time_s", *channels})
+        if repeated:
+            raise RecordingError(f"{path}: columns {repeated} appear more than once")
+        columns = {name: index for index, name in enumerate(names)}
         missing = [name for name in ("time_s", *channels) if name not in columns]
         if missing:
             raise RecordingError(f"{path}: missing channels {missing[:6]}{' ...' if len(missing) > 6 else ''}")
         wanted = [columns["time_s"], *(columns[name] for name in channels)]
         rows = []
+        blank_line = None
         for line, row in enumerate(reader, start=2):
+            if not row:
+                blank_line = line if blank_line is None else blank_line
+                continue
+            if blank_line is not None:
+                raise RecordingError(f"{path}:{blank_line}: a blank line before more samples")
             if len(row) != len(header):
                 raise RecordingError(f"{path}:{line}: {len(row)} values for {len(header)} columns")
             try:
@@ -166,8 +203,11 @@ def read_csv_recording(
 
 
 def _header(path: Path) -> list[str]:
-    with path.open(newline="") as stream:
-        return [name.strip() for name in next(csv.reader(stream), [])]
+    try:
+        with path.open(newline="", encoding="utf-8-sig") as stream:
+            return [name.strip() for name in next(csv.reader(stream), [])]
+    except UnicodeDecodeError as error:
+        raise RecordingError(f"{path}: not UTF-8 text ({error})") from None
 
 
 def read_bag_recording(path: Path, *, topic: str = "/joint_states", group: str | None = None) -> Recording:
@@ -227,6 +267,29 @@ def _is_bag(path: Path) -> bool:
     return (path.is_file() and path.suffix == ".bag") or (path.is_dir() and (path / "metadata.yaml").exists())
 
 
+def _manifest_rows(manifest: Path) -> list[dict[str, str]]:
+    """The rows of a generated folder's manifest, each with a file and an integer label."""
+    try:
+        with manifest.open(newline="", encoding="utf-8") as stream:
+            reader = csv.DictReader(stream)
+            if reader.fieldnames is None or not {"file", "label"} <= set(reader.fieldnames):
+                raise RecordingError(f"{manifest}: not a glovebox manifest")
+            rows = []
+            for row in reader:
+                if None in row or None in row.values():
+                    raise RecordingError(f"{manifest}, line {reader.line_num}: not as many fields as the header")
+                if not re.fullmatch(r"-?\d+", row["label"].strip()):
+                    raise RecordingError(
+                        f"{manifest}, line {reader.line_num}: label {row['label']!r} is not an integer"
+                    )
+                rows.append(row)
+    except UnicodeDecodeError as error:
+        raise RecordingError(f"{manifest} is not UTF-8 text: {error}") from None
+    if not rows:
+        raise RecordingError(f"{manifest}: not a glovebox manifest")
+    return rows
+
+
 def load_recordings(
     path: str | Path, *, topic: str = "/joint_states", successful_only: bool = False
 ) -> list[Recording]:
@@ -244,10 +307,7 @@ def load_recordings(
         return [read_csv_recording(root)]
     manifest = root / "manifest.csv"
     if manifest.exists():
-        with manifest.open(newline="") as stream:
-            rows = list(csv.DictReader(stream))
-        if not rows or "file" not in rows[0] or "label" not in rows[0]:
-            raise RecordingError(f"{manifest}: not a glovebox manifest")
+        rows = _manifest_rows(manifest)
         if successful_only:
             rows = [row for row in rows if row.get("success", "True") == "True"]
             if not rows:

@@ -140,3 +140,47 @@ def test_manifests_from_before_the_fidelity_column_read_as_reference(tmp_path):
     # Resuming at the reference fidelity finds every trial done.
     resumed = generate(preset="data1", out=tmp_path, trials=1, seed=2, progress=False)
     assert len(resumed) == 6 and {row["fidelity"] for row in resumed} == {"reference"}
+
+
+def test_resuming_with_another_preset_or_seed_is_refused_and_writes_nothing(tmp_path):
+    generate(preset="data1", out=tmp_path, trials=1, seed=2, fidelity="fast", progress=False)
+    before = {path.name: path.read_bytes() for path in tmp_path.iterdir()}
+    # data 2 writes the same file names as data 1; another seed, the same names again.
+    with pytest.raises(
+        ConfigurationError, match=r"task1_trial01\.csv as task post_in, persona none, seed 103.*persona steady"
+    ):
+        generate(preset="data2", out=tmp_path, trials=1, seed=2, fidelity="fast", progress=False)
+    with pytest.raises(ConfigurationError, match=r"seed 103, but this data1 run would write it as .* seed 108"):
+        generate(preset="data1", out=tmp_path, trials=1, seed=7, fidelity="fast", progress=False)
+    assert {path.name: path.read_bytes() for path in tmp_path.iterdir()} == before
+    # The same run again finds every trial done.
+    assert len(generate(preset="data1", out=tmp_path, trials=1, seed=2, fidelity="fast", progress=False)) == 6
+
+
+@pytest.mark.parametrize(
+    ("damage", "message"),
+    [
+        (lambda lines: [*lines[:-1], lines[-1][:30]], r"line 7: no value for \[.*\] \(a cut-off row\?\)"),
+        (lambda lines: [*lines[:-1], lines[-1] + ",extra"], "line 7: more fields than the header's 9"),
+        (
+            lambda lines: [*lines[:2], lines[2].replace(",True,", ",maybe,"), *lines[3:]],
+            r"line 3: success 'maybe' is neither True nor False",
+        ),
+    ],
+)
+def test_a_damaged_manifest_names_its_line_before_anything_runs(tmp_path, damage, message):
+    generate(preset="data3", out=tmp_path, trials=1, seed=3, progress=False)
+    manifest = tmp_path / "manifest.csv"
+    lines = manifest.read_text().splitlines()
+    manifest.write_text("\n".join(damage(lines)) + "\n")
+    with pytest.raises(ConfigurationError, match=message):
+        generate(preset="data3", out=tmp_path, trials=2, seed=3, progress=False)
+    assert not list(tmp_path.glob("*trial02.csv"))  # refused before simulating
+    fields = lines[2].split(",")
+    fields[5] = "abc"
+    manifest.write_text("\n".join([*lines[:2], ",".join(fields), *lines[3:]]) + "\n")
+    with pytest.raises(ConfigurationError, match=r"line 3: duration_s 'abc' is not a number"):
+        read_manifest(tmp_path)
+    manifest.write_bytes(b"\xff\xfe")
+    with pytest.raises(ConfigurationError, match="is not UTF-8 text"):
+        read_manifest(tmp_path)

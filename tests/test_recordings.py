@@ -84,3 +84,62 @@ def test_corrupt_or_misnamed_csv_files_raise_clear_errors(tmp_path):
     with pytest.raises(RecordingError, match="no such file"):
         load_recordings(tmp_path / "missing")
     assert label_from_name("TASK7_steady_trial01.csv") == 7
+
+
+def test_gaps_and_time_stamps_not_in_seconds_are_refused_not_closed_up(tmp_path):
+    data = _signals(4)
+    time = np.arange(T) * 0.01
+    time[150:] += 1000.0  # the recording stopped for 1000 s
+    header = "time_s," + ",".join(JOINT_CHANNELS)
+    np.savetxt(tmp_path / "task2_gap.csv", np.column_stack((time, data)), delimiter=",", header=header, comments="")
+    with pytest.raises(RecordingError, match=r"task2_gap\.csv: 1000.* s between the samples at 1\.49 s"):
+        load_recordings(tmp_path / "task2_gap.csv")
+    write_csv(tmp_path / "task2_ms.csv", data, time_step=10.0)  # milliseconds
+    with pytest.raises(RecordingError, match="time stamps not in seconds"):
+        load_recordings(tmp_path / "task2_ms.csv")
+    # A few dropped samples are bridged onto the 100 Hz grid, the others kept as they are.
+    kept = np.delete(np.arange(T), [100, 101, 102])
+    np.savetxt(
+        tmp_path / "task2_drop.csv",
+        np.column_stack((np.arange(T)[kept] * 0.01, data[kept])),
+        delimiter=",",
+        header=header,
+        comments="",
+        fmt="%.9f",
+    )
+    (recording,) = load_recordings(tmp_path / "task2_drop.csv")
+    assert recording.data.shape == (T, 24)
+    np.testing.assert_allclose(recording.data[kept], data[kept], atol=1e-6)
+
+
+def test_csv_text_details_a_user_may_meet(tmp_path):
+    path = tmp_path / "task3_a.csv"
+    write_csv(path, _signals(5))
+    text = path.read_text()
+    path.write_text("\ufeff" + text + "\n\n")  # a byte-order mark, blank lines at the end
+    (recording,) = load_recordings(path)
+    np.testing.assert_allclose(recording.data, _signals(5), atol=1e-6)
+    lines = text.splitlines()
+    path.write_text("\n".join([lines[0], lines[1], "", *lines[2:]]) + "\n")
+    with pytest.raises(RecordingError, match=r"task3_a\.csv:3: a blank line before more samples"):
+        load_recordings(path)
+    path.write_text(lines[0] + ",joint_1_position\n" + "\n".join(line + ",9" for line in lines[1:]) + "\n")
+    with pytest.raises(RecordingError, match=r"columns \['joint_1_position'\] appear more than once"):
+        load_recordings(path)
+    path.write_bytes(b"time_s,\xff\xfe\n")
+    with pytest.raises(RecordingError, match=r"task3_a\.csv: not UTF-8 text"):
+        load_recordings(path)
+
+
+def test_a_damaged_manifest_names_its_line(tmp_path):
+    generate(preset="data3", out=tmp_path, trials=1, seed=4, progress=False)
+    manifest = tmp_path / "manifest.csv"
+    lines = manifest.read_text().splitlines()
+    fields = lines[2].split(",")
+    fields[1] = "x"
+    manifest.write_text("\n".join([*lines[:2], ",".join(fields), *lines[3:]]) + "\n")
+    with pytest.raises(RecordingError, match=r"manifest\.csv, line 3: label 'x' is not an integer"):
+        load_recordings(tmp_path)
+    manifest.write_text("\n".join([*lines[:2], ",".join(fields[:3])]) + "\n")
+    with pytest.raises(RecordingError, match=r"manifest\.csv, line 3: not as many fields as the header"):
+        load_recordings(tmp_path)
