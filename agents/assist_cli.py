@@ -142,7 +142,7 @@ def add_assist_commands(commands: argparse._SubParsersAction) -> None:
         help="the operator-effort study: unassisted vs intent + autocompletion vs oracle",
         description="Run simulated operators on each task under each condition (unassisted teleoperation; "
         "the online intent recogniser driving the arbiter and the autocompleter; the true task given to the "
-        "arbiter: the upper bound) and write OUT/summary.md, OUT/summary.csv (means, 95 %% CIs, %% change "
+        "arbiter: the upper bound) and write OUT/summary.md, OUT/summary.csv (means, 95 % CIs, % change "
         "against unassisted), OUT/episodes.csv and OUT/effort.png, and with the unassisted condition among them OUT/goal.json (and "
         "OUT/goal_learned.json for a learned assist).",
     )
@@ -218,6 +218,10 @@ def add_assist_commands(commands: argparse._SubParsersAction) -> None:
     train.add_argument("--model", help="intent model (.pt); default: the shipped one")
     train.add_argument("--arbiter", help="arbiter parameters (JSON); default: the shipped ones")
     train.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")
-    train.add_argument("--overwrite", action="store_true", help="replace a policy already in OUT")
+    train.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="replace a policy already in OUT (the earlier run's outputs are removed first)",
+    )
     train.add_argument("--quiet", action="store_true", help="no progress bar")
     train.set_defaults(handler=_train)

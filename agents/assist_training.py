@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import json
 import platform
+import shutil
 import time
 from dataclasses import asdict, dataclass
 from datetime import datetime, timezone
@@ -149,10 +150,40 @@ def algorithm_kwargs(config: AssistTrainingConfig) -> dict[str, Any]:
     return kwargs
 
 
+#: What a training run writes into its folder (the module docstring's table).
+RUN_OUTPUTS = (
+    "policy.zip",
+    "normalization.npz",
+    "vecnormalize.pkl",
+    "settings.json",
+    "best",
+    "checkpoints",
+    "eval",
+    "monitor",
+    "tensorboard",
+    "learning_curve.png",
+    "learning_curve.csv",
+)
+
+
 def _check_out(out: Path, *, overwrite: bool) -> None:
+    """Make ``out`` ready for a run; with ``overwrite`` an earlier run's outputs are removed first.
+
+    Otherwise the new run's evaluations, checkpoints and best model would sit beside the old
+    ones, and its learning curve would be drawn from both.
+    """
+    if out.exists() and not out.is_dir():
+        raise ConfigurationError(f"{out} is a file, not a folder")
     if (out / "policy.zip").exists() and not overwrite:
         raise ConfigurationError(f"{out} already holds a trained policy; choose another --out or pass --overwrite")
     out.mkdir(parents=True, exist_ok=True)
+    if overwrite:
+        for name in RUN_OUTPUTS:
+            path = out / name
+            if path.is_dir():
+                shutil.rmtree(path)
+            else:
+                path.unlink(missing_ok=True)
 
 
 def _versions() -> dict[str, str]:

@@ -35,6 +35,23 @@ class ObservationNormalizer:
         return np.clip(scaled, -self.clip_obs, self.clip_obs).astype(np.float32)
 
 
+def _check_env_settings(env_kwargs: dict[str, Any], *, settings_path: Path) -> dict[str, Any]:
+    """The saved env settings with ``GloveboxAssist-v0``'s defaults for a task and mode left out.
+
+    Keys that are not ``GloveboxAssist-v0`` arguments are refused here, not in the middle of a study.
+    """
+    import inspect
+
+    from agents.assist_env import GloveboxAssistEnv
+
+    parameters = inspect.signature(GloveboxAssistEnv.__init__).parameters
+    unknown = sorted(set(env_kwargs) - (set(parameters) - {"self"}))
+    if unknown:
+        raise ConfigurationError(f"{settings_path}: env settings {unknown} are not GloveboxAssist-v0 arguments")
+    defaults = {key: parameters[key].default for key in ("task", "mode")}
+    return {**defaults, **env_kwargs}
+
+
 class LearnedAssistPolicy:
     """A trained assist policy with its normalisation and env settings.
 
@@ -79,6 +96,7 @@ class LearnedAssistPolicy:
             raise ConfigurationError(f"{settings_path} is not a train-assist settings file: {error}") from error
         if algo not in ALGORITHM_CLASSES:
             raise ConfigurationError(f"{settings_path}: unknown algorithm {algo!r}")
+        env_kwargs = _check_env_settings(env_kwargs, settings_path=settings_path)
         try:
             stats = np.load(folder / "normalization.npz")
             normalizer = ObservationNormalizer(

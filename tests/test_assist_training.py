@@ -109,10 +109,35 @@ def test_bad_folders_are_named_and_nothing_is_overwritten(trained: dict[str, Pat
         AssistTrainingConfig(task="nonsense")
     with pytest.raises(ConfigurationError, match="unknown fidelity 'coarse'"):
         AssistTrainingConfig(fidelity="coarse")
+    settings = json.loads((source / "settings.json").read_text())
+    settings["env"]["bogus_kw"] = 1
+    (broken / "settings.json").write_text(json.dumps(settings))
+    with pytest.raises(ConfigurationError, match=r"env settings \['bogus_kw'\] are not GloveboxAssist-v0 arguments"):
+        LearnedAssistPolicy.load(broken)
     kept = (source / "policy.zip").read_bytes()
     with pytest.raises(ConfigurationError, match="already holds a trained policy"):
         train_assist(_tiny_config("ppo"), source, progress=False)
     assert (source / "policy.zip").read_bytes() == kept
+
+
+def test_overwrite_clears_the_earlier_run_but_nothing_else(tmp_path: Path) -> None:
+    from agents.assist_training import RUN_OUTPUTS, _check_out
+
+    for name in RUN_OUTPUTS:
+        if "." in name:
+            (tmp_path / name).write_text("old")
+        else:
+            (tmp_path / name).mkdir()
+            (tmp_path / name / "old.zip").write_text("old")
+    (tmp_path / "notes.txt").write_text("the user's")
+    with pytest.raises(ConfigurationError, match="already holds a trained policy"):
+        _check_out(tmp_path, overwrite=False)
+    assert (tmp_path / "eval" / "old.zip").exists()
+    _check_out(tmp_path, overwrite=True)
+    assert sorted(path.name for path in tmp_path.iterdir()) == ["notes.txt"]
+    (tmp_path / "file").write_text("")
+    with pytest.raises(ConfigurationError, match="is a file, not a folder"):
+        _check_out(tmp_path / "file", overwrite=True)
 
 
 def test_evaluate_runs_the_learned_assist_as_a_study_condition(
