@@ -68,6 +68,11 @@ class ArbiterParams:
     active_speed_m_s: float = 0.01
 
     def __post_init__(self) -> None:
+        for name in ("consecutive", "override_steps"):
+            value = getattr(self, name)
+            # bool is an int to Python; a count of True decisions is a mistake in the file.
+            if isinstance(value, bool) or not isinstance(value, int):
+                raise ConfigurationError(f"ArbiterParams.{name} must be a whole number, got {value!r}")
         if not 0.0 < self.off_threshold < self.on_threshold <= 1.0:
             raise ConfigurationError(
                 f"thresholds need 0 < off_threshold < on_threshold <= 1, got {self.off_threshold}, {self.on_threshold}"

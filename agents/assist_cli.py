@@ -14,6 +14,8 @@ from agents.effort_episode import CONDITIONS, STUDY_CONDITIONS
 from glovebox_env.fidelity import FIDELITIES
 from glovebox_env.operators import HELD_OUT_PERSONAS
 from glovebox_env.tasks.registry import PAPER_TASKS
+from intent.arguments import at_least, unit_fraction
+from intent.output_paths import writable_file, writable_folder
 
 
 def _names(text: str) -> tuple[str, ...]:
@@ -21,6 +23,7 @@ def _names(text: str) -> tuple[str, ...]:
 
 
 def _evaluate(args: argparse.Namespace) -> int:
+    writable_folder(args.out)
     from agents.arbiter import ArbiterParams
     from agents.effort_study import StudyPlan, goal_check, markdown_table, run_study, write_results
     from agents.shipped import SHIPPED_ARBITER_PATH, SHIPPED_MODEL_PATH
@@ -57,6 +60,9 @@ def _evaluate(args: argparse.Namespace) -> int:
         for condition in ("intent", "learned")
         if condition in plan.conditions and "unassisted" in plan.conditions
     }
+    # A goal file left by an earlier run into the same folder would read as this run's.
+    (out / "goal.json").unlink(missing_ok=True)
+    (out / "goal_learned.json").unlink(missing_ok=True)
     if goals:
         (out / "goal.json").write_text(json.dumps(goals.get("intent", goals.get("learned")), indent=2) + "\n")
     if "learned" in goals:
@@ -74,6 +80,7 @@ def _evaluate(args: argparse.Namespace) -> int:
 
 
 def _tune(args: argparse.Namespace) -> int:
+    writable_file(args.out)
     from agents.threshold_tuning import save_arbiter_params, sweep_table, tune_thresholds, validation_personas
     from intent.model import IntentModel
 
@@ -161,9 +168,11 @@ def add_assist_commands(commands: argparse._SubParsersAction) -> None:
     evaluate.add_argument(
         "--assist", help="a train-assist folder: adds the learned assist as the study's 'learned' condition"
     )
-    evaluate.add_argument("--seeds", type=int, default=3, help="episodes per task, persona and condition (default 3)")
-    evaluate.add_argument("--seed", type=int, default=0, help="first seed (default 0)")
-    evaluate.add_argument("--workers", type=int, default=1, help="processes (default 1)")
+    evaluate.add_argument(
+        "--seeds", type=at_least(1), default=3, help="episodes per task, persona and condition (default 3)"
+    )
+    evaluate.add_argument("--seed", type=at_least(0), default=0, help="first seed (default 0)")
+    evaluate.add_argument("--workers", type=at_least(1), default=1, help="processes (default 1)")
     evaluate.add_argument("--out", default="effort_study", help="output folder (default: effort_study)")
     evaluate.add_argument("--quiet", action="store_true", help="no progress bar")
     evaluate.set_defaults(handler=_evaluate)
@@ -177,9 +186,11 @@ def add_assist_commands(commands: argparse._SubParsersAction) -> None:
     )
     tune.add_argument("--model", required=True, help="intent model (.pt)")
     tune.add_argument("--out", required=True, help="JSON file to write")
-    tune.add_argument("--personas", type=int, default=4, help="validation operators (default 4)")
-    tune.add_argument("--seeds", type=int, default=1, help="episodes per task and operator (default 1)")
-    tune.add_argument("--max-wrong-rate", type=float, default=0.01, help="wrong-engagement budget (default 0.01)")
+    tune.add_argument("--personas", type=at_least(1), default=4, help="validation operators (default 4)")
+    tune.add_argument("--seeds", type=at_least(1), default=1, help="episodes per task and operator (default 1)")
+    tune.add_argument(
+        "--max-wrong-rate", type=unit_fraction, default=0.01, help="wrong-engagement budget (default 0.01)"
+    )
     tune.add_argument("--quiet", action="store_true", help="no progress bar")
     tune.set_defaults(handler=_tune)
 
@@ -197,7 +208,7 @@ def add_assist_commands(commands: argparse._SubParsersAction) -> None:
     train.add_argument("--steps", type=int, default=100_000, help="env steps (assist decisions; default 100000)")
     train.add_argument("--out", required=True, help="output folder")
     train.add_argument("--n-envs", type=int, default=1, help="parallel envs, SubprocVecEnv above 1 (default 1)")
-    train.add_argument("--seed", type=int, default=0, help="seed (default 0)")
+    train.add_argument("--seed", type=at_least(0), default=0, help="seed (default 0)")
     train.add_argument(
         "--eval-every", type=int, default=5_000, help="env steps between held-out evaluations (default 5000)"
     )

@@ -45,6 +45,7 @@ operators take 5-40 s unassisted).
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -74,6 +75,7 @@ from glovebox_env.errors import ConfigurationError, InvalidActionError
 from glovebox_env.fidelity import fidelity_named
 from glovebox_env.operators import NAMED_PERSONAS, TRAINING_PERSONAS
 from glovebox_env.tasks.base import GloveboxTask
+from glovebox_env.validation import action_array
 from intent.model import IntentModel
 from intent.online import OnlineRecognizer
 
@@ -106,13 +108,18 @@ class GloveboxAssistEnv(gym.Env[np.ndarray, np.ndarray]):
 
         if mode not in ASSIST_MODES:
             raise ConfigurationError(f"unknown assist mode {mode!r}; modes: {ASSIST_MODES}")
+        if isinstance(personas, str):
+            raise ConfigurationError(f"personas must be a list of persona names, got the string {personas!r}")
         unknown = [name for name in personas if name not in NAMED_PERSONAS]
         if unknown or not personas:
             raise ConfigurationError(f"personas must be named personas {sorted(NAMED_PERSONAS)}, got {list(personas)}")
-        if not (isinstance(decision_period_steps, int) and decision_period_steps >= 1):
+        if isinstance(decision_period_steps, bool) or not (
+            isinstance(decision_period_steps, numbers.Integral) and decision_period_steps >= 1
+        ):
             raise ConfigurationError(f"decision_period_steps must be a positive int, got {decision_period_steps!r}")
-        if not (math.isfinite(limit_s) and limit_s > 0.0):
-            raise ConfigurationError(f"limit_s must be positive, got {limit_s!r}")
+        decision_period_steps = int(decision_period_steps)
+        if not (isinstance(limit_s, numbers.Real) and math.isfinite(limit_s) and limit_s > 0.0):
+            raise ConfigurationError(f"limit_s must be a positive number of seconds, got {limit_s!r}")
         cycle = [(str(persona), int(seed)) for persona, seed in (episode_cycle or [])]
         bad = [persona for persona, _ in cycle if persona not in NAMED_PERSONAS]
         if bad:
@@ -202,9 +209,7 @@ class GloveboxAssistEnv(gym.Env[np.ndarray, np.ndarray]):
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         if self.meter is None:
             raise RuntimeError("GloveboxAssist-v0: step() before reset()")
-        array = np.asarray(action, dtype=np.float64)
-        if array.shape != self.action_space.shape:
-            raise InvalidActionError(f"action must have shape {self.action_space.shape}, got {array.shape}")
+        array = action_array(action, shape=self.action_space.shape)
         if not np.all(np.isfinite(array)):
             raise InvalidActionError(f"action contains NaN or inf: {array.tolist()}")
         self.assist.set_action(array)

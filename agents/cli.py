@@ -16,7 +16,9 @@ from pathlib import Path
 
 from agents.assist_cli import add_assist_commands
 from glovebox_env.fidelity import FIDELITIES
+from intent.arguments import at_least
 from intent.cli import add_intent_commands
+from intent.output_paths import writable_folder
 
 #: The demo's subset of the study: a carry, a probe insertion and the grid survey, by a held-out
 #: operator, under every condition.
@@ -25,6 +27,7 @@ DEMO_PERSONAS = ("stretcher",)
 
 
 def _demo(args: argparse.Namespace) -> int:
+    writable_folder(args.out)
     from agents.effort_episode import STUDY_CONDITIONS
     from agents.effort_study import StudyPlan, markdown_table, run_study, write_results
     from agents.shipped import SHIPPED_ARBITER_PATH, SHIPPED_MODEL_PATH
@@ -62,6 +65,7 @@ def _demo(args: argparse.Namespace) -> int:
 
 
 def _teleop_demo(args: argparse.Namespace) -> int:
+    writable_folder(args.out)
     from glovebox_env.demo import run_teleop_demo
     from glovebox_env.plotting import plot_episode
 
@@ -129,8 +133,8 @@ def build_parser() -> argparse.ArgumentParser:
         "and, where OpenGL works, OUT/assisted_place_floor.gif. Exit status 1 if an assisted episode failed.",
     )
     demo.add_argument("--out", default="glovebox_demo", help="output folder (default: glovebox_demo)")
-    demo.add_argument("--seed", type=int, default=0, help="episode seed (default: 0)")
-    demo.add_argument("--workers", type=int, default=2, help="processes (default: 2)")
+    demo.add_argument("--seed", type=at_least(0), default=0, help="episode seed (default: 0)")
+    demo.add_argument("--workers", type=at_least(1), default=2, help="processes (default: 2)")
     demo.add_argument("--quiet", action="store_true", help="no progress bar")
     demo.set_defaults(handler=_demo)
 
@@ -142,7 +146,7 @@ def build_parser() -> argparse.ArgumentParser:
         "works, OUT/front_camera.png. Exit status 1 if the episode failed.",
     )
     teleop_demo.add_argument("--out", default="glovebox_demo", help="output folder (default: glovebox_demo)")
-    teleop_demo.add_argument("--seed", type=int, default=0, help="episode seed (default: 0)")
+    teleop_demo.add_argument("--seed", type=at_least(0), default=0, help="episode seed (default: 0)")
     teleop_demo.add_argument("--quiet", action="store_true", help="no progress bar")
     teleop_demo.set_defaults(handler=_teleop_demo)
 
@@ -170,8 +174,8 @@ def build_parser() -> argparse.ArgumentParser:
         help="trials per task (data3: per operator; operators: per operator and task; sampled: operators); "
         "default 20 (data1, data2), 4 (data3), 3 (operators), 12 (sampled)",
     )
-    generate.add_argument("--seed", type=int, default=0, help="base seed (default 0)")
-    generate.add_argument("--workers", type=int, default=1, help="processes (default 1)")
+    generate.add_argument("--seed", type=at_least(0), default=0, help="base seed (default 0)")
+    generate.add_argument("--workers", type=at_least(1), default=1, help="processes (default 1)")
     generate.add_argument(
         "--fidelity",
         choices=list(FIDELITIES),

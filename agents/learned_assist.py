@@ -106,7 +106,9 @@ class LearnedAssistPolicy:
                 epsilon=float(stats["epsilon"]),
             )
         except (OSError, KeyError, ValueError) as error:
-            raise ConfigurationError(f"{folder / 'normalization.npz'} is unreadable: {error}") from error
+            # numpy's own message for an object array suggests loading it unsafely: not for a junk file.
+            reason = "it holds pickled objects, not statistics" if "pickle" in str(error) else str(error)
+            raise ConfigurationError(f"{folder / 'normalization.npz'} is unreadable: {reason}") from None
         algorithm = PPO if algo == "ppo" else SAC
         try:
             model = algorithm.load(folder / model_file, device="cpu")

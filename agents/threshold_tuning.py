@@ -188,6 +188,8 @@ def tune_thresholds(
 
 def save_arbiter_params(path: Path, params: ArbiterParams, *, provenance: dict[str, object]) -> None:
     """Write the chosen parameters with how they were chosen (JSON)."""
+    if path.is_dir():
+        raise ConfigurationError(f"{path} is a folder; give a file name")
     path.parent.mkdir(parents=True, exist_ok=True)
     temporary = path.with_suffix(path.suffix + ".tmp")
     temporary.write_text(json.dumps({"arbiter": asdict(params), "provenance": provenance}, indent=2) + "\n")

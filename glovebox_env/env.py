@@ -32,6 +32,7 @@ from glovebox_env.slave_controller import SlaveControllerParams
 from glovebox_env.spatial import vec3
 from glovebox_env.tasks import Task, make_task
 from glovebox_env.teleop import OperatorInput, TeleopLoop
+from glovebox_env.validation import action_array
 from glovebox_env.workspace import SlaveWorkspace
 
 ACTION_SIZE = 9
@@ -159,6 +160,16 @@ class GloveboxEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
             raise ConfigurationError(
                 f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}"
             )
+        groups = (
+            ("clocks", clocks, Clocks),
+            ("master_params", master_params, MasterParams),
+            ("hand_params", hand_params, HandParams),
+            ("feedback_gains", feedback_gains, FeedbackGains),
+            ("controller_params", controller_params, SlaveControllerParams),
+        )
+        for name, value, kind in groups:
+            if value is not None and not isinstance(value, kind):
+                raise ConfigurationError(f"{name} must be a {kind.__name__} or None, got {value!r}")
         self.clocks = Clocks() if clocks is None else clocks
         self.master_params = MasterParams() if master_params is None else master_params
         self.task = self._make_task(task)
@@ -299,10 +310,7 @@ class GloveboxEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
 
     # ------------------------------------------------------------------ plumbing
     def _operator_input(self, action: np.ndarray) -> OperatorInput:
-        array = np.asarray(action, dtype=np.float64)
-        if array.shape != (ACTION_SIZE,):
-            raise InvalidActionError(f"action must have shape ({ACTION_SIZE},), got {array.shape}")
-        values = array.tolist()
+        values = action_array(action, shape=(ACTION_SIZE,)).tolist()
         # A finite sum has no NaN or inf in it; only a non-finite one needs the closer look.
         if not math.isfinite(sum(values)):
             bad = [index for index, value in enumerate(values) if not math.isfinite(value)]

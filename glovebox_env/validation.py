@@ -6,7 +6,9 @@ import dataclasses
 import math
 from collections.abc import Iterable
 
-from glovebox_env.errors import ConfigurationError
+import numpy as np
+
+from glovebox_env.errors import ConfigurationError, InvalidActionError
 
 
 def require_positive(owner: object, names: Iterable[str] | None = None, *, allow_zero: bool = False) -> None:
@@ -21,6 +23,22 @@ def require_positive(owner: object, names: Iterable[str] | None = None, *, allow
         names = [field.name for field in dataclasses.fields(owner)]  # type: ignore[arg-type]
     for name in names:
         value = getattr(owner, name)
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ConfigurationError(f"{type(owner).__name__}.{name} must be a number, got {value!r}")
         if not (math.isfinite(value) and (value >= 0.0 if allow_zero else value > 0.0)):
             requirement = ">= 0" if allow_zero else "positive"
             raise ConfigurationError(f"{type(owner).__name__}.{name} must be {requirement} and finite, got {value!r}")
+
+
+def action_array(action: object, *, shape: tuple[int, ...]) -> np.ndarray:
+    """``action`` as a float64 array of ``shape``; :class:`InvalidActionError` for anything else.
+
+    Finiteness is left to the caller, which checks it on the values it already has in hand.
+    """
+    try:
+        array = np.asarray(action, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise InvalidActionError(f"action must be numbers of shape {shape}, got {action!r}") from None
+    if array.shape != shape:
+        raise InvalidActionError(f"action must have shape {shape}, got {array.shape}")
+    return array

@@ -10,6 +10,9 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from intent.arguments import at_least, unit_fraction
+from intent.errors import IntentError
+from intent.output_paths import writable_file, writable_folder
 from intent.recordings import Recording, load_recordings
 
 
@@ -22,7 +25,7 @@ def _checked_groups(option: str, text: str | None, recordings: list[Recording]) 
     names = set(_groups(text))
     present = {r.group for r in recordings}
     if names - present:
-        raise SystemExit(f"{option} {sorted(names - present)} are not in the data; groups: {sorted(present)}")
+        raise IntentError(f"{option} {sorted(names - present)} are not in the data; groups: {sorted(present)}")
     return names
 
 
@@ -34,6 +37,7 @@ def _load(paths: list[str], args: argparse.Namespace) -> list[Recording]:
 
 
 def _train(args: argparse.Namespace) -> int:
+    writable_file(args.out)
     from intent.calibration import PREFIX_TIMES_S, calibrate
     from intent.metrics import score
     from intent.network import IntentNetConfig
@@ -45,6 +49,8 @@ def _train(args: argparse.Namespace) -> int:
     recordings = _load(args.data, args)
     excluded = _checked_groups("--exclude-groups", args.exclude_groups, recordings)
     recordings = [r for r in recordings if r.group not in excluded]
+    if not recordings:
+        raise IntentError(f"--exclude-groups {args.exclude_groups} leaves no recordings to train on")
     labels, groups = [r.label for r in recordings], [r.group for r in recordings]
     if args.validation_groups:
         split = leave_groups_out(groups, test_groups=[], validation_groups=_groups(args.validation_groups))
@@ -95,6 +101,7 @@ def _train(args: argparse.Namespace) -> int:
 
 
 def _evaluate(args: argparse.Namespace) -> int:
+    writable_folder(args.out)
     from intent.early import evaluate_early
     from intent.metrics import expected_calibration_error, score
     from intent.model import IntentModel
@@ -108,10 +115,10 @@ def _evaluate(args: argparse.Namespace) -> int:
     if wanted:
         recordings = [r for r in recordings if r.group in wanted]
         if not recordings:
-            raise SystemExit(f"no recordings in groups {sorted(wanted)}")
+            raise IntentError(f"no recordings in groups {sorted(wanted)}")
     unknown = sorted({r.label for r in recordings} - set(model.label_map.labels))
     if unknown:
-        raise SystemExit(
+        raise IntentError(
             f"the data has labels {unknown} the model does not know (its classes: {model.label_map.labels})"
         )
     true = np.array([model.label_map.index_of(r.label) for r in recordings])
@@ -154,6 +161,7 @@ def _finite(value: object) -> object:
 
 
 def _experiments(args: argparse.Namespace) -> int:
+    writable_folder(args.out)
     from intent.experiments import EXPERIMENTS, METHODS, PROTOCOLS, run_experiments, write_results
     from intent.plots import plot_confusion, plot_f1_by_experiment
     from intent.training import TrainingConfig
@@ -171,7 +179,7 @@ def _experiments(args: argparse.Namespace) -> int:
     for source in sorted(needed):
         folder = root / source
         if not folder.is_dir():
-            raise SystemExit(
+            raise IntentError(
                 f"{folder}: missing; generate it with `glovebox generate --preset {source} --out {folder}`"
             )
         sources[source] = load_recordings(folder, successful_only=not args.include_unsuccessful)
@@ -209,7 +217,9 @@ def add_intent_commands(commands: argparse._SubParsersAction[argparse.ArgumentPa
     sub = intent.add_subparsers(dest="intent_command", required=True)
 
     def common(parser: argparse.ArgumentParser) -> None:
-        parser.add_argument("--threads", type=int, default=0, help="torch threads (default: torch's own choice)")
+        parser.add_argument(
+            "--threads", type=at_least(0), default=0, help="torch threads (default: torch's own choice)"
+        )
         parser.add_argument(
             "--topic", default="/joint_states", help="JointState topic in ROS bags (default /joint_states)"
         )
@@ -253,7 +263,7 @@ def add_intent_commands(commands: argparse._SubParsersAction[argparse.ArgumentPa
         help="train (and calibrate) on the first L seconds of each trial instead, L from this to the longest trial: "
         "what an online recogniser sees, whatever the task (average head; replaces --min-prefix)",
     )
-    train.add_argument("--seed", type=int, default=0, help="seed (default 0)")
+    train.add_argument("--seed", type=at_least(0), default=0, help="seed (default 0)")
     train.add_argument("--validation-groups", default=None, help="comma-separated groups to validate on")
     train.add_argument(
         "--exclude-groups",
@@ -285,7 +295,10 @@ def add_intent_commands(commands: argparse._SubParsersAction[argparse.ArgumentPa
         "--groups", default=None, help="comma-separated groups to evaluate on only (e.g. stretcher,shaky)"
     )
     evaluate.add_argument(
-        "--confidence", type=float, default=0.8, help="online 'sure' threshold on the top probability (default 0.8)"
+        "--confidence",
+        type=unit_fraction,
+        default=0.8,
+        help="online 'sure' threshold on the top probability (default 0.8)",
     )
     common(evaluate)
     evaluate.set_defaults(handler=_evaluate)
@@ -302,8 +315,8 @@ def add_intent_commands(commands: argparse._SubParsersAction[argparse.ArgumentPa
     experiments.add_argument("--data", required=True, help="folder holding data1/, data2/, data3/")
     experiments.add_argument("--out", required=True, help="output folder")
     experiments.add_argument("--experiments", default=None, help="comma-separated subset, e.g. E1,E5 (default all)")
-    experiments.add_argument("--seeds", type=int, default=5, help="seeds per protocol (default 5)")
-    experiments.add_argument("--seed", type=int, default=0, help="first seed (default 0)")
+    experiments.add_argument("--seeds", type=at_least(1), default=5, help="seeds per protocol (default 5)")
+    experiments.add_argument("--seed", type=at_least(0), default=0, help="first seed (default 0)")
     experiments.add_argument("--epochs", type=int, default=80, help="most epochs per training (default 80)")
     experiments.add_argument("--no-minirocket", action="store_true", help="skip MiniRocket even if aeon is installed")
     common(experiments)

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import logging
+import math
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -117,6 +118,8 @@ class IntentModel:
     def save(self, path: str | Path) -> Path:
         """Write the artifact (atomically: a failed save leaves an existing file untouched)."""
         target = Path(path)
+        if target.is_dir():
+            raise ModelFileError(f"{target} is a folder; give a file name")
         target.parent.mkdir(parents=True, exist_ok=True)
         payload = {
             "format": ARTIFACT_FORMAT,
@@ -143,6 +146,8 @@ class IntentModel:
     def load(cls, path: str | Path) -> IntentModel:
         """Read an artifact written by :meth:`save`; clear errors for anything else."""
         source = Path(path)
+        if source.is_dir():
+            raise ModelFileError(f"{source} is a folder, not a model file")
         if not source.is_file():
             raise ModelFileError(f"{source}: no such model file")
         try:
@@ -172,6 +177,12 @@ class IntentModel:
             raise ModelFileError(f"{source}: damaged model file ({type(error).__name__}: {error})") from None
         if standardizer.channel_count != len(model.channels) or net.config.in_channels != len(model.channels):
             raise ModelFileError(f"{source}: channel count disagrees between network, standardiser and names")
+        if not (math.isfinite(model.temperature) and model.temperature > 0.0):
+            raise ModelFileError(f"{source}: calibration temperature {model.temperature} is not positive")
+        if model.sample_rate_hz != SAMPLE_RATE_HZ:
+            raise ModelFileError(
+                f"{source}: trained on {model.sample_rate_hz:g} Hz signals; recordings load at {SAMPLE_RATE_HZ:g} Hz"
+            )
         return model
 
     def _export_inputs(self) -> tuple[torch.nn.Module, torch.Tensor, dict[str, dict[int, Any]]]:

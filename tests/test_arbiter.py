@@ -115,6 +115,10 @@ def test_opposing_the_assist_overrides_at_once_and_blocks_that_task():
 def test_bad_parameters_and_probabilities_are_refused():
     with pytest.raises(ConfigurationError, match="off_threshold"):
         ArbiterParams(on_threshold=0.5, off_threshold=0.6)
+    with pytest.raises(ConfigurationError, match=r"consecutive must be a whole number, got 2\.5"):
+        ArbiterParams(consecutive=2.5)
+    with pytest.raises(ConfigurationError, match="override_steps must be a whole number, got True"):
+        ArbiterParams(override_steps=True)
     with pytest.raises(ValueError, match="shape"):
         _arbiter().update(np.ones(4) / 4, operator_velocity_world_m_s=STILL, assist_heading_world_m=AHEAD)
 

@@ -190,6 +190,15 @@ def test_bad_actions_and_settings_are_named(residual_env: GloveboxAssistEnv) -> 
         GloveboxAssistEnv(fidelity="coarse")
     with pytest.raises(ConfigurationError, match="persona"):
         residual_env.reset(seed=0, options={"persona": "nobody"})
+    with pytest.raises(InvalidActionError, match="action must be numbers"):
+        residual_env.step("abc")
+    with pytest.raises(ConfigurationError, match="a list of persona names, got the string 'steady'"):
+        GloveboxAssistEnv(personas="steady")
+    with pytest.raises(ConfigurationError, match="limit_s must be a positive number of seconds, got '60'"):
+        GloveboxAssistEnv(limit_s="60")
+    with pytest.raises(ConfigurationError, match="decision_period_steps must be a positive int, got True"):
+        GloveboxAssistEnv(decision_period_steps=True)
+    assert GloveboxAssistEnv(decision_period_steps=np.int64(5)).decision_period_steps == 5
 
 
 def test_the_residual_pays_for_its_correction_and_the_zero_action_does_not(residual_env: GloveboxAssistEnv) -> None:

@@ -114,6 +114,8 @@ def test_reset_seed_randomises_the_start_pose():
         (np.array([np.inf, -np.inf, 0, 0, 0, 0, 0, 0, 0.0]), r"NaN or inf at indices \[0, 1\]"),
         (np.zeros(8), r"shape \(9,\), got \(8,\)"),
         (np.zeros((1, 9)), r"shape \(9,\), got \(1, 9\)"),
+        ("abc", r"action must be numbers of shape \(9,\), got 'abc'"),
+        ([0.0] * 8 + [None], r"NaN or inf at indices \[8\]"),  # None converts to NaN
     ],
 )
 def test_bad_actions_are_rejected_with_a_clear_error(env, action, message):
@@ -221,3 +223,14 @@ def test_rendered_front_frame_is_not_blank():
         other = env.unwrapped._renderer.render_rgb(camera)
         assert other.std() > 5.0 and not np.array_equal(other, frame)
     env.close()
+
+
+def test_parameter_groups_of_the_wrong_type_are_named():
+    from glovebox_env.clocks import Clocks
+
+    with pytest.raises(ConfigurationError, match="clocks must be a Clocks or None, got 'fast'"):
+        gym.make("Glovebox-v0", clocks="fast")
+    with pytest.raises(ConfigurationError, match="master_params must be a MasterParams or None"):
+        gym.make("Glovebox-v0", master_params={"motion_scale": 2.0})
+    with pytest.raises(ConfigurationError, match=r"Clocks\.haptic_rate_hz must be a number, got '500'"):
+        Clocks(haptic_rate_hz="500")

@@ -61,6 +61,19 @@ def test_corrupt_foreign_and_unsafe_files_are_refused(tmp_path, capsys):
     torch.save(payload, tmp_path / "damaged.pt")
     with pytest.raises(ModelFileError, match="damaged model file"):
         IntentModel.load(tmp_path / "damaged.pt")
+    with pytest.raises(ModelFileError, match="is a folder, not a model file"):
+        IntentModel.load(tmp_path)
+    with pytest.raises(ModelFileError, match="is a folder; give a file name"):
+        random_model().save(tmp_path)
+    for field, value, message in (
+        ("temperature", -1.0, "calibration temperature -1.0 is not positive"),
+        ("sample_rate_hz", 50.0, "trained on 50 Hz signals; recordings load at 100 Hz"),
+    ):
+        odd = random_model()
+        setattr(odd, field, value)
+        odd.save(tmp_path / "odd.pt")
+        with pytest.raises(ModelFileError, match=message):
+            IntentModel.load(tmp_path / "odd.pt")
 
 
 def test_a_failed_save_leaves_the_previous_file_intact(tmp_path, monkeypatch):
