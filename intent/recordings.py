@@ -16,6 +16,10 @@ Outside the generated layout the group also comes from the name (:func:`group_fr
 what is left besides ``task<N>`` and ``trial<N>`` names the operator (``task7_shaky_trial01``:
 ``shaky``); with nothing left the trial number is the recording block (``task3_trial02``:
 ``trial02``, shared by the tasks recorded in succession in that trial).
+
+Samples off the 100 Hz grid (a bag's timestamps, a CSV recorded at another rate, a few dropped
+samples) are interpolated onto it; a gap longer than :data:`MAX_SAMPLE_GAP_S` between two
+samples is refused instead, as a recording that stopped and went on, or time not in seconds.
 """
 
 from __future__ import annotations

@@ -55,13 +55,15 @@ def test_ros_bags_train_end_to_end(small_data2, tmp_path, ros1):
     assert IntentModel.load(model_path).label_map.labels == (2, 4) and exported.stat().st_size > 0
 
 
-def test_evaluate_refuses_labels_the_model_does_not_know(small_data2, tmp_path):
+def test_evaluate_refuses_labels_the_model_does_not_know(small_data2, tmp_path, capsys):
     train = _csv_folder(small_data2, tmp_path, labels={1, 4})
     model_path = tmp_path / "model.pt"
     assert main(["intent", "train", "--data", str(train), "--out", str(model_path), "--epochs", "2", "--quiet"]) == 0
     folder, _ = small_data2
-    with pytest.raises(SystemExit, match=r"labels \[2, 3, 5, 6\] the model does not know"):
+    with pytest.raises(SystemExit, match="2"):
         main(["intent", "evaluate", "--model", str(model_path), "--data", str(folder), "--out", str(tmp_path / "e")])
+    assert "glovebox: error: " in (error := capsys.readouterr().err)
+    assert "labels [2, 3, 5, 6] the model does not know" in error
 
 
 def test_experiments_write_the_table_beside_the_paper(small_data2, tmp_path, capsys):
@@ -77,8 +79,10 @@ def test_experiments_write_the_table_beside_the_paper(small_data2, tmp_path, cap
     runs = (out / "results.csv").read_text().splitlines()
     assert len(runs) == 1 + 4 * 2 * 2  # 4 protocols x 2 seeds x (CNN, duration-only)
     assert (out / "f1_by_experiment.png").exists() and (out / "confusion_E1_grouped.png").exists()
-    with pytest.raises(SystemExit, match="data3: missing"):
+    capsys.readouterr()
+    with pytest.raises(SystemExit, match="2"):
         main(["intent", "experiments", "--data", str(root), "--out", str(out), "--experiments", "E6", "--quiet"])
+    assert "data3: missing" in capsys.readouterr().err
 
 
 def test_bad_input_ends_with_one_line_naming_the_problem(tmp_path, capsys):
