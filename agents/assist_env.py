@@ -45,7 +45,6 @@ operators take 5-40 s unassisted).
 from __future__ import annotations
 
 import math
-import numbers
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -114,11 +113,11 @@ class GloveboxAssistEnv(gym.Env[np.ndarray, np.ndarray]):
         if unknown or not personas:
             raise ConfigurationError(f"personas must be named personas {sorted(NAMED_PERSONAS)}, got {list(personas)}")
         if isinstance(decision_period_steps, bool) or not (
-            isinstance(decision_period_steps, numbers.Integral) and decision_period_steps >= 1
+            isinstance(decision_period_steps, (int, np.integer)) and decision_period_steps >= 1
         ):
             raise ConfigurationError(f"decision_period_steps must be a positive int, got {decision_period_steps!r}")
         decision_period_steps = int(decision_period_steps)
-        if not (isinstance(limit_s, numbers.Real) and math.isfinite(limit_s) and limit_s > 0.0):
+        if not (isinstance(limit_s, (int, float)) and math.isfinite(limit_s) and limit_s > 0.0):
             raise ConfigurationError(f"limit_s must be a positive number of seconds, got {limit_s!r}")
         cycle = [(str(persona), int(seed)) for persona, seed in (episode_cycle or [])]
         bad = [persona for persona, _ in cycle if persona not in NAMED_PERSONAS]
@@ -209,7 +208,7 @@ class GloveboxAssistEnv(gym.Env[np.ndarray, np.ndarray]):
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         if self.meter is None:
             raise RuntimeError("GloveboxAssist-v0: step() before reset()")
-        array = action_array(action, shape=self.action_space.shape)
+        array = action_array(action, shape=(ACTION_SIZES[self.mode],))
         if not np.all(np.isfinite(array)):
             raise InvalidActionError(f"action contains NaN or inf: {array.tolist()}")
         self.assist.set_action(array)

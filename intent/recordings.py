@@ -7,8 +7,8 @@ block, for grouped splits).
 
 * **Generated layout**: a folder with ``manifest.csv`` (``glovebox generate``): labels,
   tasks and operators come from the manifest.
-* **CSV folder**: ``*.csv`` files with a ``time_s`` column and the channel columns (any order,
-  extra columns ignored), labelled by file name: ``task<label>_...csv``.
+* **CSV folder**: ``*.csv`` files (the suffix in any case) with a ``time_s`` column and the
+  channel columns (any order, extra columns ignored), labelled by file name: ``task<label>_...csv``.
 * **ROS bags** (ROS 1 ``.bag`` files, ROS 2 bag folders), read with ``rosbags``: a
   ``sensor_msgs/JointState`` topic, resampled to 100 Hz; the label comes from the bag's name.
 
@@ -332,7 +332,7 @@ def load_recordings(
             )
         return recordings
     bags = sorted(child for child in root.iterdir() if _is_bag(child))
-    csvs = sorted(root.glob("*.csv"))
+    csvs = sorted(child for child in root.iterdir() if child.is_file() and child.suffix.lower() == ".csv")
     if not bags and not csvs:
         raise RecordingError(f"{root}: no CSV files, ROS bags or manifest.csv")
     recordings = [read_csv_recording(file) for file in csvs]

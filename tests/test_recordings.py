@@ -126,6 +126,10 @@ def test_csv_text_details_a_user_may_meet(tmp_path):
     path.write_text(lines[0] + ",joint_1_position\n" + "\n".join(line + ",9" for line in lines[1:]) + "\n")
     with pytest.raises(RecordingError, match=r"columns \['joint_1_position'\] appear more than once"):
         load_recordings(path)
+    folder = tmp_path / "upper"
+    folder.mkdir()
+    write_csv(folder / "task4_b.CSV", _signals(6))  # as some recorders name them
+    assert [recording.label for recording in load_recordings(folder)] == [4]
     path.write_bytes(b"time_s,\xff\xfe\n")
     with pytest.raises(RecordingError, match=r"task3_a\.csv: not UTF-8 text"):
         load_recordings(path)
