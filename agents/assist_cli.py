@@ -232,7 +232,7 @@ def add_assist_commands(commands: argparse._SubParsersAction) -> None:
     train.add_argument(
         "--overwrite",
         action="store_true",
-        help="replace a policy already in OUT (the earlier run's outputs are removed first)",
+        help="replace a run already in OUT (its outputs wait in OUT/.replaced_run until the new policy is saved)",
     )
     train.add_argument("--quiet", action="store_true", help="no progress bar")
     train.set_defaults(handler=_train)

@@ -166,24 +166,40 @@ RUN_OUTPUTS = (
 )
 
 
-def _check_out(out: Path, *, overwrite: bool) -> None:
-    """Make ``out`` ready for a run; with ``overwrite`` an earlier run's outputs are removed first.
+#: Files only a train-assist run writes: any of them marks a folder as holding one.
+_RUN_MARKS = ("policy.zip", "settings.json", "eval/evaluations.npz", "best/best_model.zip")
+#: Where ``--overwrite`` keeps the earlier run until the new one has saved its policy.
+REPLACED_RUN = ".replaced_run"
 
-    Otherwise the new run's evaluations, checkpoints and best model would sit beside the old
-    ones, and its learning curve would be drawn from both.
+
+def _check_out(out: Path, *, overwrite: bool) -> Path | None:
+    """Make ``out`` ready for a run; returns where an earlier run was moved (None: there was none).
+
+    A folder with an earlier run's outputs (a policy, or the evaluations and checkpoints of an
+    interrupted run) is refused unless ``overwrite``: the new run's evaluations, checkpoints
+    and best model would sit beside the old ones, and its learning curve could be drawn from
+    them. With ``overwrite`` the earlier run's outputs move to ``out/.replaced_run``, which
+    :func:`train_assist` deletes once the new policy is saved: a failed run loses nothing.
     """
     if out.exists() and not out.is_dir():
         raise ConfigurationError(f"{out} is a file, not a folder")
-    if (out / "policy.zip").exists() and not overwrite:
-        raise ConfigurationError(f"{out} already holds a trained policy; choose another --out or pass --overwrite")
     out.mkdir(parents=True, exist_ok=True)
-    if overwrite:
-        for name in RUN_OUTPUTS:
-            path = out / name
-            if path.is_dir():
-                shutil.rmtree(path)
-            else:
-                path.unlink(missing_ok=True)
+    earlier = [name for name in RUN_OUTPUTS if (out / name).exists() or (out / name).is_symlink()]
+    holds_run = any((out / mark).exists() for mark in _RUN_MARKS) or any((out / "checkpoints").glob("*.zip"))
+    if not holds_run:
+        return None
+    if not overwrite:
+        what = "a trained policy" if (out / "policy.zip").exists() else f"an interrupted run's outputs {earlier}"
+        raise ConfigurationError(f"{out} already holds {what}; choose another --out or pass --overwrite")
+    replaced = out / REPLACED_RUN
+    if replaced.exists():
+        raise ConfigurationError(
+            f"{replaced} holds a run an earlier --overwrite replaced and did not finish; move or delete it first"
+        )
+    replaced.mkdir()
+    for name in earlier:
+        (out / name).rename(replaced / name)
+    return replaced
 
 
 def _versions() -> dict[str, str]:
@@ -257,7 +273,7 @@ def train_assist(config: AssistTrainingConfig, out: Path, *, progress: bool = Tr
     GloveboxAssistEnv(
         **train_kwargs
     ).close()  # bad settings (model file, arbiter file) fail here, before OUT is touched
-    _check_out(out, overwrite=overwrite)
+    replaced = _check_out(out, overwrite=overwrite)
     torch.set_num_threads(config.threads)
     venv = make_vec_env(
         ENV_SPEC,
@@ -314,4 +330,6 @@ def train_assist(config: AssistTrainingConfig, out: Path, *, progress: bool = Tr
     write_learning_curve(out, references=settings["reference_returns"])
     venv.close()
     eval_env.close()
+    if replaced is not None:
+        shutil.rmtree(replaced)
     return out

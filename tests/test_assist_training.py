@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import dataclasses
 import json
 from pathlib import Path
 
@@ -120,21 +121,35 @@ def test_bad_folders_are_named_and_nothing_is_overwritten(trained: dict[str, Pat
     assert (source / "policy.zip").read_bytes() == kept
 
 
-def test_overwrite_clears_the_earlier_run_but_nothing_else(tmp_path: Path) -> None:
-    from agents.assist_training import RUN_OUTPUTS, _check_out
+def test_overwrite_moves_the_earlier_run_aside_and_touches_nothing_else(tmp_path: Path) -> None:
+    from agents.assist_training import REPLACED_RUN, RUN_OUTPUTS, _check_out
 
+    # A project folder with folders of the same names but no train-assist run: left alone.
+    (tmp_path / "eval").mkdir()
+    (tmp_path / "eval" / "mine.txt").write_text("the user's")
+    assert _check_out(tmp_path, overwrite=True) is None
+    assert (tmp_path / "eval" / "mine.txt").exists()
     for name in RUN_OUTPUTS:
         if "." in name:
             (tmp_path / name).write_text("old")
-        else:
+        elif name != "eval":
             (tmp_path / name).mkdir()
             (tmp_path / name / "old.zip").write_text("old")
     (tmp_path / "notes.txt").write_text("the user's")
     with pytest.raises(ConfigurationError, match="already holds a trained policy"):
         _check_out(tmp_path, overwrite=False)
-    assert (tmp_path / "eval" / "old.zip").exists()
-    _check_out(tmp_path, overwrite=True)
-    assert sorted(path.name for path in tmp_path.iterdir()) == ["notes.txt"]
+    replaced = _check_out(tmp_path, overwrite=True)
+    assert replaced == tmp_path / REPLACED_RUN
+    assert sorted(path.name for path in tmp_path.iterdir()) == [REPLACED_RUN, "notes.txt"]
+    assert sorted(path.name for path in replaced.iterdir()) == sorted(RUN_OUTPUTS)  # kept until the new run saves
+    (tmp_path / "policy.zip").write_text("new")
+    with pytest.raises(ConfigurationError, match="an earlier --overwrite replaced and did not finish"):
+        _check_out(tmp_path, overwrite=True)
+    interrupted = tmp_path / "interrupted"
+    (interrupted / "eval").mkdir(parents=True)
+    (interrupted / "eval" / "evaluations.npz").write_text("")
+    with pytest.raises(ConfigurationError, match=r"an interrupted run's outputs \['eval'\]"):
+        _check_out(interrupted, overwrite=False)
     (tmp_path / "file").write_text("")
     with pytest.raises(ConfigurationError, match="is a file, not a folder"):
         _check_out(tmp_path / "file", overwrite=True)
@@ -199,3 +214,21 @@ def test_train_assist_takes_a_fidelity_by_name(capsys: pytest.CaptureFixture[str
     with pytest.raises(SystemExit):
         build_parser().parse_args(["train-assist", "--out", "runs/x", "--fidelity", "coarse"])
     assert "invalid choice: 'coarse'" in capsys.readouterr().err
+
+
+def test_a_finished_overwrite_keeps_only_the_new_run(trained: dict[str, Path], tmp_path: Path) -> None:
+    import shutil
+
+    from agents.assist_training import REPLACED_RUN
+
+    out = tmp_path / "again"
+    shutil.copytree(trained["ppo"], out)
+    (out / "checkpoints" / "ppo_999999_steps.zip").write_text("a checkpoint the new run does not write")
+    old_settings = json.loads((out / "settings.json").read_text())
+    config = dataclasses.replace(_tiny_config("ppo"), seed=7, eval_every_steps=10_000)
+    train_assist(config, out, progress=False, overwrite=True)
+    assert not (out / REPLACED_RUN).exists()
+    assert not (out / "checkpoints" / "ppo_999999_steps.zip").exists()
+    assert not (out / "eval" / "evaluations.npz").exists()  # no evaluation in 64 steps, and none left from before
+    settings = json.loads((out / "settings.json").read_text())
+    assert settings["training"]["seed"] == 7 != old_settings["training"]["seed"]
