@@ -27,6 +27,7 @@ takeover. Thresholds are chosen on validation operators
 from __future__ import annotations
 
 import enum
+import numbers
 from dataclasses import dataclass
 
 import numpy as np
@@ -71,7 +72,7 @@ class ArbiterParams:
         for name in ("consecutive", "override_steps"):
             value = getattr(self, name)
             # bool is an int to Python; a count of True decisions is a mistake in the file.
-            if isinstance(value, bool) or not isinstance(value, int):
+            if isinstance(value, bool) or not isinstance(value, numbers.Integral):
                 raise ConfigurationError(f"ArbiterParams.{name} must be a whole number, got {value!r}")
         if not 0.0 < self.off_threshold < self.on_threshold <= 1.0:
             raise ConfigurationError(

@@ -150,8 +150,9 @@ def add_assist_commands(commands: argparse._SubParsersAction) -> None:
         description="Run simulated operators on each task under each condition (unassisted teleoperation; "
         "the online intent recogniser driving the arbiter and the autocompleter; the true task given to the "
         "arbiter: the upper bound) and write OUT/summary.md, OUT/summary.csv (means, 95 % CIs, % change "
-        "against unassisted), OUT/episodes.csv and OUT/effort.png, and with the unassisted condition among them OUT/goal.json (and "
-        "OUT/goal_learned.json for a learned assist).",
+        "against unassisted), OUT/episodes.csv and OUT/effort.png; with unassisted and an assisted condition among them also "
+        "OUT/goal.json (the intent condition's goal check, else the learned one's) and, for a learned assist, "
+        "OUT/goal_learned.json.",
     )
     evaluate.add_argument("--model", help="intent model (.pt) for the intent condition; default: the shipped one")
     evaluate.add_argument("--arbiter", help="arbiter parameters (JSON from tune-arbiter); default: the shipped ones")

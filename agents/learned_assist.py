@@ -35,21 +35,22 @@ class ObservationNormalizer:
         return np.clip(scaled, -self.clip_obs, self.clip_obs).astype(np.float32)
 
 
-def _check_env_settings(env_kwargs: dict[str, Any], *, settings_path: Path) -> dict[str, Any]:
-    """The saved env settings with ``GloveboxAssist-v0``'s defaults for a task and mode left out.
+def _check_env_settings(env_kwargs: dict[str, Any], *, settings_path: Path) -> None:
+    """The saved env settings name a task and a mode, and only ``GloveboxAssist-v0`` arguments.
 
-    Keys that are not ``GloveboxAssist-v0`` arguments are refused here, not in the middle of a study.
+    A bad key is refused here, not in the middle of a study.
     """
     import inspect
 
     from agents.assist_env import GloveboxAssistEnv
 
-    parameters = inspect.signature(GloveboxAssistEnv.__init__).parameters
-    unknown = sorted(set(env_kwargs) - (set(parameters) - {"self"}))
+    missing = [key for key in ("task", "mode") if key not in env_kwargs]
+    if missing:
+        raise ConfigurationError(f"{settings_path}: the env settings lack {missing}")
+    accepted = set(inspect.signature(GloveboxAssistEnv.__init__).parameters) - {"self"}
+    unknown = sorted(set(env_kwargs) - accepted)
     if unknown:
         raise ConfigurationError(f"{settings_path}: env settings {unknown} are not GloveboxAssist-v0 arguments")
-    defaults = {key: parameters[key].default for key in ("task", "mode")}
-    return {**defaults, **env_kwargs}
 
 
 class LearnedAssistPolicy:
@@ -96,7 +97,7 @@ class LearnedAssistPolicy:
             raise ConfigurationError(f"{settings_path} is not a train-assist settings file: {error}") from error
         if algo not in ALGORITHM_CLASSES:
             raise ConfigurationError(f"{settings_path}: unknown algorithm {algo!r}")
-        env_kwargs = _check_env_settings(env_kwargs, settings_path=settings_path)
+        _check_env_settings(env_kwargs, settings_path=settings_path)
         try:
             stats = np.load(folder / "normalization.npz")
             normalizer = ObservationNormalizer(

@@ -16,8 +16,8 @@ objects asleep until touched). For scale, each env is also stepped alone with ze
 
 On one env the table also splits each PPO step in two: the time spent inside the env's
 ``step`` during ``learn`` (a timing wrapper around the env) and the rest, PPO's own work
-(policy forward passes, the rollout buffer, the updates). Both are slower than apart (PPO's
-torch work and the env take turns on one core and its caches).
+(policy forward passes, the rollout buffer, the updates). With a decision every control step
+both are slower than apart (PPO's torch work and the env take turns on one core and its caches).
 
 ``--envs N`` (N > 1) trains every candidate, Pusher-v5 included, on N copies in SB3's
 SubprocVecEnv instead (each copy in its own process, one torch thread each; a rollout is then
@@ -50,7 +50,10 @@ def _single_threaded(make_env: Callable[[], gym.Env]) -> gym.Env:
 
 
 class StepTimer(gym.Wrapper):
-    """Adds up the wall-clock seconds spent in the wrapped env's ``step`` [s]."""
+    """Adds up the wall-clock seconds spent in the wrapped env's ``step`` and ``reset`` [s].
+
+    Resets count as the env's (DummyVecEnv resets inside its step), as in the env-alone loop.
+    """
 
     def __init__(self, env: gym.Env) -> None:
         super().__init__(env)
@@ -62,6 +65,12 @@ class StepTimer(gym.Wrapper):
         result = self.env.step(action)
         self.step_s += time.perf_counter() - start
         self.steps += 1
+        return result
+
+    def reset(self, **kwargs: Any) -> Any:
+        start = time.perf_counter()
+        result = self.env.reset(**kwargs)
+        self.step_s += time.perf_counter() - start
         return result
 
 

@@ -296,7 +296,7 @@ def read_manifest(directory: Path) -> list[dict[str, str]]:
         return []
     rows = []
     try:
-        with path.open(newline="", encoding="utf-8") as stream:
+        with path.open(newline="", encoding="utf-8-sig") as stream:
             reader = csv.DictReader(stream)
             columns = None if reader.fieldnames is None else tuple(reader.fieldnames)
             if columns not in (MANIFEST_COLUMNS, _LEGACY_MANIFEST_COLUMNS):

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
 from collections.abc import Iterable
 
 import numpy as np
@@ -23,9 +24,10 @@ def require_positive(owner: object, names: Iterable[str] | None = None, *, allow
         names = [field.name for field in dataclasses.fields(owner)]  # type: ignore[arg-type]
     for name in names:
         value = getattr(owner, name)
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
+        if isinstance(value, bool) or not isinstance(value, numbers.Real):
             raise ConfigurationError(f"{type(owner).__name__}.{name} must be a number, got {value!r}")
-        if not (math.isfinite(value) and (value >= 0.0 if allow_zero else value > 0.0)):
+        number = float(value)
+        if not (math.isfinite(number) and (number >= 0.0 if allow_zero else number > 0.0)):
             requirement = ">= 0" if allow_zero else "positive"
             raise ConfigurationError(f"{type(owner).__name__}.{name} must be {requirement} and finite, got {value!r}")
 

@@ -17,9 +17,10 @@ what is left besides ``task<N>`` and ``trial<N>`` names the operator (``task7_sh
 ``shaky``); with nothing left the trial number is the recording block (``task3_trial02``:
 ``trial02``, shared by the tasks recorded in succession in that trial).
 
-Samples off the 100 Hz grid (a bag's timestamps, a CSV recorded at another rate, a few dropped
-samples) are interpolated onto it; a gap longer than :data:`MAX_SAMPLE_GAP_S` between two
-samples is refused instead, as a recording that stopped and went on, or time not in seconds.
+Samples on the 100 Hz grid (each within 5 % of a period of its slot, timing jitter included)
+are kept as they are; others (a recording at another rate, a few dropped samples) are
+interpolated onto it. A gap longer than :data:`MAX_SAMPLE_GAP_S` between two samples is refused
+instead: a recording that stopped and went on, a rate of 4 Hz or less, or time not in seconds.
 """
 
 from __future__ import annotations
@@ -128,13 +129,18 @@ def _resample(time_s: NDArray[np.float64], values: NDArray[np.float64], source: 
         raise RecordingError(f"{source}: time stamps do not increase")
     widest = int(np.argmax(steps))
     if steps[widest] > MAX_SAMPLE_GAP_S:
+        # Seconds into the recording: a bag's stamps are since the epoch.
+        after = time_s[widest] - time_s[0]
         raise RecordingError(
-            f"{source}: {steps[widest]:.6g} s between the samples at {time_s[widest]:.6g} s and "
-            f"{time_s[widest + 1]:.6g} s (more than {MAX_SAMPLE_GAP_S} s: a gap in the recording, or time "
-            "stamps not in seconds)"
+            f"{source}: {steps[widest]:.6g} s between the samples {after:.6g} s and {after + steps[widest]:.6g} s "
+            f"into the recording (more than {MAX_SAMPLE_GAP_S} s: a gap in the recording, a rate of "
+            f"{1.0 / MAX_SAMPLE_GAP_S:g} Hz or less, or time stamps not in seconds)"
         )
     period = 1.0 / SAMPLE_RATE_HZ
-    if np.all(np.abs(steps - period) < 1e-3 * period):
+    # On the grid, jitter and all (every sample within 5 % of a period of its slot): as it is.
+    # A dropped sample moves every later one a whole period off its slot.
+    slots = time_s[0] + period * np.arange(time_s.size)
+    if np.max(np.abs(time_s - slots)) < 0.05 * period:
         return values.astype(np.float32)
     grid = np.arange(time_s[0], time_s[-1] + 1e-9, period)
     return np.column_stack([np.interp(grid, time_s, column) for column in values.T]).astype(np.float32)
@@ -274,14 +280,17 @@ def _is_bag(path: Path) -> bool:
 def _manifest_rows(manifest: Path) -> list[dict[str, str]]:
     """The rows of a generated folder's manifest, each with a file and an integer label."""
     try:
-        with manifest.open(newline="", encoding="utf-8") as stream:
+        with manifest.open(newline="", encoding="utf-8-sig") as stream:
             reader = csv.DictReader(stream)
             if reader.fieldnames is None or not {"file", "label"} <= set(reader.fieldnames):
                 raise RecordingError(f"{manifest}: not a glovebox manifest")
             rows = []
             for row in reader:
                 if None in row or None in row.values():
-                    raise RecordingError(f"{manifest}, line {reader.line_num}: not as many fields as the header")
+                    fields = len(row) - 1 + len(row[None]) if None in row else sum(v is not None for v in row.values())
+                    raise RecordingError(
+                        f"{manifest}, line {reader.line_num}: {fields} fields for {len(reader.fieldnames)} columns"
+                    )
                 if not re.fullmatch(r"-?\d+", row["label"].strip()):
                     raise RecordingError(
                         f"{manifest}, line {reader.line_num}: label {row['label']!r} is not an integer"

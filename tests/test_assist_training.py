@@ -66,7 +66,7 @@ def test_save_then_load_gives_identical_deterministic_actions(tmp_path: Path, al
     from stable_baselines3 import PPO, SAC
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
-    kwargs = {"task": "grid_survey", "limit_s": TINY_LIMIT_S}
+    kwargs = {"task": "grid_survey", "mode": "residual", "limit_s": TINY_LIMIT_S}
     venv = VecNormalize(DummyVecEnv([lambda: GloveboxAssistEnv(**kwargs)]))
     if algo == "ppo":
         model = PPO("MlpPolicy", venv, n_steps=16, batch_size=16, seed=0, device="cpu")
@@ -110,11 +110,15 @@ def test_bad_folders_are_named_and_nothing_is_overwritten(trained: dict[str, Pat
         AssistTrainingConfig(task="nonsense")
     with pytest.raises(ConfigurationError, match="unknown fidelity 'coarse'"):
         AssistTrainingConfig(fidelity="coarse")
-    settings = json.loads((source / "settings.json").read_text())
-    settings["env"]["bogus_kw"] = 1
-    (broken / "settings.json").write_text(json.dumps(settings))
-    with pytest.raises(ConfigurationError, match=r"env settings \['bogus_kw'\] are not GloveboxAssist-v0 arguments"):
-        LearnedAssistPolicy.load(broken)
+    for damage, message in (
+        (lambda env: env.update(bogus_kw=1), r"env settings \['bogus_kw'\] are not GloveboxAssist-v0 arguments"),
+        (lambda env: env.pop("task"), r"the env settings lack \['task'\]"),
+    ):
+        settings = json.loads((source / "settings.json").read_text())
+        damage(settings["env"])
+        (broken / "settings.json").write_text(json.dumps(settings))
+        with pytest.raises(ConfigurationError, match=message):
+            LearnedAssistPolicy.load(broken)
     kept = (source / "policy.zip").read_bytes()
     with pytest.raises(ConfigurationError, match="already holds a trained policy"):
         train_assist(_tiny_config("ppo"), source, progress=False)

@@ -39,15 +39,17 @@ def test_output_paths_are_checked_before_the_work(tmp_path, capsys):
         ["demo", "--out", str(a_file)],
         ["intent", "evaluate", "--model", str(SHIPPED_MODEL_PATH), "--data", str(tmp_path), "--out", str(a_file)],
     ):
-        with pytest.raises(SystemExit, match="2"):
+        with pytest.raises(SystemExit) as stop:
             main(command)
+        assert stop.value.code == 2
         assert f"{a_file} is a file, not a folder" in capsys.readouterr().err
     for command in (
         ["tune-arbiter", "--model", str(SHIPPED_MODEL_PATH), "--out", str(tmp_path)],
         ["intent", "train", "--data", str(tmp_path), "--out", str(tmp_path)],
     ):
-        with pytest.raises(SystemExit, match="2"):
+        with pytest.raises(SystemExit) as stop:
             main(command)
+        assert stop.value.code == 2
         assert f"{tmp_path} is a folder; give a file name" in capsys.readouterr().err
     # Refused at once: a study or a training run takes minutes.
     assert time.perf_counter() - started < 30.0

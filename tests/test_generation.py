@@ -163,7 +163,11 @@ def test_resuming_with_another_preset_or_seed_is_refused_and_writes_nothing(tmp_
         (lambda lines: [*lines[:-1], lines[-1][:30]], r"line 7: no value for \[.*\] \(a cut-off row\?\)"),
         (lambda lines: [*lines[:-1], lines[-1] + ",extra"], "line 7: more fields than the header's 9"),
         (
-            lambda lines: [*lines[:2], lines[2].replace(",True,", ",maybe,"), *lines[3:]],
+            lambda lines: [
+                *lines[:2],
+                ",".join([*lines[2].split(",")[:6], "maybe", *lines[2].split(",")[7:]]),
+                *lines[3:],
+            ],
             r"line 3: success 'maybe' is neither True nor False",
         ),
     ],

@@ -60,8 +60,9 @@ def test_evaluate_refuses_labels_the_model_does_not_know(small_data2, tmp_path, 
     model_path = tmp_path / "model.pt"
     assert main(["intent", "train", "--data", str(train), "--out", str(model_path), "--epochs", "2", "--quiet"]) == 0
     folder, _ = small_data2
-    with pytest.raises(SystemExit, match="2"):
+    with pytest.raises(SystemExit) as stop:
         main(["intent", "evaluate", "--model", str(model_path), "--data", str(folder), "--out", str(tmp_path / "e")])
+    assert stop.value.code == 2
     assert "glovebox: error: " in (error := capsys.readouterr().err)
     assert "labels [2, 3, 5, 6] the model does not know" in error
 
@@ -80,8 +81,9 @@ def test_experiments_write_the_table_beside_the_paper(small_data2, tmp_path, cap
     assert len(runs) == 1 + 4 * 2 * 2  # 4 protocols x 2 seeds x (CNN, duration-only)
     assert (out / "f1_by_experiment.png").exists() and (out / "confusion_E1_grouped.png").exists()
     capsys.readouterr()
-    with pytest.raises(SystemExit, match="2"):
+    with pytest.raises(SystemExit) as stop:
         main(["intent", "experiments", "--data", str(root), "--out", str(out), "--experiments", "E6", "--quiet"])
+    assert stop.value.code == 2
     assert "data3: missing" in capsys.readouterr().err
 
 

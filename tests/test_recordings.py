@@ -92,7 +92,9 @@ def test_gaps_and_time_stamps_not_in_seconds_are_refused_not_closed_up(tmp_path)
     time[150:] += 1000.0  # the recording stopped for 1000 s
     header = "time_s," + ",".join(JOINT_CHANNELS)
     np.savetxt(tmp_path / "task2_gap.csv", np.column_stack((time, data)), delimiter=",", header=header, comments="")
-    with pytest.raises(RecordingError, match=r"task2_gap\.csv: 1000.* s between the samples at 1\.49 s"):
+    with pytest.raises(
+        RecordingError, match=r"task2_gap\.csv: 1000.* s between the samples 1\.49 s and 1001\.5 s into the recording"
+    ):
         load_recordings(tmp_path / "task2_gap.csv")
     write_csv(tmp_path / "task2_ms.csv", data, time_step=10.0)  # milliseconds
     with pytest.raises(RecordingError, match="time stamps not in seconds"):
@@ -110,6 +112,12 @@ def test_gaps_and_time_stamps_not_in_seconds_are_refused_not_closed_up(tmp_path)
     (recording,) = load_recordings(tmp_path / "task2_drop.csv")
     assert recording.data.shape == (T, 24)
     np.testing.assert_allclose(recording.data[kept], data[kept], atol=1e-6)
+    bridged = data[99] + (data[103] - data[99]) * np.arange(1, 4)[:, None] / 4  # on the line from 99 to 103
+    np.testing.assert_allclose(recording.data[100:103], bridged, atol=1e-5)
+    # Timing jitter on the grid keeps the samples as they are.
+    jittered = np.arange(T) * 0.01 + np.random.default_rng(0).uniform(-2e-4, 2e-4, T)
+    np.savetxt(tmp_path / "task2_jit.csv", np.column_stack((jittered, data)), delimiter=",", header=header, comments="")
+    np.testing.assert_allclose(load_recordings(tmp_path / "task2_jit.csv")[0].data, data, atol=1e-6)
 
 
 def test_csv_text_details_a_user_may_meet(tmp_path):
@@ -145,5 +153,5 @@ def test_a_damaged_manifest_names_its_line(tmp_path):
     with pytest.raises(RecordingError, match=r"manifest\.csv, line 3: label 'x' is not an integer"):
         load_recordings(tmp_path)
     manifest.write_text("\n".join([*lines[:2], ",".join(fields[:3])]) + "\n")
-    with pytest.raises(RecordingError, match=r"manifest\.csv, line 3: not as many fields as the header"):
+    with pytest.raises(RecordingError, match=r"manifest\.csv, line 3: 3 fields for 9 columns"):
         load_recordings(tmp_path)
