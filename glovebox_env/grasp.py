@@ -36,6 +36,11 @@ class GraspDetector:
         """Forget the held body (start of an episode)."""
         self._held = None
 
+    @property
+    def held(self) -> str | None:
+        """The payload the last :meth:`held_body` found (the env calls it once a step)."""
+        return self._held
+
     def held_body(self, data: mujoco.MjData, *, geoms: list[list[int]] | None = None) -> str | None:
         """The payload in the gripper, or None (as of the last forward pass; call once a step).
 

@@ -191,3 +191,47 @@ def test_the_operator_stops_pushing_into_an_unexpected_force_but_not_into_a_stea
     # A load it has adapted to (a carried canister's weight) is held, not yielded to.
     load = (0.0, 0.0, -15.0)
     assert yielded((0.0, 0.0, -0.1), load, load, constants)[0] == (0.0, 0.0, -0.1)
+
+
+def _lift_then_slip(operator_scene: bool):
+    """A post-in episode at fast where the canister is put back on its tray as the operator lifts it."""
+    from glovebox_env.fidelity import fidelity_named
+    from glovebox_env.tasks.scene import place_free_body
+
+    env = gym.make("Glovebox-v0", task="post_in", **fidelity_named("fast").env_kwargs())
+    observation, info = env.reset(seed=0)
+    core = env.unwrapped
+    start = tuple(core.physics.data.body("canister").xpos)
+    operator = HumanOperator.for_env(core, persona=NAMED_PERSONAS["steady"], rng=np.random.default_rng(0))
+    if not operator_scene:
+        operator.scene = None
+    lift = len(operator.waypoints) - 1
+    for _ in range(4000):
+        observation, _, terminated, _, info = env.step(operator.act(observation))
+        assert not terminated
+        lifted = core.physics.data.body("canister").xpos[2] > start[2] + 0.01  # short of success
+        if info["held_object"] == "canister" and operator.index == lift and lifted:
+            break
+    assert lifted, "the operator did not get to lift the canister"
+    # It slips out of the fingers and comes to rest on the tray beside where it stood.
+    place_free_body(core.physics, "canister", (start[0], start[1] + 0.05, start[2]))
+    gripper_after_slip, successes = [], 0
+    for _ in range(4000):
+        action = operator.act(observation)
+        gripper_after_slip.append(action[7])
+        observation, _, terminated, _, info = env.step(action)
+        successes += info["success"]
+        if terminated:
+            break
+    env.close()
+    return operator, info, min(gripper_after_slip)
+
+
+def test_an_operator_that_drops_what_it_lifts_grasps_it_again():
+    operator, info, lowest_gripper = _lift_then_slip(operator_scene=True)
+    assert info["success"] and info["held_object"] == "canister"
+    assert operator.regrasps == 1
+    assert lowest_gripper == -1.0  # it opened the hand to grasp afresh
+    # Without the view of the scene it carries on with empty fingers and never succeeds.
+    blind, info, _ = _lift_then_slip(operator_scene=False)
+    assert blind.done and not info["success"] and blind.regrasps == 0

@@ -14,12 +14,17 @@ the arm. Per waypoint it
 * re-indexes when the handle nears the edge of its range at its persona's threshold, bringing
   the hand back towards the centre with the clutch held;
 * yields to force feedback: when the force departs from the steady load it has adapted to by
-  more than its ``yield_force_n``, it stops pushing against it.
+  more than its ``yield_force_n``, it stops pushing against it;
+* watches what it carries: when a carrying waypoint is done and the gripper holds nothing (the
+  object slipped out), it plans the task afresh from the scene as it now is and grasps again,
+  up to :data:`MAX_REGRASPS` times (given a :class:`SceneView`; :meth:`HumanOperator.for_env`
+  gives it the env's).
 """
 
 from __future__ import annotations
 
 import enum
+import itertools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -60,6 +65,21 @@ ROTATION_TOLERANCE_RAD = 0.05
 NOISE_TIME_CONSTANT_S = 0.08
 #: How quickly a person gets used to a steady force on the handle [s].
 LOAD_ADAPTATION_S = 0.5
+#: Fresh attempts after dropping what it carried; then the person gives up.
+MAX_REGRASPS = 2
+
+
+@dataclass(frozen=True)
+class SceneView:
+    """What the person sees through the window besides the arm.
+
+    Attributes:
+        held_object: the payload between the fingers now (None: nothing).
+        plan: the task's plan from the scene as it is now (objects where they lie).
+    """
+
+    held_object: Callable[[], str | None]
+    plan: Callable[[], list[Waypoint]]
 
 
 class _Mode(enum.Enum):
@@ -96,6 +116,8 @@ class HumanOperator:
         master_params: the device (workspace, rotation range, action scaling).
         dt_s: env step [s].
         rng: the person's randomness (noise, hesitation, mistakes).
+        scene: what the person sees of the objects, to notice a drop and grasp again; None:
+            it follows ``waypoints`` whatever happens.
     """
 
     def __init__(
@@ -106,9 +128,13 @@ class HumanOperator:
         master_params: MasterParams,
         dt_s: float,
         rng: np.random.Generator,
+        scene: SceneView | None = None,
     ) -> None:
         if not waypoints:
             raise ValueError("at least one waypoint is needed")
+        self.scene = scene
+        #: Fresh attempts made after a drop.
+        self.regrasps = 0
         self.persona = persona
         self.waypoints = waypoints
         self.params = master_params
@@ -161,7 +187,8 @@ class HumanOperator:
         """A person at ``env`` (the unwrapped Glovebox-v0, reset).
 
         It uses the env's device and step, and the current task's nominal plan from the scene
-        unless ``waypoints`` are given.
+        unless ``waypoints`` are given; it sees the env's scene (what the gripper holds, the
+        task's plan from here) and so grasps again after a drop.
         """
         return cls(
             persona=persona,
@@ -169,6 +196,7 @@ class HumanOperator:
             master_params=env.master_params,
             dt_s=env.dt,
             rng=rng,
+            scene=SceneView(held_object=lambda: env.grasp.held, plan=lambda: env.task.nominal_plan(env.physics)),
         )
 
     @property
@@ -205,6 +233,27 @@ class HumanOperator:
             start_m=start, goal_m=goal, start_quat=start_quat, rotation_rad=rotation, duration_s=duration
         )
         self._mode = _Mode.REACH
+
+    def _dropped_what_it_carried(self) -> bool:
+        """The waypoint just done carried something (the gripper closed since the one before), and nothing is held."""
+        if self.scene is None or self.regrasps >= MAX_REGRASPS or self.index == 0:
+            return False
+        carrying = min(self.waypoints[self.index].gripper_closure, self.waypoints[self.index - 1].gripper_closure)
+        return carrying >= 0.5 and self.scene.held_object() is None
+
+    def _plan_afresh(self) -> None:
+        """After a drop: the task's plan from where the objects now lie, if it grasps again."""
+        assert self.scene is not None
+        plan = self.scene.plan()
+        grasps = any(
+            before.gripper_closure < 0.5 <= after.gripper_closure for before, after in itertools.pairwise(plan)
+        )
+        if not grasps:  # the plan from here would not pick anything up: carry on as planned
+            self.index += 1
+            return
+        self.regrasps += 1
+        self.waypoints = plan
+        self.index = 0
 
     def act(self, observation: dict[str, np.ndarray], feedback_wrench_master: FloatArray | None = None) -> np.ndarray:
         """The action for this env step; ``feedback_wrench_master`` defaults to the observation's."""
@@ -246,7 +295,10 @@ class HumanOperator:
         if self._mode is _Mode.DWELL:
             self._dwell_left_s -= self.dt_s
             if self._dwell_left_s <= 0.0:
-                self.index += 1
+                if self._dropped_what_it_carried():
+                    self._plan_afresh()
+                else:
+                    self.index += 1
                 self._aim_off = True
                 self._mode = _Mode.WAIT
                 self._wait_s = self._reaction()
