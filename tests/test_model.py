@@ -64,7 +64,7 @@ def test_pinned_model_sizes(model):
         "nq": 23,
         "nv": 21,
         "nu": 14,
-        "nbody": 15,
+        "nbody": 22,
         "njnt": 11,
         "ngeom": 64,
         "nsite": 9,
@@ -102,6 +102,67 @@ def test_base_shoulder_pair_is_excluded(model):
         for i in range(model.nexclude)
     }
     assert frozenset((base, shoulder)) in pairs
+
+
+FIXED_PART_BODIES = (
+    "right_wall",
+    "glove_port_left_mount",
+    "glove_port_right_mount",
+    "posting_port_flange",
+    "posting_port_sleeve",
+    "port_tray_mount",
+    "probe_holder",
+)
+
+
+def test_fixed_parts_are_welded_to_the_world_and_the_world_body_collides_only_as_planes(model):
+    """The broad phase sorts bodies by their bounding boxes: the fixed parts keep bodies of their
+    own (no joints, so fixed to the world and never colliding with it or with each other), and
+    the world body holds nothing that collides but the unbounded face planes."""
+    for name in FIXED_PART_BODIES:
+        body = model.body(name)
+        assert body.parentid[0] == 0 and body.weldid[0] == 0 and body.dofnum[0] == 0, name
+        assert body.geomnum[0] > 0, name
+    world_colliders = [
+        g
+        for g in range(model.ngeom)
+        if model.geom_bodyid[g] == 0 and (model.geom_contype[g] or model.geom_conaffinity[g])
+    ]
+    assert {model.geom(g).name for g in world_colliders} == {"floor", "ceiling", "wall_back", "wall_left", "panel"}
+    assert all(model.geom_type[g] == mujoco.mjtGeom.mjGEOM_PLANE for g in world_colliders)
+    # Every box, cylinder and capsule of the glovebox itself sits in one of the fixed parts.
+    for g in range(model.ngeom):
+        name = model.geom(g).name
+        if name.startswith(("wall_right", "glove", "port_", "holder_")):
+            assert model.body(int(model.geom_bodyid[g])).name in FIXED_PART_BODIES, name
+
+
+def test_overlapping_fixed_parts_make_no_contacts(model):
+    """The wall, the port's flange and sleeve and the tray overlap where they join; welded to
+    the world, they must yield no contacts (or every physics step would pay for them)."""
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, model.key("home").id)
+    mujoco.mj_forward(model, data)
+    fixed = [
+        g
+        for g in range(model.ngeom)
+        if model.body_weldid[model.geom_bodyid[g]] == 0
+        and model.geom_type[g] != mujoco.mjtGeom.mjGEOM_PLANE
+        and (model.geom_contype[g] or model.geom_conaffinity[g])
+    ]
+    fromto = np.zeros(6)
+    overlapping = [
+        (a, b)
+        for a in fixed
+        for b in fixed
+        if a < b
+        and model.geom_bodyid[a] != model.geom_bodyid[b]
+        and mujoco.mj_geomDistance(model, data, a, b, 0.01, fromto) < 0.0
+    ]
+    assert len(overlapping) > 10  # the joins exist, so the check below means something
+    fixed_set = set(fixed)
+    contacts = [(int(a), int(b)) for a, b in data.contact.geom[: data.ncon]]
+    assert not [pair for pair in contacts if pair[0] in fixed_set and pair[1] in fixed_set]
 
 
 @pytest.mark.parametrize("face", ["floor", "ceiling", "wall_back", "wall_left", "panel"])

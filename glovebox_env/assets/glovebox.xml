@@ -64,7 +64,14 @@
          faces: nothing reaches behind them, and MuJoCo tests a plane against each moving geom in
          closed form, where five large boxes would send every moving geom through a
          bounding-volume search of the world's geoms on every physics step. The slabs are
-         drawn as before. The right wall, with the posting port in it, stays boxes. -->
+         drawn as before. The right wall, with the posting port in it, stays boxes.
+
+         The other fixed parts (right wall, glove ports, posting port, tray, probe holder) sit in
+         bodies of their own without joints. Such bodies are fixed to the world as its own geoms
+         are, and never collide with it or with each other, but MuJoCo's broad phase sorts
+         them by their own bounding boxes: a moving part is only tested against the fixed parts
+         it comes near. Left in the world body, they made one bounding box around the whole
+         box, and every moving body went through a search of their geoms on every physics step. -->
     <geom name="visual_floor" class="glovebox_visual" pos="0 0 -0.01" size="0.62 0.42 0.01" material="floor_material"/>
     <geom name="visual_ceiling" class="glovebox_visual" pos="0 0 0.91" size="0.62 0.42 0.01"/>
     <geom name="visual_wall_back" class="glovebox_visual" pos="0 0.41 0.45" size="0.62 0.01 0.45"/>
@@ -74,47 +81,63 @@
     <geom name="wall_back" class="glovebox_face" pos="0 0.4 0.45" zaxis="0 -1 0"/>
     <geom name="wall_left" class="glovebox_face" pos="-0.6 0 0.45" zaxis="1 0 0"/>
     <!-- Right wall, built around the square that the posting-port flange fills. -->
-    <geom name="wall_right_lower" class="glovebox" pos="0.61 0 0.105" size="0.01 0.4 0.105"/>
-    <geom name="wall_right_upper" class="glovebox" pos="0.61 0 0.655" size="0.01 0.4 0.245"/>
-    <geom name="wall_right_front" class="glovebox" pos="0.61 -0.25 0.31" size="0.01 0.15 0.1"/>
-    <geom name="wall_right_rear" class="glovebox" pos="0.61 0.25 0.31" size="0.01 0.15 0.1"/>
+    <body name="right_wall">
+      <geom name="wall_right_lower" class="glovebox" pos="0.61 0 0.105" size="0.01 0.4 0.105"/>
+      <geom name="wall_right_upper" class="glovebox" pos="0.61 0 0.655" size="0.01 0.4 0.245"/>
+      <geom name="wall_right_front" class="glovebox" pos="0.61 -0.25 0.31" size="0.01 0.15 0.1"/>
+      <geom name="wall_right_rear" class="glovebox" pos="0.61 0.25 0.31" size="0.01 0.15 0.1"/>
+    </body>
     <geom name="visual_panel" class="glovebox_visual" pos="0 -0.41 0.45" size="0.62 0.01 0.45" material="panel_material"/>
     <geom name="panel" class="glovebox_face" pos="0 -0.4 0.45" zaxis="0 1 0"/>
 
     <!-- Glove ports: the ring and cuff on the panel, and the glove hanging into the box. -->
-    <geom name="glove_port_left" class="glovebox" type="cylinder" fromto="-0.28 -0.40 0.5 -0.28 -0.38 0.5"
-          size="0.10" material="port_material"/>
-    <geom name="glove_left" class="glovebox" type="capsule" fromto="-0.28 -0.37 0.5 -0.28 -0.24 0.42"
-          size="0.05" material="glove_material"/>
-    <geom name="glove_port_right" class="glovebox" type="cylinder" fromto="0.28 -0.40 0.5 0.28 -0.38 0.5"
-          size="0.10" material="port_material"/>
-    <geom name="glove_right" class="glovebox" type="capsule" fromto="0.28 -0.37 0.5 0.28 -0.24 0.42"
-          size="0.05" material="glove_material"/>
+    <body name="glove_port_left_mount">
+      <geom name="glove_port_left" class="glovebox" type="cylinder" fromto="-0.28 -0.40 0.5 -0.28 -0.38 0.5"
+            size="0.10" material="port_material"/>
+      <geom name="glove_left" class="glovebox" type="capsule" fromto="-0.28 -0.37 0.5 -0.28 -0.24 0.42"
+            size="0.05" material="glove_material"/>
+    </body>
+    <body name="glove_port_right_mount">
+      <geom name="glove_port_right" class="glovebox" type="cylinder" fromto="0.28 -0.40 0.5 0.28 -0.38 0.5"
+            size="0.10" material="port_material"/>
+      <geom name="glove_right" class="glovebox" type="capsule" fromto="0.28 -0.37 0.5 0.28 -0.24 0.42"
+            size="0.05" material="glove_material"/>
+    </body>
 
     <!-- Posting port: a 12-sided round opening of inner radius 0.09 m. The flange fills the
          wall's square hole around it; the sleeve runs from the wall outwards along +x. -->
-    <frame name="posting_port" pos="0.61 0 0.31">
-      <site name="port_center" pos="-0.01 0 0" size="0.01" rgba="0 0.6 1 1" group="4"/>
-      <replicate count="12" euler="0.523598775598299 0 0">
-        <geom name="port_flange" class="glovebox" pos="0 0 0.1175" size="0.01 0.039 0.0275"
-              material="port_material"/>
-      </replicate>
-      <replicate count="12" euler="0.523598775598299 0 0">
-        <geom name="port_sleeve" class="glovebox" pos="0.125 0 0.095" size="0.115 0.027 0.005"
-              material="port_material"/>
-      </replicate>
-    </frame>
-    <geom name="port_tray" class="glovebox" pos="0.51 0 0.21" size="0.09 0.1 0.01" material="port_material"/>
+    <body name="posting_port_flange">
+      <frame name="posting_port" pos="0.61 0 0.31">
+        <site name="port_center" pos="-0.01 0 0" size="0.01" rgba="0 0.6 1 1" group="4"/>
+        <replicate count="12" euler="0.523598775598299 0 0">
+          <geom name="port_flange" class="glovebox" pos="0 0 0.1175" size="0.01 0.039 0.0275"
+                material="port_material"/>
+        </replicate>
+      </frame>
+    </body>
+    <body name="posting_port_sleeve">
+      <frame pos="0.61 0 0.31">
+        <replicate count="12" euler="0.523598775598299 0 0">
+          <geom name="port_sleeve" class="glovebox" pos="0.125 0 0.095" size="0.115 0.027 0.005"
+                material="port_material"/>
+        </replicate>
+      </frame>
+    </body>
+    <body name="port_tray_mount">
+      <geom name="port_tray" class="glovebox" pos="0.51 0 0.21" size="0.09 0.1 0.01" material="port_material"/>
+    </body>
 
-    <frame name="probe_holder" pos="-0.45 0.15 0">
-      <site name="holder_slot" pos="0 0 0.25" size="0.01" rgba="0 0.6 1 1" group="4"/>
-      <geom name="holder_post" class="glovebox" pos="0 0 0.095" size="0.02 0.02 0.095" material="port_material"/>
-      <geom name="holder_cup_floor" class="glovebox" pos="0 0 0.195" size="0.044 0.044 0.005" material="port_material"/>
-      <geom name="holder_cup_front" class="glovebox" pos="0 -0.039 0.225" size="0.044 0.005 0.025" material="port_material"/>
-      <geom name="holder_cup_rear" class="glovebox" pos="0 0.039 0.225" size="0.044 0.005 0.025" material="port_material"/>
-      <geom name="holder_cup_left" class="glovebox" pos="-0.039 0 0.225" size="0.005 0.034 0.025" material="port_material"/>
-      <geom name="holder_cup_right" class="glovebox" pos="0.039 0 0.225" size="0.005 0.034 0.025" material="port_material"/>
-    </frame>
+    <body name="probe_holder">
+      <frame pos="-0.45 0.15 0">
+        <site name="holder_slot" pos="0 0 0.25" size="0.01" rgba="0 0.6 1 1" group="4"/>
+        <geom name="holder_post" class="glovebox" pos="0 0 0.095" size="0.02 0.02 0.095" material="port_material"/>
+        <geom name="holder_cup_floor" class="glovebox" pos="0 0 0.195" size="0.044 0.044 0.005" material="port_material"/>
+        <geom name="holder_cup_front" class="glovebox" pos="0 -0.039 0.225" size="0.044 0.005 0.025" material="port_material"/>
+        <geom name="holder_cup_rear" class="glovebox" pos="0 0.039 0.225" size="0.044 0.005 0.025" material="port_material"/>
+        <geom name="holder_cup_left" class="glovebox" pos="-0.039 0 0.225" size="0.005 0.034 0.025" material="port_material"/>
+        <geom name="holder_cup_right" class="glovebox" pos="0.039 0 0.225" size="0.005 0.034 0.025" material="port_material"/>
+      </frame>
+    </body>
 
     <!-- Survey grid region on the floor (visual only; cells are defined by the grid task). -->
     <site name="grid_region" type="box" pos="-0.1 -0.035 0.0005" size="0.2 0.115 0.0005" material="grid_material" group="2"/>
