@@ -40,7 +40,7 @@ import torch
 from stable_baselines3 import PPO
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
 
-import glovebox_env  # noqa: F401  (registers GloveboxAssist-v0)
+import agents.learned  # noqa: F401  (registers GloveboxAssist-v0)
 
 
 def _single_threaded(make_env: Callable[[], gym.Env]) -> gym.Env:

@@ -38,8 +38,8 @@ import glovebox_env  # noqa: F401  (registers Glovebox-v0)
 
 def task_actions(seed: int = 0) -> np.ndarray:
     """The demo's scripted operator actions, recorded from one closed-loop episode."""
-    from glovebox_env.demo import demo_waypoints
-    from glovebox_env.scripted_master import ScriptedMaster
+    from agents.cli.teleop_demo import demo_waypoints
+    from glovebox_env.operators.scripted_master import ScriptedMaster
 
     env = gym.make("Glovebox-v0")
     observation, _ = env.reset(seed=seed)

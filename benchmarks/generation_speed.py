@@ -1,6 +1,6 @@
 """Dataset generation speed: simulated seconds per wall-clock second, per core.
 
-Runs whole trials of each preset in one process (``glovebox_env.generation.run_trial``, the
+Runs whole trials of each preset in one process (``glovebox_env.datasets.generation.run_trial``, the
 function the ``glovebox generate`` workers run) at each fidelity
 (:data:`~glovebox_env.fidelity.FIDELITIES`) and reports simulated time over wall time, after one
 untimed trial of the preset (a worker pays for loading the compiled haptic loop and hotspot fit
@@ -20,9 +20,9 @@ import time
 
 import mujoco
 
+from glovebox_env.datasets.generation import run_trial, trial_specs
 from glovebox_env.fidelity import Fidelity, fidelity_named
-from glovebox_env.generation import run_trial, trial_specs
-from glovebox_env.physics import GloveboxPhysics
+from glovebox_env.sim.physics import GloveboxPhysics
 
 PRESETS = ("data1", "data2", "data3")
 

@@ -1,7 +1,7 @@
 """Autonomous success of the completers from operator handover states.
 
 Every named persona does each task for ``h`` seconds (h in --handover, default 1, 4, 8 and 12)
-and hands over; the completer finishes alone (:func:`agents.handover.run_handover`). Prints
+and hands over; the completer finishes alone (:func:`agents.autocomplete.handover.run_handover`). Prints
 success per task, the failures and the peak glovebox contact force after the handover.
 
 Usage: python benchmarks/handover_success.py [--seeds 2] [--workers 2] [--fidelity reference|fast]
@@ -12,8 +12,8 @@ from __future__ import annotations
 import argparse
 from multiprocessing import get_context
 
-from agents.completion_plans import PLANNERS
-from agents.handover import HandoverResult, run_handover
+from agents.autocomplete.completion_plans import PLANNERS
+from agents.autocomplete.handover import HandoverResult, run_handover
 from glovebox_env.fidelity import FIDELITIES
 from glovebox_env.operators import NAMED_PERSONAS
 

@@ -2,7 +2,7 @@
 
 Runs a spread of trials (every fifth trial of the ``operators`` preset at ``fast``, the first
 three of ``data3``, one ``data2`` sequence and three ``data1`` runs at ``fast``, and every ninth
-``operators`` trial at ``reference``) through ``glovebox_env.generation.run_trial`` and prints
+``operators`` trial at ``reference``) through ``glovebox_env.datasets.generation.run_trial`` and prints
 one SHA-256 of each recorded file's rows (float64 bytes, before any rounding for CSV) and
 manifest. Run it on two versions and compare the output: identical lines mean bit-identical
 recordings, so every fidelity check measured on one version holds for the other.
@@ -17,7 +17,7 @@ import hashlib
 import json
 import sys
 
-from glovebox_env.generation import TrialSpec, run_trial, trial_specs
+from glovebox_env.datasets.generation import TrialSpec, run_trial, trial_specs
 
 
 def digest_specs() -> list[TrialSpec]:

@@ -29,8 +29,8 @@ import numpy as np
 
 import glovebox_env  # noqa: F401  (registers Glovebox-v0)
 from glovebox_env.fidelity import fidelity_named
+from glovebox_env.haptics.teleop import OperatorInput, TeleopLoop
 from glovebox_env.operators import NAMED_PERSONAS, HumanOperator
-from glovebox_env.teleop import OperatorInput, TeleopLoop
 
 SECONDS: dict[str, float] = {"teleop": 0.0}
 

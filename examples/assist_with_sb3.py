@@ -15,7 +15,7 @@ import gymnasium as gym
 import numpy as np
 from stable_baselines3 import PPO
 
-import glovebox_env  # noqa: F401  (registers GloveboxAssist-v0)
+import agents.learned  # noqa: F401  (registers GloveboxAssist-v0)
 
 
 def run_episode(env: gym.Env, act: Callable[[np.ndarray], np.ndarray], *, seed: int) -> tuple[float, dict]:

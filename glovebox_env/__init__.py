@@ -1,18 +1,18 @@
 """The glovebox world: MuJoCo physics, the Gen3 arm, the haptic master and ``Glovebox-v0``.
 
-``import glovebox_env`` registers ``Glovebox-v0`` with Gymnasium, and ``GloveboxAssist-v0``
-(the copilot's view for learning assist policies, :mod:`agents.assist_env`).
+``import glovebox_env`` registers ``Glovebox-v0`` with Gymnasium (``GloveboxAssist-v0``, the
+copilot's view for learning assist policies, is registered by :mod:`agents.learned`).
 """
 
 from gymnasium.envs.registration import register, registry
 
-from glovebox_env.assist import AssistCommand
 from glovebox_env.clocks import Clocks
 from glovebox_env.errors import ConfigurationError, GloveboxError, InvalidActionError
-from glovebox_env.force_rendering import FeedbackGains
-from glovebox_env.master_handle import HandParams
-from glovebox_env.master_params import IndexingMode, MasterParams
-from glovebox_env.slave_controller import SlaveControllerParams
+from glovebox_env.haptics.assist_channel import AssistCommand
+from glovebox_env.haptics.force_rendering import FeedbackGains
+from glovebox_env.haptics.master_handle import HandParams
+from glovebox_env.haptics.master_params import IndexingMode, MasterParams
+from glovebox_env.haptics.slave_controller import SlaveControllerParams
 
 __version__ = "0.1.0"
 
@@ -22,9 +22,6 @@ MAX_EPISODE_STEPS = 12000
 
 if "Glovebox-v0" not in registry:
     register(id="Glovebox-v0", entry_point="glovebox_env.env:GloveboxEnv", max_episode_steps=MAX_EPISODE_STEPS)
-if "GloveboxAssist-v0" not in registry:
-    # The env truncates at its own limit_s; its module loads on gym.make.
-    register(id="GloveboxAssist-v0", entry_point="agents.assist_env:GloveboxAssistEnv")
 
 __all__ = [
     "MAX_EPISODE_STEPS",

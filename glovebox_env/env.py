@@ -10,30 +10,30 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
-from glovebox_env.assist import AssistCommand
 from glovebox_env.clocks import Clocks
-from glovebox_env.contacts import ContactMonitor, ContactReport, contact_geoms
 from glovebox_env.errors import ConfigurationError, InvalidActionError
-from glovebox_env.force_rendering import FeedbackGains
-from glovebox_env.grasp import GraspDetector
-from glovebox_env.master_device import MasterState
-from glovebox_env.master_handle import HandParams
-from glovebox_env.master_params import MasterParams
-from glovebox_env.physics import (
+from glovebox_env.haptics.assist_channel import AssistCommand
+from glovebox_env.haptics.force_rendering import FeedbackGains
+from glovebox_env.haptics.master_device import MasterState
+from glovebox_env.haptics.master_handle import HandParams
+from glovebox_env.haptics.master_params import MasterParams
+from glovebox_env.haptics.slave_controller import SlaveControllerParams
+from glovebox_env.haptics.teleop import OperatorInput, TeleopLoop
+from glovebox_env.haptics.workspace import SlaveWorkspace
+from glovebox_env.radiation.field import PointSource, ProbeCounter, RadiationField
+from glovebox_env.sim.contacts import ContactMonitor, ContactReport, contact_geoms
+from glovebox_env.sim.grasp import GraspDetector
+from glovebox_env.sim.physics import (
     READOUT_EE_POSE,
     READOUT_JOINT_LIMIT_MARGIN,
     READOUT_JOINT_STATE,
     READOUT_WRIST_WRENCH,
     GloveboxPhysics,
 )
-from glovebox_env.radiation import PointSource, ProbeCounter, RadiationField
-from glovebox_env.rendering import SceneRenderer
-from glovebox_env.slave_controller import SlaveControllerParams
-from glovebox_env.spatial import vec3
+from glovebox_env.sim.rendering import SceneRenderer
+from glovebox_env.sim.spatial import vec3
 from glovebox_env.tasks import Task, make_task
-from glovebox_env.teleop import OperatorInput, TeleopLoop
 from glovebox_env.validation import action_array
-from glovebox_env.workspace import SlaveWorkspace
 
 ACTION_SIZE = 9
 #: Reach sphere radius about joint 2 for commanded TCP targets [m]: J2-to-flange 0.9026 plus
@@ -88,7 +88,7 @@ class GloveboxEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
 
     | key | shape | unit | content |
     |---|---|---|---|
-    | joint_state | (24,) | rad, rad/s, N m (gripper m, m/s, N) | positions, velocities, efforts of joint_1..joint_7 and the gripper (:data:`~glovebox_env.physics.JOINT_STATE_CHANNELS`) |
+    | joint_state | (24,) | rad, rad/s, N m (gripper m, m/s, N) | positions, velocities, efforts of joint_1..joint_7 and the gripper (:data:`~glovebox_env.sim.physics.JOINT_STATE_CHANNELS`) |
     | ee_pose | (7,) | m, quaternion | TCP position and orientation (w, x, y, z), world frame |
     | ee_target_pose | (7,) | m, quaternion | commanded TCP target after rate limiting, world frame |
     | master_pose | (7,) | m, quaternion | handle pose in the master workspace (centre = origin) |
@@ -126,10 +126,10 @@ class GloveboxEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
     | render_mode | None | None, "rgb_array" (headless) or "human" (MuJoCo viewer) |
     | clocks | None | :class:`~glovebox_env.clocks.Clocks`; None: its defaults (0.5 ms physics, 500 Hz haptic, 100 Hz control) |
     | sleep_resting_bodies | False | let free bodies at rest sleep until touched (MuJoCo's sleeping islands); ``**fidelity_named("fast").env_kwargs()`` sets this and 2 ms physics (:mod:`glovebox_env.fidelity`) |
-    | master_params | None | :class:`~glovebox_env.master_params.MasterParams`; None: its defaults |
-    | hand_params | None | :class:`~glovebox_env.master_handle.HandParams`; None: its defaults |
-    | feedback_gains | None | :class:`~glovebox_env.force_rendering.FeedbackGains`; None: its defaults |
-    | controller_params | None | :class:`~glovebox_env.slave_controller.SlaveControllerParams`; None: its defaults |
+    | master_params | None | :class:`~glovebox_env.haptics.master_params.MasterParams`; None: its defaults |
+    | hand_params | None | :class:`~glovebox_env.haptics.master_handle.HandParams`; None: its defaults |
+    | feedback_gains | None | :class:`~glovebox_env.haptics.force_rendering.FeedbackGains`; None: its defaults |
+    | controller_params | None | :class:`~glovebox_env.haptics.slave_controller.SlaveControllerParams`; None: its defaults |
     | reach_radius_m | 0.95 | reach sphere about joint 2 that bounds commanded targets [m] |
     | camera | "front_camera" | camera for rgb_array: front_camera, top_camera or wrist_camera |
     | width | 640 | rendered frame width [px] |

@@ -64,7 +64,7 @@ def gl_unavailable_reason() -> str | None:
 @pytest.fixture(scope="session")
 def small_data2(tmp_path_factory):
     """A small generated data 2 (one operator, tasks 1-6 in succession, 4 trials) and its recordings."""
-    from glovebox_env.generation import generate
+    from glovebox_env.datasets.generation import generate
     from intent.recordings import load_recordings
 
     folder = tmp_path_factory.mktemp("data2")

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from agents.arbiter import Arbiter, ArbiterEvent, ArbiterParams, engage_candidate
-from agents.threshold_tuning import ProbabilityStream, choose, replay_engagements, sweep
+from agents.autocomplete.arbiter import Arbiter, ArbiterEvent, ArbiterParams, engage_candidate
+from agents.study.threshold_tuning import ProbabilityStream, choose, replay_engagements, sweep
 from glovebox_env.errors import ConfigurationError
 
 NAMES = ("post_in", "place_floor", "grid_survey")

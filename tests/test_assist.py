@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from glovebox_env import AssistCommand, InvalidActionError
-from glovebox_env.spatial import quat_error_world
+from glovebox_env.sim.spatial import quat_error_world
 from tests.conftest import operator_action
 
 TOOL_DOWN = np.array([0.0, 1.0, 0.0, 0.0])

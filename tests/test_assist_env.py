@@ -9,12 +9,12 @@ from gymnasium.utils.env_checker import check_env
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 import glovebox_env  # noqa: F401  (registers the envs)
-from agents.assist_env import GloveboxAssistEnv
-from agents.assist_observation import observation_size
-from agents.assist_reward import REWARD_TERMS
-from agents.effort_episode import RecognizerSource, run_episode
-from agents.shipped import SHIPPED_ARBITER_PATH, SHIPPED_MODEL_PATH
-from agents.threshold_tuning import load_arbiter_params
+from agents.autocomplete.shipped import SHIPPED_ARBITER_PATH, SHIPPED_MODEL_PATH
+from agents.episode.effort_episode import RecognizerSource, run_episode
+from agents.learned.assist_env import GloveboxAssistEnv
+from agents.learned.observation import observation_size
+from agents.learned.reward import REWARD_TERMS
+from agents.study.threshold_tuning import load_arbiter_params
 from glovebox_env.errors import ConfigurationError, InvalidActionError
 from glovebox_env.operators import NAMED_PERSONAS
 from intent.model import IntentModel
@@ -159,7 +159,7 @@ def test_vectorised_with_gymnasium_and_sb3_subprocesses() -> None:
     assert rewards.shape == (2,) and np.all(np.isfinite(observations))
     vector.close()
     subprocesses = make_vec_env(
-        "glovebox_env:GloveboxAssist-v0",  # the module prefix registers the env in each worker
+        "agents.learned:GloveboxAssist-v0",  # the module prefix registers the env in each worker
         n_envs=2,
         seed=0,
         env_kwargs={"task": "place_floor"},

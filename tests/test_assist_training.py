@@ -10,10 +10,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from agents.assist_env import GloveboxAssistEnv
-from agents.assist_training import AssistTrainingConfig, save_policy, train_assist
-from agents.cli import main
-from agents.learned_assist import LearnedAssistPolicy
+from agents.cli.main import main
+from agents.learned.assist_env import GloveboxAssistEnv
+from agents.learned.policy import LearnedAssistPolicy
+from agents.learned.training import AssistTrainingConfig, save_policy, train_assist
 from glovebox_env.errors import ConfigurationError
 
 #: Short episodes keep the tiny runs (and their held-out evaluations) to seconds.
@@ -126,7 +126,7 @@ def test_bad_folders_are_named_and_nothing_is_overwritten(trained: dict[str, Pat
 
 
 def test_overwrite_moves_the_earlier_run_aside_and_touches_nothing_else(tmp_path: Path) -> None:
-    from agents.assist_training import REPLACED_RUN, RUN_OUTPUTS, _check_out
+    from agents.learned.training import REPLACED_RUN, RUN_OUTPUTS, _check_out
 
     # A project folder with folders of the same names but no train-assist run: left alone.
     (tmp_path / "eval").mkdir()
@@ -210,7 +210,7 @@ def test_learned_condition_without_a_policy_is_refused(tmp_path: Path, capsys: p
 
 
 def test_train_assist_takes_a_fidelity_by_name(capsys: pytest.CaptureFixture[str]) -> None:
-    from agents.cli import build_parser
+    from agents.cli.main import build_parser
 
     args = build_parser().parse_args(["train-assist", "--out", "runs/x", "--fidelity", "fast"])
     assert args.fidelity == "fast"
@@ -223,7 +223,7 @@ def test_train_assist_takes_a_fidelity_by_name(capsys: pytest.CaptureFixture[str
 def test_a_finished_overwrite_keeps_only_the_new_run(trained: dict[str, Path], tmp_path: Path) -> None:
     import shutil
 
-    from agents.assist_training import REPLACED_RUN
+    from agents.learned.training import REPLACED_RUN
 
     out = tmp_path / "again"
     shutil.copytree(trained["ppo"], out)

@@ -4,8 +4,8 @@ import time
 
 import pytest
 
-from agents.cli import main
-from agents.shipped import SHIPPED_MODEL_PATH
+from agents.autocomplete.shipped import SHIPPED_MODEL_PATH
+from agents.cli.main import main
 from intent.output_paths import OutputPathError, writable_file, writable_folder
 
 

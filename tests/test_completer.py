@@ -8,15 +8,15 @@ import numpy as np
 import pytest
 
 import glovebox_env  # noqa: F401
-from agents.completer import DEFAULT_CONTACT_FORCE_CAP_N
-from agents.completion_plans import PLANNERS, plan_rest
-from agents.handover import run_handover
-from agents.kinematics import ArmKinematics
-from agents.scene_state import SceneState
-from agents.trajectory import TrajectoryLimits, TrajectoryPlanner, UnreachablePlanError
+from agents.autocomplete.completer import DEFAULT_CONTACT_FORCE_CAP_N
+from agents.autocomplete.completion_plans import PLANNERS, plan_rest
+from agents.autocomplete.handover import run_handover
+from agents.autocomplete.kinematics import ArmKinematics
+from agents.autocomplete.scene_state import SceneState
+from agents.autocomplete.trajectory import TrajectoryLimits, TrajectoryPlanner, UnreachablePlanError
 from glovebox_env.errors import ConfigurationError
 from glovebox_env.operators import NAMED_PERSONAS
-from glovebox_env.plans import TOOL_DOWN_QUAT, Waypoint
+from glovebox_env.tasks.plans import TOOL_DOWN_QUAT, Waypoint
 
 
 @pytest.fixture(scope="module")
@@ -119,8 +119,8 @@ def test_autonomous_success_from_handovers_across_operators_and_times(task, kine
 
 def test_an_offset_shifts_the_target_and_arrival_is_judged_against_it(kinematics):
     """The residual assist's correction: the plan is driven shifted, and its legs still complete."""
-    from agents.completer import TaskCompleter
-    from agents.handover import RESTING_ACTION
+    from agents.autocomplete.completer import TaskCompleter
+    from agents.autocomplete.handover import RESTING_ACTION
 
     env, core, _, info = _reset("grid_survey", seed=2)
     plain, shifted = TaskCompleter(kinematics), TaskCompleter(kinematics)

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from agents.cli import main
-from glovebox_env.demo import run_teleop_demo
-from glovebox_env.plotting import plot_episode
+from agents.cli.main import main
+from agents.cli.teleop_demo import run_teleop_demo
+from agents.cli.teleop_plots import plot_episode
 
 
 def test_scripted_operator_moves_the_canister_to_the_floor_through_the_master():

@@ -30,7 +30,7 @@ def test_keyboard_operator_maps_keys_to_the_action():
 
 
 def test_snapshot_module_writes_a_png_or_the_demo_reports_why_not(tmp_path):
-    from agents.cli import _snapshot
+    from agents.cli.main import _snapshot
 
     result = _snapshot(tmp_path / "frame.png", seed=0)
     if gl_unavailable_reason() is None:

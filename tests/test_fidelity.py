@@ -8,7 +8,7 @@ import pytest
 from glovebox_env import Clocks, ConfigurationError
 from glovebox_env.fidelity import FIDELITIES, Fidelity, fidelity_named
 from glovebox_env.operators import NAMED_PERSONAS, HumanOperator
-from glovebox_env.physics import GloveboxPhysics
+from glovebox_env.sim.physics import GloveboxPhysics
 
 
 def test_named_fidelities_keep_the_haptic_and_control_rates():

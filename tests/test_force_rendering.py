@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from glovebox_env import FeedbackGains, MasterParams
-from glovebox_env.force_rendering import FeedbackRenderer, MagnitudeLimiter
+from glovebox_env.haptics.force_rendering import FeedbackRenderer, MagnitudeLimiter
 
 IDENTITY = np.array([1.0, 0.0, 0.0, 0.0])
 ORIGIN = np.zeros(3)
@@ -88,8 +88,8 @@ def test_resistance_terms_push_back_towards_the_reachable():
 
 
 def test_joint_limit_resistance_pushes_the_tcp_the_way_that_frees_the_joint():
-    from glovebox_env.force_rendering import JointLimitResistance
-    from glovebox_env.physics import GloveboxPhysics
+    from glovebox_env.haptics.force_rendering import JointLimitResistance
+    from glovebox_env.sim.physics import GloveboxPhysics
 
     physics = GloveboxPhysics()
     physics.reset_to_home()

@@ -6,10 +6,10 @@ import itertools
 import numpy as np
 import pytest
 
-from agents.cli import main
+from agents.cli.main import main
 from glovebox_env import ConfigurationError
-from glovebox_env.generation import MANIFEST_COLUMNS, generate, read_manifest, trial_specs
-from glovebox_env.physics import JOINT_STATE_CHANNELS
+from glovebox_env.datasets.generation import MANIFEST_COLUMNS, generate, read_manifest, trial_specs
+from glovebox_env.sim.physics import JOINT_STATE_CHANNELS
 
 
 def _read(path):
@@ -54,7 +54,7 @@ def test_data1_records_the_autonomous_channels(tmp_path):
 
 
 def test_an_interrupted_run_resumes_without_duplicates(tmp_path, monkeypatch):
-    import glovebox_env.generation as generation
+    import glovebox_env.datasets.generation as generation
 
     calls = []
     real = generation.run_trial
@@ -100,7 +100,7 @@ def test_cli_generate(tmp_path, capsys):
 
 
 def test_the_sampled_preset_draws_fixed_new_operators_for_every_task():
-    from glovebox_env.generation import persona_named
+    from glovebox_env.datasets.generation import persona_named
     from glovebox_env.operators import NAMED_PERSONAS
 
     specs = trial_specs("sampled", trials=2, seed=0)

@@ -9,10 +9,10 @@ import gymnasium as gym
 import numpy as np
 
 import glovebox_env  # noqa: F401
-from glovebox_env.assist import AssistCommand
 from glovebox_env.fidelity import fidelity_named
-from glovebox_env.haptic_kernel import run_ticks
-from glovebox_env.master_params import MasterParams
+from glovebox_env.haptics.assist_channel import AssistCommand
+from glovebox_env.haptics.haptic_kernel import run_ticks
+from glovebox_env.haptics.master_params import MasterParams
 
 # A scripted episode that takes every branch of the tick: free motion and contact, clutch,
 # dead-man release, a command delay, and assist twists, pose targets and hand-backs.
@@ -22,8 +22,8 @@ SCENARIO = textwrap.dedent(
     import gymnasium as gym
     import numpy as np
     import glovebox_env
-    from glovebox_env.assist import AssistCommand
-    from glovebox_env.master_params import MasterParams
+    from glovebox_env.haptics.assist_channel import AssistCommand
+    from glovebox_env.haptics.master_params import MasterParams
 
     env = gym.make("Glovebox-v0", task="post_in", master_params=MasterParams(command_delay_s=0.004))
     observation, _ = env.reset(seed=3)
@@ -95,7 +95,7 @@ KERNEL_MODULE = textwrap.dedent(
     import numba
 
     import dependency
-    from glovebox_env.compiled import drop_stale_cache
+    from glovebox_env.sim.compiled import drop_stale_cache
 
 
     @numba.njit(cache=True)
@@ -110,7 +110,7 @@ KERNEL_MODULE = textwrap.dedent(
 )
 DEPENDENCY = textwrap.dedent(
     """
-    from glovebox_env.compiled import jitable
+    from glovebox_env.sim.compiled import jitable
 
 
     @jitable

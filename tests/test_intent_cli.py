@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from recording_files import write_bag
 
-from agents.cli import main
+from agents.cli.main import main
 from intent.model import IntentModel
 
 

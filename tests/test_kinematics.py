@@ -5,8 +5,8 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from agents.kinematics import ArmKinematics
-from glovebox_env.physics import GEN3_JOINT_SPEED_LIMIT_RAD_S, GloveboxPhysics
+from agents.autocomplete.kinematics import ArmKinematics
+from glovebox_env.sim.physics import GEN3_JOINT_SPEED_LIMIT_RAD_S, GloveboxPhysics
 
 
 @pytest.fixture(scope="module")
@@ -82,7 +82,7 @@ def test_bad_configurations_are_refused(arm):
 
 
 def _ik(arm):
-    from agents.differential_ik import DifferentialIK
+    from agents.autocomplete.differential_ik import DifferentialIK
 
     _, kinematics = arm
     return DifferentialIK(kinematics)

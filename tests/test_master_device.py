@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 
 from glovebox_env import IndexingMode, MasterParams
-from glovebox_env.master_device import MasterDevice, MasterState
-from glovebox_env.spatial import quat_error_world, quat_from_rotvec
-from glovebox_env.workspace import SlaveWorkspace
+from glovebox_env.haptics.master_device import MasterDevice, MasterState
+from glovebox_env.haptics.workspace import SlaveWorkspace
+from glovebox_env.sim.spatial import quat_error_world, quat_from_rotvec
 
 WORKSPACE = SlaveWorkspace(
     box_center_world_m=np.array([0.0, 0.0, 0.5]),

@@ -6,8 +6,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from glovebox_env.inverse_kinematics import solve_tcp_ik
-from glovebox_env.physics import ARM_JOINT_NAMES, GEN3_HOME_QPOS_RAD, GloveboxPhysics, glovebox_model_path
+from glovebox_env.sim.physics import ARM_JOINT_NAMES, GEN3_HOME_QPOS_RAD, GloveboxPhysics, glovebox_model_path
+from glovebox_env.tasks.inverse_kinematics import solve_tcp_ik
 
 # DESIGN.md section 3: parent-to-child joint origins (xyz [m], roll [rad]; pitch = yaw = 0).
 GEN3_JOINT_ORIGINS = [

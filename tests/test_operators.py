@@ -150,8 +150,8 @@ def _random_reach_arguments(rng, constants):
 
 
 def test_the_compiled_reach_motion_computes_what_its_python_source_does():
-    from glovebox_env.compiled import bind
     from glovebox_env.operators.motion_kernel import reach_motion
+    from glovebox_env.sim.compiled import bind
 
     env = gym.make("Glovebox-v0", task="post_in")
     env.reset(seed=0)

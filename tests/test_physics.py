@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import glovebox_env  # noqa: F401
-from glovebox_env.physics import JOINT_STATE_CHANNELS, RECORDED_JOINT_NAMES, GloveboxPhysics, glovebox_model_path
+from glovebox_env.sim.physics import JOINT_STATE_CHANNELS, RECORDED_JOINT_NAMES, GloveboxPhysics, glovebox_model_path
 
 
 @pytest.fixture

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from glovebox_env import ConfigurationError
-from glovebox_env.radiation import PointSource, RadiationField
-from glovebox_env.survey import CylinderSurfaceCoverage, GridSurvey
+from glovebox_env.radiation.field import PointSource, RadiationField
+from glovebox_env.radiation.survey import CylinderSurfaceCoverage, GridSurvey
 
 SOURCE = PointSource(position_world_m=(0.0, 0.0, 0.0), strength_cps_at_1m=50.0, name="canister")
 
@@ -157,7 +157,7 @@ def test_orbiting_the_canister_covers_its_surface():
 
 
 def test_dose_map_plot_is_written(tmp_path):
-    from glovebox_env.plotting import plot_dose_map
+    from agents.cli.teleop_plots import plot_dose_map
 
     field = RadiationField(sources=[PointSource(position_world_m=(-0.1, -0.1, -0.05), strength_cps_at_1m=30.0)])
     survey = _grid()
@@ -170,7 +170,7 @@ def test_dose_map_plot_is_written(tmp_path):
 
 
 def test_probe_counter_reports_a_poisson_rate_per_window_and_forgets_when_let_go():
-    from glovebox_env.radiation import ProbeCounter
+    from glovebox_env.radiation.field import ProbeCounter
 
     counter = ProbeCounter(integration_time_s=0.1, step_s=0.01)
     rng = np.random.default_rng(3)
@@ -231,7 +231,7 @@ def test_env_reports_the_held_probe_and_its_readings():
 
 
 def test_the_fits_small_solver_solves_like_lapack():
-    from glovebox_env.survey import _solve_in_place
+    from glovebox_env.radiation.survey import _solve_in_place
 
     rng = np.random.default_rng(4)
     for _ in range(200):

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 from recording_files import write_bag, write_csv
 
-from glovebox_env.generation import generate
-from glovebox_env.physics import JOINT_STATE_CHANNELS
+from glovebox_env.datasets.generation import generate
+from glovebox_env.sim.physics import JOINT_STATE_CHANNELS
 from intent.recordings import JOINT_CHANNELS, RecordingError, group_from_name, label_from_name, load_recordings
 
 T = 250

@@ -7,11 +7,11 @@ import numpy as np
 import pytest
 
 import glovebox_env  # noqa: F401
-from agents.arbiter import Arbiter, ArbiterEvent, ArbiterParams
-from agents.cli import main
-from agents.completer import TaskCompleter
-from agents.effort_episode import OracleSource, run_episode
-from agents.kinematics import ArmKinematics
+from agents.autocomplete.arbiter import Arbiter, ArbiterEvent, ArbiterParams
+from agents.autocomplete.completer import TaskCompleter
+from agents.autocomplete.kinematics import ArmKinematics
+from agents.cli.main import main
+from agents.episode.effort_episode import OracleSource, run_episode
 from glovebox_env.operators import NAMED_PERSONAS
 
 NAMES = ("post_in", "place_floor", "grasp_sensor", "radiation_survey", "return_sensor", "post_out", "grid_survey")

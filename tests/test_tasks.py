@@ -4,7 +4,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from glovebox_env.scripted_master import ScriptedMaster
+from glovebox_env.operators.scripted_master import ScriptedMaster
 from glovebox_env.tasks import TASK_CLASSES
 
 PAPER_TASKS = ["post_in", "place_floor", "grasp_sensor", "radiation_survey", "return_sensor", "post_out", "grid_survey"]

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from glovebox_env import ConfigurationError, IndexingMode, MasterParams
-from glovebox_env.spatial import quat_error_world
+from glovebox_env.sim.spatial import quat_error_world
 from tests.conftest import operator_action
 
 #: On clutch release with the hand holding still the commanded target moves by at most this in
@@ -173,7 +173,7 @@ def test_handle_motion_maps_to_the_tcp_with_the_motion_scale():
 
 
 def test_joint_speeds_stay_within_the_gen3_limits_under_aggressive_input():
-    from glovebox_env.physics import GEN3_JOINT_SPEED_LIMIT_RAD_S
+    from glovebox_env.sim.physics import GEN3_JOINT_SPEED_LIMIT_RAD_S
 
     env = gym.make("Glovebox-v0", master_params=MasterParams(motion_scale=3.0))
     env.reset(seed=5)
@@ -195,7 +195,7 @@ def test_joint_speeds_stay_within_the_gen3_limits_under_aggressive_input():
 def test_the_state_handed_back_to_the_ticks_is_what_the_components_hold():
     # The loop passes the ticks' last result straight back in; it must equal the state read
     # afresh from the components, through clutching, dead-man releases, assists and re-anchoring.
-    from glovebox_env.assist import AssistCommand
+    from glovebox_env.haptics.assist_channel import AssistCommand
 
     env = gym.make("Glovebox-v0", task="post_in", master_params=MasterParams(command_delay_s=0.004))
     env.reset(seed=5)

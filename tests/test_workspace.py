@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from glovebox_env.workspace import SlaveWorkspace
+from glovebox_env.haptics.workspace import SlaveWorkspace
 
 
 @pytest.fixture

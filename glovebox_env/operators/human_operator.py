@@ -32,13 +32,12 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from glovebox_env.compiled import bind
-from glovebox_env.master_params import MasterParams
+from glovebox_env.haptics.master_params import MasterParams
 from glovebox_env.operators.motion_kernel import Motion6, MotionConstants, motion_action, reach_motion
 from glovebox_env.operators.persona import Persona
 from glovebox_env.operators.reindexing import recentred
-from glovebox_env.plans import Waypoint
-from glovebox_env.spatial import (
+from glovebox_env.sim.compiled import bind
+from glovebox_env.sim.spatial import (
     ZERO3,
     FloatArray,
     Quat,
@@ -49,6 +48,7 @@ from glovebox_env.spatial import (
     rotvec_from_quat,
     vec3,
 )
+from glovebox_env.tasks.plans import Waypoint
 
 if TYPE_CHECKING:
     from glovebox_env.env import GloveboxEnv

@@ -5,7 +5,7 @@ correction, adds motor noise and tremor, yields to the force feedback, checks wh
 would take the handle past its clutch threshold and scales the result into the action. That is a
 few hundred float operations on 3-vectors and quaternions; interpreted, they cost as much as the
 rest of the env step's bookkeeping. :func:`reach_motion` does them in one compiled call. Its
-pieces are :func:`~glovebox_env.compiled.jitable`, so the interpreted paths (the clutch habit in
+pieces are :func:`~glovebox_env.sim.compiled.jitable`, so the interpreted paths (the clutch habit in
 :mod:`~glovebox_env.operators.reindexing`, the scripted master) share the same functions. The
 random draws stay with the caller's generator, so a seeded operator keeps its random stream.
 """
@@ -18,11 +18,11 @@ from typing import NamedTuple
 
 import numba
 
-from glovebox_env import compiled, spatial
-from glovebox_env.compiled import drop_stale_cache, jitable
 from glovebox_env.operators import reindexing
 from glovebox_env.operators.reindexing import motion_heads_out
-from glovebox_env.spatial import Quat, Vec3, quat_error_world, rotate_world, rotvec_from_quat
+from glovebox_env.sim import compiled, spatial
+from glovebox_env.sim.compiled import drop_stale_cache, jitable
+from glovebox_env.sim.spatial import Quat, Vec3, quat_error_world, rotate_world, rotvec_from_quat
 
 Motion6 = tuple[float, float, float, float, float, float]
 

@@ -8,9 +8,9 @@ from __future__ import annotations
 
 import math
 
-from glovebox_env.compiled import jitable
-from glovebox_env.master_params import MasterParams
-from glovebox_env.spatial import Vec3, VectorLike
+from glovebox_env.haptics.master_params import MasterParams
+from glovebox_env.sim.compiled import jitable
+from glovebox_env.sim.spatial import Vec3, VectorLike
 
 
 def heading_out(

@@ -8,11 +8,11 @@ from typing import NamedTuple
 
 import numpy as np
 
-from glovebox_env.contacts import ContactReport
-from glovebox_env.physics import GloveboxPhysics
-from glovebox_env.plans import Waypoint
-from glovebox_env.radiation import PointSource
-from glovebox_env.spatial import Vec3
+from glovebox_env.radiation.field import PointSource
+from glovebox_env.sim.contacts import ContactReport
+from glovebox_env.sim.physics import GloveboxPhysics
+from glovebox_env.sim.spatial import Vec3
+from glovebox_env.tasks.plans import Waypoint
 from glovebox_env.tasks.scene import SceneFacts
 
 

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from glovebox_env.contacts import ContactReport
-from glovebox_env.physics import GloveboxPhysics
+from glovebox_env.sim.contacts import ContactReport
+from glovebox_env.sim.physics import GloveboxPhysics
 from glovebox_env.tasks.base import Task, TaskStep
 from glovebox_env.tasks.scene import start_arm_near_home
 

@@ -10,10 +10,10 @@ import math
 
 import numpy as np
 
-from glovebox_env.physics import GloveboxPhysics
-from glovebox_env.plans import TOOL_DOWN_QUAT, Waypoint
-from glovebox_env.spatial import Vec3
+from glovebox_env.sim.physics import GloveboxPhysics
+from glovebox_env.sim.spatial import Vec3
 from glovebox_env.tasks.base import GloveboxTask
+from glovebox_env.tasks.plans import TOOL_DOWN_QUAT, Waypoint
 from glovebox_env.tasks.scene import (
     CANISTER_GRASP_HEIGHT_M,
     CANISTER_RADIUS_M,

@@ -8,10 +8,10 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from glovebox_env.inverse_kinematics import solve_tcp_ik
-from glovebox_env.physics import GEN3_HOME_QPOS_RAD, GloveboxPhysics
-from glovebox_env.plans import TOOL_DOWN_QUAT
-from glovebox_env.spatial import Vec3, quat_from_rotvec, vec3
+from glovebox_env.sim.physics import GEN3_HOME_QPOS_RAD, GloveboxPhysics
+from glovebox_env.sim.spatial import Vec3, quat_from_rotvec, vec3
+from glovebox_env.tasks.inverse_kinematics import solve_tcp_ik
+from glovebox_env.tasks.plans import TOOL_DOWN_QUAT
 
 CANISTER_RADIUS_M = 0.035
 CANISTER_HEIGHT_M = 0.12

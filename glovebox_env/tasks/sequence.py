@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from glovebox_env.contacts import ContactReport
-from glovebox_env.physics import GloveboxPhysics
-from glovebox_env.plans import Waypoint
-from glovebox_env.spatial import Vec3
+from glovebox_env.sim.contacts import ContactReport
+from glovebox_env.sim.physics import GloveboxPhysics
+from glovebox_env.sim.spatial import Vec3
 from glovebox_env.tasks.base import Task, TaskStep
 from glovebox_env.tasks.manipulation import GraspSensorTask, PlaceFloorTask, PostInTask, PostOutTask, ReturnSensorTask
+from glovebox_env.tasks.plans import Waypoint
 from glovebox_env.tasks.surveys import RadiationSurveyTask
 
 

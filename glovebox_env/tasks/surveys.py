@@ -11,13 +11,13 @@ import math
 
 import numpy as np
 
-from glovebox_env.physics import GloveboxPhysics
-from glovebox_env.plans import TOOL_DOWN_QUAT, Waypoint
-from glovebox_env.radiation import PointSource
-from glovebox_env.spatial import Vec3, vec3
-from glovebox_env.survey import CylinderSurfaceCoverage, GridSurvey
+from glovebox_env.radiation.field import PointSource
+from glovebox_env.radiation.survey import CylinderSurfaceCoverage, GridSurvey
+from glovebox_env.sim.physics import GloveboxPhysics
+from glovebox_env.sim.spatial import Vec3, vec3
 from glovebox_env.tasks.base import GloveboxTask
 from glovebox_env.tasks.manipulation import FLOOR_PLACE_XY_M
+from glovebox_env.tasks.plans import TOOL_DOWN_QUAT, Waypoint
 from glovebox_env.tasks.scene import (
     CANISTER_HEIGHT_M,
     CANISTER_RADIUS_M,

@@ -1,0 +1,239 @@
+"""The assist's commands: ``evaluate``, ``tune-arbiter`` and ``train-assist``.
+
+``glovebox evaluate`` runs the operator-effort study, ``glovebox tune-arbiter`` chooses the
+arbiter's thresholds, ``glovebox train-assist`` trains a learned assist.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from agents.episode.effort_episode import CONDITIONS, STUDY_CONDITIONS
+from glovebox_env.fidelity import FIDELITIES
+from glovebox_env.operators import HELD_OUT_PERSONAS
+from glovebox_env.tasks.registry import PAPER_TASKS
+from intent.arguments import at_least, unit_fraction
+from intent.output_paths import writable_file, writable_folder
+
+
+def _names(text: str) -> tuple[str, ...]:
+    return tuple(name.strip() for name in text.split(",") if name.strip())
+
+
+def _evaluate(args: argparse.Namespace) -> int:
+    writable_folder(args.out)
+    from agents.autocomplete.arbiter import ArbiterParams
+    from agents.autocomplete.shipped import SHIPPED_ARBITER_PATH, SHIPPED_MODEL_PATH
+    from agents.study.effort_study import StudyPlan, goal_check, markdown_table, run_study, write_results
+    from agents.study.plots import plot_effort
+    from agents.study.threshold_tuning import load_arbiter_params
+
+    arbiter_path = Path(args.arbiter) if args.arbiter else SHIPPED_ARBITER_PATH
+    arbiter = load_arbiter_params(arbiter_path) if arbiter_path.exists() or args.arbiter else ArbiterParams()
+    tasks, conditions = args.tasks, args.conditions
+    if args.assist:
+        from agents.learned.policy import LearnedAssistPolicy
+
+        policy = LearnedAssistPolicy.load(args.assist)
+        # With a learned assist the study defaults to the task it was trained on, all conditions.
+        tasks = tasks or policy.task
+        conditions = conditions or ",".join(CONDITIONS)
+        print(f"learned assist: {policy.algo.upper()} {policy.mode} on {policy.task} from {args.assist}")
+    plan = StudyPlan(
+        tasks=_names(tasks or ",".join(PAPER_TASKS)),
+        personas=_names(args.personas),
+        conditions=_names(conditions or ",".join(STUDY_CONDITIONS)),
+        seeds=tuple(range(args.seed, args.seed + args.seeds)),
+        model_path=Path(args.model) if args.model else SHIPPED_MODEL_PATH,
+        arbiter=arbiter,
+        assist_path=Path(args.assist) if args.assist else None,
+    )
+    results = run_study(plan, workers=args.workers, progress=not args.quiet)
+    out = Path(args.out)
+    paths = write_results(results, out)
+    plot = plot_effort(results, out / "effort.png")
+    print(markdown_table(results))
+    goals = {
+        condition: goal_check(results, condition=condition)
+        for condition in ("intent", "learned")
+        if condition in plan.conditions and "unassisted" in plan.conditions
+    }
+    # A goal file left by an earlier run into the same folder would read as this run's.
+    (out / "goal.json").unlink(missing_ok=True)
+    (out / "goal_learned.json").unlink(missing_ok=True)
+    if goals:
+        (out / "goal.json").write_text(json.dumps(goals.get("intent", goals.get("learned")), indent=2) + "\n")
+    if "learned" in goals:
+        (out / "goal_learned.json").write_text(json.dumps(goals["learned"], indent=2) + "\n")
+    names = {"intent": "intent + autocompletion", "learned": "learned assist"}
+    for condition, goal in goals.items():
+        print(
+            f"\n{names[condition]} vs unassisted, mean over tasks: master path {goal['master_path_m_change_pct']:+.0f} %, "
+            f"clutches {goal['clutch_count_change_pct']:+.0f} %; success {goal['success_rate']:.2f} "
+            f"(unassisted {goal['unassisted_success_rate']:.2f}); wrong takeovers {goal['wrong_takeover_rate']:.3f} "
+            f"per episode; contacts {goal['contact_events']:.2f} (unassisted {goal['unassisted_contact_events']:.2f})"
+        )
+    print(f"\nwrote {paths['summary_md']}, {paths['summary_csv']}, {paths['episodes']}, {plot}")
+    return 0
+
+
+def _tune(args: argparse.Namespace) -> int:
+    writable_file(args.out)
+    from agents.study.threshold_tuning import save_arbiter_params, sweep_table, tune_thresholds, validation_personas
+    from intent.model import IntentModel
+
+    model = IntentModel.load(args.model)
+    personas = validation_personas(args.personas)
+    params, rows, best = tune_thresholds(
+        model=model,
+        tasks=tuple(model.label_map.names),
+        personas=personas,
+        seeds=tuple(range(args.seeds)),
+        max_wrong_rate=args.max_wrong_rate,
+        progress=not args.quiet,
+    )
+    provenance = {
+        "model": str(args.model),
+        "validation_personas": [persona.name for persona in personas],
+        "seeds": args.seeds,
+        "max_wrong_rate": args.max_wrong_rate,
+        "chosen": {
+            "wrong_rate": best.wrong_rate,
+            "engaged_rate": best.engaged_rate,
+            "mean_latency_s": best.mean_latency_s,
+        },
+    }
+    save_arbiter_params(Path(args.out), params, provenance=provenance)
+    print(sweep_table(rows, best))
+    print(f"\nchosen: {params}\nwrote {args.out}")
+    return 0
+
+
+def _train(args: argparse.Namespace) -> int:
+    from agents.learned.curves import evaluations
+    from agents.learned.training import AssistTrainingConfig, train_assist
+
+    config = AssistTrainingConfig(
+        algo=args.algo,
+        task=args.task,
+        mode=args.mode,
+        steps=args.steps,
+        n_envs=args.n_envs,
+        seed=args.seed,
+        eval_every_steps=args.eval_every,
+        checkpoint_every_steps=args.checkpoint_every,
+        decision_period_steps=args.decision_period,
+        fidelity=args.fidelity,
+        model_path=args.model,
+        arbiter_path=args.arbiter,
+        threads=args.threads,
+    )
+    out = train_assist(config, Path(args.out), progress=not args.quiet, overwrite=args.overwrite)
+    steps, returns, success = evaluations(out)
+    if len(steps):
+        print(
+            f"held-out evaluation at {int(steps[-1])} steps: mean return {returns[-1]:.2f}, success {success[-1]:.2f}"
+        )
+    print(
+        f"wrote {out}/policy.zip, settings.json, normalization.npz, learning_curve.png; TensorBoard: {out}/tensorboard"
+    )
+    return 0
+
+
+def add_assist_commands(commands: argparse._SubParsersAction) -> None:
+    """Add ``evaluate``, ``tune-arbiter`` and ``train-assist`` to the ``glovebox`` parser."""
+    evaluate = commands.add_parser(
+        "evaluate",
+        help="the operator-effort study: unassisted vs intent + autocompletion vs oracle",
+        description="Run simulated operators on each task under each condition (unassisted teleoperation; "
+        "the online intent recogniser driving the arbiter and the autocompleter; the true task given to the "
+        "arbiter: the upper bound) and write OUT/summary.md, OUT/summary.csv (means, 95 % CIs, % change "
+        "against unassisted), OUT/episodes.csv and OUT/effort.png; with unassisted and an assisted condition among them also "
+        "OUT/goal.json (the intent condition's goal check, else the learned one's) and, for a learned assist, "
+        "OUT/goal_learned.json.",
+    )
+    evaluate.add_argument("--model", help="intent model (.pt) for the intent condition; default: the shipped one")
+    evaluate.add_argument("--arbiter", help="arbiter parameters (JSON from tune-arbiter); default: the shipped ones")
+    evaluate.add_argument(
+        "--tasks", help="comma-separated tasks (default: all seven; with --assist, the task it was trained on)"
+    )
+    evaluate.add_argument(
+        "--personas", default=",".join(HELD_OUT_PERSONAS), help="comma-separated personas (default: the held-out ones)"
+    )
+    evaluate.add_argument(
+        "--conditions",
+        help=f"subset of {','.join(CONDITIONS)} (default: {','.join(STUDY_CONDITIONS)}, and learned with --assist)",
+    )
+    evaluate.add_argument(
+        "--assist", help="a train-assist folder: adds the learned assist as the study's 'learned' condition"
+    )
+    evaluate.add_argument(
+        "--seeds", type=at_least(1), default=3, help="episodes per task, persona and condition (default 3)"
+    )
+    evaluate.add_argument("--seed", type=at_least(0), default=0, help="first seed (default 0)")
+    evaluate.add_argument("--workers", type=at_least(1), default=1, help="processes (default 1)")
+    evaluate.add_argument("--out", default="effort_study", help="output folder (default: effort_study)")
+    evaluate.add_argument("--quiet", action="store_true", help="no progress bar")
+    evaluate.set_defaults(handler=_evaluate)
+
+    tune = commands.add_parser(
+        "tune-arbiter",
+        help="choose the arbiter's engage thresholds on validation operators",
+        description="Sampled validation operators (neither training nor held-out personas) do every task "
+        "unassisted while the recogniser runs; the engage rule is replayed for each candidate setting and the "
+        "fastest within the wrong-engagement budget is written to OUT (JSON).",
+    )
+    tune.add_argument("--model", required=True, help="intent model (.pt)")
+    tune.add_argument("--out", required=True, help="JSON file to write")
+    tune.add_argument("--personas", type=at_least(1), default=4, help="validation operators (default 4)")
+    tune.add_argument("--seeds", type=at_least(1), default=1, help="episodes per task and operator (default 1)")
+    tune.add_argument(
+        "--max-wrong-rate", type=unit_fraction, default=0.01, help="wrong-engagement budget (default 0.01)"
+    )
+    tune.add_argument("--quiet", action="store_true", help="no progress bar")
+    tune.set_defaults(handler=_tune)
+
+    train = commands.add_parser(
+        "train-assist",
+        help="train a learned assist on GloveboxAssist-v0 with PPO or SAC",
+        description="A simulated operator (a training persona per episode) does TASK while the policy acts on the "
+        "assist channel: directly, or as a residual correction of the rule-based assist. Writes OUT/policy.zip, "
+        "OUT/normalization.npz, OUT/settings.json, checkpoints, the held-out evaluations, TensorBoard logs and "
+        "OUT/learning_curve.png; run the result with `glovebox evaluate --assist OUT`.",
+    )
+    train.add_argument("--algo", choices=("ppo", "sac"), default="ppo", help="algorithm (default ppo)")
+    train.add_argument("--task", default="grid_survey", help="the operator's task (default grid_survey)")
+    train.add_argument("--mode", choices=("residual", "direct"), default="residual", help="default residual")
+    train.add_argument("--steps", type=int, default=100_000, help="env steps (assist decisions; default 100000)")
+    train.add_argument("--out", required=True, help="output folder")
+    train.add_argument("--n-envs", type=int, default=1, help="parallel envs, SubprocVecEnv above 1 (default 1)")
+    train.add_argument("--seed", type=at_least(0), default=0, help="seed (default 0)")
+    train.add_argument(
+        "--eval-every", type=int, default=5_000, help="env steps between held-out evaluations (default 5000)"
+    )
+    train.add_argument(
+        "--checkpoint-every", type=int, default=20_000, help="env steps between checkpoints (default 20000)"
+    )
+    train.add_argument(
+        "--decision-period", type=int, default=10, help="control steps (10 ms) per decision (default 10)"
+    )
+    train.add_argument(
+        "--fidelity",
+        choices=list(FIDELITIES),
+        default="reference",
+        help="simulation fidelity while training: reference (0.5 ms physics, the default) or fast (2 ms physics, "
+        "resting objects asleep until touched, "
+        "1.3-2.1x the env steps per second); the effort study judges the policy at reference either way",
+    )
+    train.add_argument("--model", help="intent model (.pt); default: the shipped one")
+    train.add_argument("--arbiter", help="arbiter parameters (JSON); default: the shipped ones")
+    train.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")
+    train.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="replace a run already in OUT (its outputs wait in OUT/.replaced_run until the new policy is saved)",
+    )
+    train.add_argument("--quiet", action="store_true", help="no progress bar")
+    train.set_defaults(handler=_train)

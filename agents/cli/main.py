@@ -1,0 +1,209 @@
+"""The ``glovebox`` command line.
+
+``glovebox demo`` runs the main job: simulated operators with and without the intent-driven
+autocompletion on a representative subset of the effort study, printing the table and writing
+plots and, where OpenGL works, a GIF of an assisted episode. ``glovebox teleop-demo`` is the
+plain teleoperation episode (a scripted master motion with clutching).
+"""
+
+from __future__ import annotations
+
+import argparse
+import subprocess
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from agents.cli.assist_commands import add_assist_commands
+from glovebox_env.fidelity import FIDELITIES
+from intent.arguments import at_least
+from intent.cli import add_intent_commands
+from intent.output_paths import writable_folder
+
+#: The demo's subset of the study: a carry, a probe insertion and the grid survey, by a held-out
+#: operator, under every condition.
+DEMO_TASKS = ("place_floor", "return_sensor", "grid_survey")
+DEMO_PERSONAS = ("stretcher",)
+
+
+def _demo(args: argparse.Namespace) -> int:
+    writable_folder(args.out)
+    from agents.autocomplete.shipped import SHIPPED_ARBITER_PATH, SHIPPED_MODEL_PATH
+    from agents.episode.effort_episode import STUDY_CONDITIONS
+    from agents.study.effort_study import StudyPlan, markdown_table, run_study, write_results
+    from agents.study.plots import plot_effort
+    from agents.study.threshold_tuning import load_arbiter_params
+
+    plan = StudyPlan(
+        tasks=DEMO_TASKS,
+        personas=DEMO_PERSONAS,
+        conditions=STUDY_CONDITIONS,
+        seeds=(args.seed,),
+        model_path=SHIPPED_MODEL_PATH,
+        arbiter=load_arbiter_params(SHIPPED_ARBITER_PATH),
+    )
+    results = run_study(plan, workers=args.workers, progress=not args.quiet)
+    out = Path(args.out)
+    paths = write_results(results, out)
+    plot = plot_effort(results, out / "effort.png")
+    print("Glovebox shared-autonomy demo: held-out operator 'stretcher', shipped intent model")
+    print(markdown_table(results))
+    print(f"\ntable {paths['summary_md']}, plot {plot}")
+    video = _child(
+        [
+            sys.executable,
+            "-m",
+            "agents.cli.video",
+            str(out / "assisted_place_floor.gif"),
+            "--seed",
+            str(args.seed),
+        ],
+        out / "assisted_place_floor.gif",
+    )
+    print(f"assisted episode video {video}")
+    return 0 if all(result.success for result in results if result.condition != "unassisted") else 1
+
+
+def _teleop_demo(args: argparse.Namespace) -> int:
+    writable_folder(args.out)
+    from agents.cli.teleop_demo import run_teleop_demo
+    from agents.cli.teleop_plots import plot_episode
+
+    summary, record = run_teleop_demo(seed=args.seed, progress=not args.quiet)
+    out = Path(args.out)
+    plot = plot_episode(record, out / "teleop_episode.png", title="Scripted teleoperation: canister from tray to floor")
+    print("Glovebox-v0 teleoperation demo")
+    for line in summary.lines():
+        print("  " + line)
+    print(f"  plot                   {plot}")
+    snapshot = _snapshot(out / "front_camera.png", seed=args.seed)
+    print(f"  snapshot               {snapshot}")
+    return 0 if summary.success else 1
+
+
+def _snapshot(path: Path, *, seed: int) -> str:
+    """Render the start state's front-camera frame in a child process; its path, or why not."""
+    return _child([sys.executable, "-m", "agents.cli.snapshot", str(path), "--seed", str(seed)], path)
+
+
+def _child(command: list[str], path: Path) -> str:
+    """Run a rendering child process; the file it wrote, or why it could not."""
+    result = subprocess.run(command, capture_output=True, text=True, timeout=300)
+    if result.returncode == 0:
+        return str(path)
+    reason = (result.stderr.strip().splitlines() or [f"exit status {result.returncode}"])[-1]
+    return f"skipped: no OpenGL rendering here ({reason}); on Linux install libosmesa6 and set MUJOCO_GL=osmesa"
+
+
+def _generate(args: argparse.Namespace) -> int:
+    import time
+
+    from glovebox_env.datasets.generation import generate
+
+    start = time.perf_counter()
+    rows = generate(
+        preset=args.preset,
+        out=Path(args.out),
+        trials=args.trials,
+        seed=args.seed,
+        workers=args.workers,
+        fidelity=args.fidelity,
+        progress=not args.quiet,
+    )
+    wall = time.perf_counter() - start
+    simulated = sum(float(row["duration_s"]) for row in rows)
+    failed = [row["file"] for row in rows if row["success"] != "True"]
+    print(f"{len(rows)} files in {args.out} ({args.out}/manifest.csv), {simulated:.0f} s simulated")
+    print(f"this run: {wall:.1f} s wall on {args.workers} worker(s)")
+    if failed:
+        print(f"unsuccessful trials (kept, marked in the manifest): {', '.join(failed)}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The ``glovebox`` argument parser."""
+    parser = argparse.ArgumentParser(prog="glovebox", description="Robot-assisted nuclear glovebox teleoperation.")
+    commands = parser.add_subparsers(dest="command", required=True)
+    demo = commands.add_parser(
+        "demo",
+        help="the main job: operators with and without intent-driven autocompletion, effort table and plots",
+        description="Run a held-out simulated operator on place_floor, return_sensor and grid_survey unassisted, "
+        "with the shipped intent model driving the autocompleter, and with the true task given (oracle); "
+        "print the effort table and write OUT/summary.md, OUT/summary.csv, OUT/episodes.csv, OUT/effort.png "
+        "and, where OpenGL works, OUT/assisted_place_floor.gif. Exit status 1 if an assisted episode failed.",
+    )
+    demo.add_argument("--out", default="glovebox_demo", help="output folder (default: glovebox_demo)")
+    demo.add_argument("--seed", type=at_least(0), default=0, help="episode seed (default: 0)")
+    demo.add_argument("--workers", type=at_least(1), default=2, help="processes (default: 2)")
+    demo.add_argument("--quiet", action="store_true", help="no progress bar")
+    demo.set_defaults(handler=_demo)
+
+    teleop_demo = commands.add_parser(
+        "teleop-demo",
+        help="run a scripted teleoperated episode and write its plot",
+        description="Drive Glovebox-v0 through the haptic master (with clutching) to move the canister from "
+        "the port tray to the floor; print a summary, write OUT/teleop_episode.png and, where OpenGL "
+        "works, OUT/front_camera.png. Exit status 1 if the episode failed.",
+    )
+    teleop_demo.add_argument("--out", default="glovebox_demo", help="output folder (default: glovebox_demo)")
+    teleop_demo.add_argument("--seed", type=at_least(0), default=0, help="episode seed (default: 0)")
+    teleop_demo.add_argument("--quiet", action="store_true", help="no progress bar")
+    teleop_demo.set_defaults(handler=_teleop_demo)
+
+    generate = commands.add_parser(
+        "generate",
+        help="simulate a data set (one CSV per trial plus manifest.csv)",
+        description="Simulate the paper's data sets with simulated operators: data1 (autonomous plans of "
+        "tasks 1-6: end-effector pose, wrist wrench, joint torques, finger positions), data2 (one "
+        "operator, tasks 1-6 in succession, a file per task), data3 (grid survey by the six named "
+        "operators), operators (all seven tasks by each named operator, each from its own start state: for "
+        "leave-one-operator-out and held-out-operator evaluation), sampled (TRIALS operators drawn from the persona "
+        "distribution, sampled01, sampled02, ..., each doing every task once: operator variety for training). Writes OUT/task{label}_trial{NN}.csv "
+        "(data3, operators, sampled: task{label}_{persona}_trial{NN}.csv) with a "
+        "time_s column and the named channels, and OUT/manifest.csv. Files are written atomically; a "
+        "rerun resumes without duplicates.",
+    )
+    generate.add_argument(
+        "--preset", required=True, choices=["data1", "data2", "data3", "operators", "sampled"], help="which data set"
+    )
+    generate.add_argument("--out", required=True, help="output folder")
+    generate.add_argument(
+        "--trials",
+        type=int,
+        default=None,
+        help="trials per task (data3: per operator; operators: per operator and task; sampled: operators); "
+        "default 20 (data1, data2), 4 (data3), 3 (operators), 12 (sampled)",
+    )
+    generate.add_argument("--seed", type=at_least(0), default=0, help="base seed (default 0)")
+    generate.add_argument("--workers", type=at_least(1), default=1, help="processes (default 1)")
+    generate.add_argument(
+        "--fidelity",
+        choices=list(FIDELITIES),
+        default="reference",
+        help="simulation fidelity: reference (0.5 ms physics, the default) or fast (2 ms physics, resting "
+        "objects asleep until touched; 2.5-4.3x as fast, validated against reference in "
+        "docs/benchmarks.md); recorded per file in the manifest",
+    )
+    generate.add_argument("--quiet", action="store_true", help="no progress bar")
+    generate.set_defaults(handler=_generate)
+    add_intent_commands(commands)
+    add_assist_commands(commands)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``glovebox`` command.
+
+    Bad input (unreadable recordings, a mismatched model file, invalid values) ends with a
+    one-line message naming the problem and exit status 2, not a traceback.
+    """
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.handler(args))
+    except (ValueError, OSError) as error:  # RecordingError, ModelFileError, ConfigurationError are ValueErrors
+        parser.exit(2, f"glovebox: error: {error}\n")
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,243 @@
+"""One episode of the operator-effort study: a simulated operator, optionally an assist, metrics.
+
+Conditions: ``unassisted`` (teleoperation alone), ``intent`` (the online recogniser drives the
+arbiter, which engages the completer) and ``oracle`` (the arbiter is fed the true task with
+certainty: the upper bound of autocompletion). The same arbiter, completer and operator model
+serve both assisted conditions, so they differ only in what the arbiter is told.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+from typing import Protocol
+
+import gymnasium as gym
+import numpy as np
+from numpy.typing import NDArray
+
+import glovebox_env  # noqa: F401  (registers Glovebox-v0)
+from agents.autocomplete.arbiter import ArbiterParams
+from agents.autocomplete.kinematics import ArmKinematics
+from agents.autocomplete.rule_assist import RuleAssist
+from agents.episode.assisted_operator import AssistedOperator
+from agents.episode.effort_meter import EffortMeter
+from glovebox_env.env import GloveboxEnv
+from glovebox_env.errors import ConfigurationError
+from glovebox_env.operators.persona import Persona
+from intent.online import OnlineRecognizer
+
+#: The rule-based study's conditions; ``learned`` (a trained assist, :mod:`agents.learned.policy`)
+#: joins them where a policy is given.
+STUDY_CONDITIONS = ("unassisted", "intent", "oracle")
+CONDITIONS = (*STUDY_CONDITIONS, "learned")
+#: Longest study episode [s]: unassisted tasks take 5-40 s.
+EPISODE_LIMIT_S = 90.0
+
+
+class IntentSource(Protocol):
+    """Class probabilities, one update per env step."""
+
+    task_names: tuple[str, ...]
+
+    def reset(self) -> None: ...
+
+    def update(self, joint_state: NDArray[np.floating]) -> NDArray[np.floating]: ...
+
+
+class RecognizerSource:
+    """The online recogniser on the arm's 24 joint signals."""
+
+    def __init__(self, recognizer: OnlineRecognizer) -> None:
+        self.recognizer = recognizer
+        self.task_names = tuple(recognizer.model.label_map.names)
+
+    def reset(self) -> None:
+        self.recognizer.reset()
+
+    def update(self, joint_state: NDArray[np.floating]) -> NDArray[np.floating]:
+        return self.recognizer.update(joint_state).probabilities
+
+
+class OracleSource:
+    """Certainty about the true task from the first step."""
+
+    def __init__(self, *, task_names: tuple[str, ...], task: str) -> None:
+        if task not in task_names:
+            raise ConfigurationError(f"task {task!r} is not one of {task_names}")
+        self.task_names = task_names
+        self._probabilities = np.array([1.0 if name == task else 0.0 for name in task_names])
+
+    def reset(self) -> None:
+        pass
+
+    def update(self, joint_state: NDArray[np.floating]) -> NDArray[np.floating]:
+        return self._probabilities
+
+
+@dataclass(frozen=True)
+class EpisodeMetrics:
+    """What one study episode measured (units in the names; times in seconds).
+
+    ``takeover_latency_s`` is the time to the first engagement on the right task (NaN: none);
+    ``contact_events`` counts onsets of contact with the glovebox (walls, panel, glove ports);
+    ``work_against_feedback_j`` is the work the hand did against the rendered force.
+    """
+
+    task: str
+    persona: str
+    condition: str
+    seed: int
+    success: bool
+    completion_time_s: float
+    master_path_m: float
+    master_rotation_rad: float
+    clutch_count: int
+    clutched_time_s: float
+    active_time_s: float
+    work_against_feedback_j: float
+    takeover_latency_s: float
+    engagements: int
+    wrong_takeovers: int
+    overrides: int
+    peak_contact_force_n: float
+    contact_events: int
+    survey_coverage: float
+    hotspot_error_m: float
+
+    def row(self) -> dict[str, object]:
+        return asdict(self)
+
+
+def run_episode(
+    *,
+    task: str,
+    persona: Persona,
+    condition: str,
+    seed: int,
+    kinematics: ArmKinematics | None = None,
+    intent: IntentSource | None = None,
+    arbiter_params: ArbiterParams | None = None,
+    limit_s: float = EPISODE_LIMIT_S,
+    frames_out: list[np.ndarray] | None = None,
+    frame_every: int = 10,
+) -> EpisodeMetrics:
+    """Run one episode.
+
+    ``intent`` is required for the ``intent`` condition (and gives the class names for
+    ``oracle``); ``kinematics`` is built from the env when not given. With ``frames_out`` the
+    front camera's frames (every ``frame_every`` steps, 320 x 240 RGB) are appended to it.
+    """
+    if condition not in STUDY_CONDITIONS:
+        raise ConfigurationError(
+            f"run_episode runs {STUDY_CONDITIONS}, got {condition!r} (learned: agents.learned.policy.run_learned_episode)"
+        )
+    if frames_out is None:
+        env = gym.make("Glovebox-v0", task=task)
+    else:
+        env = gym.make("Glovebox-v0", task=task, render_mode="rgb_array", width=320, height=240)
+    core = env.unwrapped
+    assert isinstance(core, GloveboxEnv)
+    observation, info = env.reset(seed=seed)
+    operator = AssistedOperator(persona=persona, env=core, task=task, rng=np.random.default_rng(seed))
+    source: IntentSource | None = None
+    if condition == "intent":
+        if intent is None:
+            raise ConfigurationError("the intent condition needs an intent model")
+        source = intent
+    elif condition == "oracle":
+        names = intent.task_names if intent is not None else (task,)
+        source = OracleSource(task_names=names, task=task)
+    assist: RuleAssist | None = None
+    probabilities = None
+    if source is not None:
+        source.reset()
+        assist = RuleAssist(
+            task_names=source.task_names,
+            kinematics=kinematics or ArmKinematics(core.physics),
+            arbiter_params=arbiter_params or ArbiterParams(),
+            dt_s=core.dt,
+        )
+        assist.reset(true_task=task)
+        probabilities = source.update(observation["joint_state"])
+    meter = EffortMeter(
+        handle_pose=observation["master_pose"],
+        max_handle_speed_m_s=core.master_params.max_handle_speed_m_s,
+        dt_s=core.dt,
+    )
+    action = np.zeros(9)
+    for step in range(round(limit_s / core.dt)):
+        if frames_out is not None and step % frame_every == 0:
+            frames_out.append(np.asarray(env.render()))
+        if assist is not None and probabilities is not None:
+            core.set_assist(
+                assist.decide(
+                    core,
+                    probabilities,
+                    operator_action=action,
+                    contact_force_n=float(info["max_unsafe_contact_force_n"]),
+                    time_s=float(info["time_s"]),
+                )
+            )
+        action = operator.act(observation, assist_task=None if assist is None else assist.assist_task)
+        observation, _, terminated, truncated, info = env.step(action)
+        if source is not None:
+            probabilities = source.update(observation["joint_state"])
+        meter.update(action, observation, info)
+        if terminated or truncated:
+            break
+    env.close()
+    return episode_metrics(
+        task=task, persona=persona.name, condition=condition, seed=seed, info=info, meter=meter, assist=assist
+    )
+
+
+class AssistCounters(Protocol):
+    """What an assist counted over an episode (see :class:`~agents.autocomplete.rule_assist.RuleAssist`)."""
+
+    @property
+    def engagements(self) -> int: ...
+
+    @property
+    def wrong_takeovers(self) -> int: ...
+
+    @property
+    def overrides(self) -> int: ...
+
+    @property
+    def takeover_latency_s(self) -> float: ...
+
+
+def episode_metrics(
+    *,
+    task: str,
+    persona: str,
+    condition: str,
+    seed: int,
+    info: dict,
+    meter: EffortMeter,
+    assist: AssistCounters | None,
+) -> EpisodeMetrics:
+    """The metrics of a finished episode from its last ``info``, its meter and its assist."""
+    return EpisodeMetrics(
+        task=task,
+        persona=persona,
+        condition=condition,
+        seed=seed,
+        success=bool(info["success"]),
+        completion_time_s=float(info["time_s"]),
+        master_path_m=meter.path_m,
+        master_rotation_rad=meter.rotation_rad,
+        clutch_count=int(info["clutch_count"]),
+        clutched_time_s=meter.clutched_s,
+        active_time_s=meter.active_s,
+        work_against_feedback_j=meter.work_j,
+        takeover_latency_s=math.nan if assist is None else assist.takeover_latency_s,
+        engagements=0 if assist is None else assist.engagements,
+        wrong_takeovers=0 if assist is None else assist.wrong_takeovers,
+        overrides=0 if assist is None else assist.overrides,
+        peak_contact_force_n=meter.peak_contact_force_n,
+        contact_events=meter.contact_events,
+        survey_coverage=float(info.get("survey_coverage", math.nan)),
+        hotspot_error_m=float(info.get("hotspot_error_m", math.nan)),
+    )

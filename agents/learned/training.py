@@ -1,0 +1,335 @@
+"""Training learned assists on ``GloveboxAssist-v0`` with stable-baselines3 (PPO or SAC).
+
+``train_assist`` writes into its output folder:
+
+| path | content |
+|---|---|
+| policy.zip | the final SB3 model |
+| normalization.npz | the observation normaliser's statistics (mean, var, clip, epsilon) |
+| vecnormalize.pkl | the same as SB3's ``VecNormalize`` pickle, for SB3 users |
+| settings.json | algorithm, env id and env settings, training settings, versions |
+| best/best_model.zip | the model with the best mean return on the held-out evaluation |
+| checkpoints/ | models (and normaliser pickles) every ``checkpoint_every_steps`` |
+| eval/evaluations.npz | SB3's evaluation log: timesteps, returns, lengths, successes |
+| monitor/ | per-episode training returns (SB3 Monitor CSVs) |
+| tensorboard/ | TensorBoard event files (``tensorboard --logdir OUT/tensorboard``) |
+| learning_curve.png, learning_curve.csv | training and held-out evaluation returns against env steps, with the unassisted and (residual) rule-based returns on the same held-out episodes |
+
+Observations are normalised by running statistics (SB3's ``VecNormalize``), rewards scaled by
+the running return's spread during training; the evaluation env shares the observation
+statistics and sees raw rewards, so its returns are the env's own.
+"""
+
+from __future__ import annotations
+
+import json
+import platform
+import shutil
+import time
+from dataclasses import asdict, dataclass
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Any, cast
+
+import numpy as np
+
+from agents.learned.action import ACTION_SIZES, ASSIST_MODES
+from agents.learned.assist_env import DEFAULT_DECISION_PERIOD_STEPS, DEFAULT_LIMIT_S, GloveboxAssistEnv
+from glovebox_env.errors import ConfigurationError
+from glovebox_env.fidelity import fidelity_named
+from glovebox_env.operators import HELD_OUT_PERSONAS, TRAINING_PERSONAS
+from glovebox_env.tasks.registry import PAPER_TASKS
+
+ALGORITHMS = ("ppo", "sac")
+ENV_ID = "GloveboxAssist-v0"
+#: The id with its module, so spawned worker processes register the env before making it.
+ENV_SPEC = f"agents.learned:{ENV_ID}"
+#: Episodes of each held-out persona in one evaluation (fixed seeds, the same every time).
+EVAL_SEEDS = (10_000, 10_001)
+
+
+@dataclass(frozen=True)
+class AssistTrainingConfig:
+    """What ``glovebox train-assist`` trains.
+
+    Attributes:
+        algo: "ppo" or "sac".
+        task: the operator's task.
+        mode: "residual" (a correction of the rule-based assist) or "direct".
+        steps: env steps (assist decisions) to train for, over all envs.
+        n_envs: parallel envs (SubprocVecEnv above 1).
+        seed: seed of the envs and the algorithm.
+        eval_every_steps: env steps between evaluations on the held-out personas.
+        checkpoint_every_steps: env steps between checkpoints.
+        decision_period_steps: control steps per decision (10 ms each).
+        limit_s: episode limit [s].
+        fidelity: the simulation's fidelity while training (:data:`~glovebox_env.fidelity.FIDELITIES`);
+            the effort study judges the policy at the reference fidelity either way.
+        model_path: intent model for the recogniser (None: the shipped one).
+        arbiter_path: arbiter parameters (None: the shipped ones).
+        threads: torch threads.
+    """
+
+    algo: str = "ppo"
+    task: str = "grid_survey"
+    mode: str = "residual"
+    steps: int = 100_000
+    n_envs: int = 1
+    seed: int = 0
+    eval_every_steps: int = 5_000
+    checkpoint_every_steps: int = 20_000
+    decision_period_steps: int = DEFAULT_DECISION_PERIOD_STEPS
+    limit_s: float = DEFAULT_LIMIT_S
+    fidelity: str = "reference"
+    model_path: str | None = None
+    arbiter_path: str | None = None
+    threads: int = 1
+
+    def __post_init__(self) -> None:
+        if self.algo not in ALGORITHMS:
+            raise ConfigurationError(f"unknown algorithm {self.algo!r}; algorithms: {ALGORITHMS}")
+        if self.mode not in ASSIST_MODES:
+            raise ConfigurationError(f"unknown assist mode {self.mode!r}; modes: {ASSIST_MODES}")
+        if self.task not in PAPER_TASKS:
+            raise ConfigurationError(f"unknown task {self.task!r}; an assist is trained for one of {PAPER_TASKS}")
+        fidelity_named(self.fidelity)  # names an unknown fidelity before anything is written
+        for name in ("steps", "n_envs", "eval_every_steps", "checkpoint_every_steps", "threads"):
+            if int(getattr(self, name)) < 1:
+                raise ConfigurationError(f"{name} must be >= 1, got {getattr(self, name)}")
+
+    def env_kwargs(self, *, personas: tuple[str, ...]) -> dict[str, Any]:
+        """Settings of ``GloveboxAssist-v0`` for these personas (what the saved policy carries)."""
+        return {
+            "task": self.task,
+            "mode": self.mode,
+            "personas": list(personas),
+            "model_path": self.model_path,
+            "arbiter_path": self.arbiter_path,
+            "decision_period_steps": self.decision_period_steps,
+            "limit_s": self.limit_s,
+            "fidelity": self.fidelity,
+        }
+
+
+def algorithm_kwargs(config: AssistTrainingConfig) -> dict[str, Any]:
+    """Hyperparameters: SB3's defaults, with rollouts and buffers sized to the budget.
+
+    PPO: 512-step rollouts per env (about two grid-survey episodes at 10 Hz), minibatch 64,
+    gamma 0.99 (a 10 s horizon at 10 Hz decisions), an initial action spread of e^-2.3 = 0.1
+    for the residual (it starts near the rule-based assist, its zero action: a jittering offset
+    drags the resting operator's handle through the guidance force, which the effort terms
+    charge) and e^-0.5 = 0.61 for the direct mode, learning rate 1e-4 for the residual (its
+    mean then drifts less from the zero action while it learns) and 3e-4 (SB3's) direct.
+
+    SAC: a buffer of the whole budget, learning from 1000 steps (or half a tiny budget); for the
+    residual an entropy target of -1.5 per action entry (about PPO's final spread) and an
+    entropy coefficient starting at 0.01.
+    """
+    if config.algo == "ppo":
+        n_steps = max(16, min(512, config.steps // config.n_envs))
+        batch = min(64, n_steps * config.n_envs)
+        return {
+            "n_steps": n_steps,
+            "batch_size": batch,
+            "gamma": 0.99,
+            "gae_lambda": 0.95,
+            "ent_coef": 0.0,
+            "learning_rate": 1e-4 if config.mode == "residual" else 3e-4,
+            "policy_kwargs": {"log_std_init": -2.3 if config.mode == "residual" else -0.5},
+        }
+    kwargs: dict[str, Any] = {
+        "buffer_size": max(1_000, config.steps),
+        "learning_starts": min(1_000, config.steps // 2),
+        "batch_size": 256,
+        "gamma": 0.99,
+    }
+    if config.mode == "residual":
+        # SB3's entropy target (-1 per action entry) and starting coefficient (1) pay for
+        # corrections far outside the dead band: the residual then drifts away from the rule.
+        kwargs.update(target_entropy=-1.5 * ACTION_SIZES["residual"], ent_coef="auto_0.01")
+    return kwargs
+
+
+#: What a training run writes into its folder (the module docstring's table).
+RUN_OUTPUTS = (
+    "policy.zip",
+    "normalization.npz",
+    "vecnormalize.pkl",
+    "settings.json",
+    "best",
+    "checkpoints",
+    "eval",
+    "monitor",
+    "tensorboard",
+    "learning_curve.png",
+    "learning_curve.csv",
+)
+
+
+#: Files only a train-assist run writes: any of them marks a folder as holding one.
+_RUN_MARKS = ("policy.zip", "settings.json", "eval/evaluations.npz", "best/best_model.zip")
+#: Where ``--overwrite`` keeps the earlier run until the new one has saved its policy.
+REPLACED_RUN = ".replaced_run"
+
+
+def _check_out(out: Path, *, overwrite: bool) -> Path | None:
+    """Make ``out`` ready for a run; returns where an earlier run was moved (None: there was none).
+
+    A folder with an earlier run's outputs (a policy, or the evaluations and checkpoints of an
+    interrupted run) is refused unless ``overwrite``: the new run's evaluations, checkpoints
+    and best model would sit beside the old ones, and its learning curve could be drawn from
+    them. With ``overwrite`` the earlier run's outputs move to ``out/.replaced_run``, which
+    :func:`train_assist` deletes once the new policy is saved: a failed run loses nothing.
+    """
+    if out.exists() and not out.is_dir():
+        raise ConfigurationError(f"{out} is a file, not a folder")
+    out.mkdir(parents=True, exist_ok=True)
+    earlier = [name for name in RUN_OUTPUTS if (out / name).exists() or (out / name).is_symlink()]
+    holds_run = any((out / mark).exists() for mark in _RUN_MARKS) or any((out / "checkpoints").glob("*.zip"))
+    if not holds_run:
+        return None
+    if not overwrite:
+        what = "a trained policy" if (out / "policy.zip").exists() else f"an interrupted run's outputs {earlier}"
+        raise ConfigurationError(f"{out} already holds {what}; choose another --out or pass --overwrite")
+    replaced = out / REPLACED_RUN
+    if replaced.exists():
+        raise ConfigurationError(
+            f"{replaced} holds a run an earlier --overwrite replaced and did not finish; move or delete it first"
+        )
+    replaced.mkdir()
+    for name in earlier:
+        (out / name).rename(replaced / name)
+    return replaced
+
+
+def _versions() -> dict[str, str]:
+    import gymnasium
+    import stable_baselines3
+    import torch
+
+    return {
+        "python": platform.python_version(),
+        "stable_baselines3": stable_baselines3.__version__,
+        "gymnasium": gymnasium.__version__,
+        "torch": torch.__version__,
+    }
+
+
+def training_settings(
+    config: AssistTrainingConfig, *, trained_steps: int, learn_wall_s: float | None = None
+) -> dict[str, Any]:
+    """What settings.json records: the algorithm, the env settings, the training, the versions.
+
+    ``learn_wall_s``: wall time [s] of the training itself (rollouts, updates, evaluations).
+    """
+    return {
+        "algo": config.algo,
+        "env_id": ENV_ID,
+        "env": config.env_kwargs(personas=TRAINING_PERSONAS),
+        "eval_personas": list(HELD_OUT_PERSONAS),
+        "eval_seeds": list(EVAL_SEEDS),
+        "training": asdict(config),
+        "algorithm_kwargs": algorithm_kwargs(config),
+        "trained_steps": int(trained_steps),
+        "learn_wall_s": None if learn_wall_s is None else round(learn_wall_s, 1),
+        "finished": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+        "versions": _versions(),
+    }
+
+
+def save_policy(*, model: Any, venv: Any, out: Path, settings: dict[str, Any]) -> None:
+    """Write policy.zip, vecnormalize.pkl, normalization.npz and settings.json into ``out``.
+
+    ``venv`` is the training ``VecNormalize``; its observation statistics travel with the policy.
+    """
+    from stable_baselines3.common.running_mean_std import RunningMeanStd
+
+    model.save(out / "policy.zip")
+    venv.save(str(out / "vecnormalize.pkl"))
+    stats = cast(RunningMeanStd, venv.obs_rms)  # a Box observation: one set of statistics
+    np.savez(
+        out / "normalization.npz",
+        mean=stats.mean,
+        var=stats.var,
+        clip_obs=np.float64(venv.clip_obs),
+        epsilon=np.float64(venv.epsilon),
+    )
+    (out / "settings.json").write_text(json.dumps(settings, indent=2) + "\n")
+
+
+def train_assist(config: AssistTrainingConfig, out: Path, *, progress: bool = True, overwrite: bool = False) -> Path:
+    """Train a learned assist; returns ``out`` (see the module docstring for its contents)."""
+    import torch
+    from stable_baselines3 import PPO, SAC
+    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback, EvalCallback
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecNormalize
+
+    import agents.learned  # noqa: F401  (registers GloveboxAssist-v0)
+    from agents.learned.curves import reference_returns, write_learning_curve
+    from agents.learned.progress import CycleRestart, ProgressBar
+
+    train_kwargs = config.env_kwargs(personas=TRAINING_PERSONAS)
+    GloveboxAssistEnv(
+        **train_kwargs
+    ).close()  # bad settings (model file, arbiter file) fail here, before OUT is touched
+    replaced = _check_out(out, overwrite=overwrite)
+    torch.set_num_threads(config.threads)
+    venv = make_vec_env(
+        ENV_SPEC,
+        n_envs=config.n_envs,
+        seed=config.seed,
+        env_kwargs=train_kwargs,
+        monitor_dir=str(out / "monitor"),
+        vec_env_cls=SubprocVecEnv if config.n_envs > 1 else DummyVecEnv,
+        vec_env_kwargs={"start_method": "spawn"} if config.n_envs > 1 else None,
+        monitor_kwargs={"info_keywords": ("is_success",)},
+    )
+    venv = VecNormalize(venv, norm_obs=True, norm_reward=True, clip_obs=10.0, gamma=0.99)
+    cycle = [[persona, seed] for persona in HELD_OUT_PERSONAS for seed in EVAL_SEEDS]
+    eval_env = make_vec_env(
+        ENV_SPEC,
+        n_envs=1,
+        seed=config.seed + 1,
+        env_kwargs={**config.env_kwargs(personas=HELD_OUT_PERSONAS), "episode_cycle": cycle},
+    )
+    eval_env = VecNormalize(eval_env, training=False, norm_obs=True, norm_reward=False, clip_obs=10.0)
+    algorithm = PPO if config.algo == "ppo" else SAC
+    model = algorithm(
+        "MlpPolicy",
+        venv,
+        seed=config.seed,
+        device="cpu",
+        verbose=0,
+        tensorboard_log=str(out / "tensorboard"),
+        **algorithm_kwargs(config),
+    )
+    every = max(1, config.eval_every_steps // config.n_envs)
+    evaluation = EvalCallback(
+        eval_env,
+        n_eval_episodes=len(cycle),
+        eval_freq=every,
+        log_path=str(out / "eval"),
+        best_model_save_path=str(out / "best"),
+        deterministic=True,
+        verbose=0,
+        callback_after_eval=CycleRestart(eval_env),
+    )
+    checkpoints = CheckpointCallback(
+        save_freq=max(1, config.checkpoint_every_steps // config.n_envs),
+        save_path=str(out / "checkpoints"),
+        name_prefix=config.algo,
+        save_vecnormalize=True,
+    )
+    callbacks = CallbackList([evaluation, checkpoints, ProgressBar(config.steps, disable=not progress)])
+    start = time.perf_counter()
+    model.learn(total_timesteps=config.steps, callback=callbacks, tb_log_name=config.algo)
+    settings = training_settings(config, trained_steps=model.num_timesteps, learn_wall_s=time.perf_counter() - start)
+    settings["reference_returns"] = reference_returns(config.env_kwargs(personas=HELD_OUT_PERSONAS), cycle)
+    save_policy(model=model, venv=venv, out=out, settings=settings)
+    write_learning_curve(out, references=settings["reference_returns"])
+    venv.close()
+    eval_env.close()
+    if replaced is not None:
+        shutil.rmtree(replaced)
+    return out

@@ -1,0 +1,263 @@
+"""The operator-effort study: every task x persona x condition x seed, summarised with CIs.
+
+Episodes run in worker processes (``workers``), each loading the intent model once. The
+summary pools a task's episodes over the personas and seeds asked for; each metric is a mean
+with a 95 % t-interval, and the assisted conditions carry their % change against unassisted.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, fields
+from multiprocessing import get_context
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from agents.autocomplete.arbiter import ArbiterParams
+from agents.autocomplete.kinematics import ArmKinematics
+from agents.episode.effort_episode import CONDITIONS, EPISODE_LIMIT_S, EpisodeMetrics, RecognizerSource, run_episode
+from agents.learned.policy import LearnedAssistPolicy, run_learned_episode
+from glovebox_env.errors import ConfigurationError
+from glovebox_env.operators import NAMED_PERSONAS
+from glovebox_env.operators.persona import Persona
+from glovebox_env.sim.physics import GloveboxPhysics
+from intent.metrics import mean_interval
+from intent.model import IntentModel
+from intent.online import OnlineRecognizer
+
+#: Metrics in the summary table: (field, heading, format).
+SUMMARY_METRICS: tuple[tuple[str, str, str], ...] = (
+    ("success", "success", ".2f"),
+    ("completion_time_s", "time s", ".1f"),
+    ("master_path_m", "master path m", ".2f"),
+    ("master_rotation_rad", "master rotation rad", ".2f"),
+    ("clutch_count", "clutches", ".1f"),
+    ("clutched_time_s", "clutched s", ".1f"),
+    ("active_time_s", "active s", ".1f"),
+    ("work_against_feedback_j", "work J", ".2f"),
+    ("takeover_latency_s", "takeover s", ".1f"),
+    ("wrong_takeovers", "wrong takeovers", ".2f"),
+    ("overrides", "overrides", ".2f"),
+    ("peak_contact_force_n", "peak contact N", ".1f"),
+    ("contact_events", "contacts", ".2f"),
+    ("survey_coverage", "coverage", ".2f"),
+    ("hotspot_error_m", "hotspot error m", ".3f"),
+)
+#: Metrics whose change against unassisted the study's goal is stated in.
+EFFORT_METRICS = ("master_path_m", "clutch_count")
+
+
+@dataclass(frozen=True)
+class StudyPlan:
+    """What to run.
+
+    Attributes:
+        tasks: task names.
+        personas: persona names (named personas).
+        conditions: subset of ``CONDITIONS``.
+        seeds: episode seeds (each task x persona x condition runs every seed).
+        model_path: the intent model (needed for ``intent``; its class names for ``oracle``).
+        arbiter: the arbiter's parameters.
+        assist_path: a ``train-assist`` folder (needed for ``learned``).
+    """
+
+    tasks: tuple[str, ...]
+    personas: tuple[str, ...]
+    conditions: tuple[str, ...]
+    seeds: tuple[int, ...]
+    model_path: Path | None
+    arbiter: ArbiterParams
+    assist_path: Path | None = None
+
+    def __post_init__(self) -> None:
+        unknown = [name for name in self.personas if name not in NAMED_PERSONAS]
+        if unknown:
+            raise ConfigurationError(f"unknown personas {unknown}; named personas: {sorted(NAMED_PERSONAS)}")
+        bad = [name for name in self.conditions if name not in CONDITIONS]
+        if bad:
+            raise ConfigurationError(f"unknown conditions {bad}; conditions: {list(CONDITIONS)}")
+        if "intent" in self.conditions and self.model_path is None:
+            raise ConfigurationError("the intent condition needs --model")
+        if "learned" in self.conditions and self.assist_path is None:
+            raise ConfigurationError("the learned condition needs --assist (a train-assist folder)")
+        if not (self.tasks and self.personas and self.conditions and self.seeds):
+            raise ConfigurationError("the study needs at least one task, persona, condition and seed")
+
+    def jobs(self) -> list[tuple[str, str, str, int]]:
+        return [
+            (task, persona, condition, seed)
+            for task in self.tasks
+            for persona in self.personas
+            for condition in self.conditions
+            for seed in self.seeds
+        ]
+
+
+_WORKER: dict[str, object] = {}
+
+
+def _init_worker(model_path: Path | None, arbiter: ArbiterParams, assist_path: Path | None = None) -> None:
+    import torch
+
+    torch.set_num_threads(1)
+    _WORKER["kinematics"] = ArmKinematics(GloveboxPhysics())
+    _WORKER["intent"] = None if model_path is None else RecognizerSource(OnlineRecognizer(IntentModel.load(model_path)))
+    _WORKER["arbiter"] = arbiter
+    _WORKER["assist"] = None if assist_path is None else LearnedAssistPolicy.load(assist_path)
+
+
+def _run_job(job: tuple[str, str, str, int]) -> EpisodeMetrics:
+    task, persona, condition, seed = job
+    if condition == "learned":
+        policy = _WORKER["assist"]
+        assert isinstance(policy, LearnedAssistPolicy)
+        return run_learned_episode(policy=policy, task=task, persona=persona, seed=seed, limit_s=EPISODE_LIMIT_S)
+    persona_params: Persona = NAMED_PERSONAS[persona]
+    return run_episode(
+        task=task,
+        persona=persona_params,
+        condition=condition,
+        seed=seed,
+        kinematics=_WORKER["kinematics"],  # type: ignore[arg-type]
+        intent=_WORKER["intent"],  # type: ignore[arg-type]
+        arbiter_params=_WORKER["arbiter"],  # type: ignore[arg-type]
+    )
+
+
+def run_study(plan: StudyPlan, *, workers: int = 1, progress: bool = True) -> list[EpisodeMetrics]:
+    """Run every episode of ``plan``; results in the plan's job order."""
+    if plan.assist_path is not None and "learned" in plan.conditions:
+        policy = LearnedAssistPolicy.load(plan.assist_path)  # fail here, once, on a bad folder
+        if policy.mode == "direct" and any(task != policy.task for task in plan.tasks):
+            raise ConfigurationError(
+                f"the direct assist in {plan.assist_path} was trained for {policy.task!r} only; study tasks {plan.tasks}"
+            )
+    if plan.model_path is not None:
+        model = IntentModel.load(plan.model_path)  # fail here, once, on a bad file
+        missing = [task for task in plan.tasks if task not in model.label_map.names]
+        if missing:
+            raise ConfigurationError(f"the intent model knows no tasks {missing}; its classes: {model.label_map.names}")
+    jobs = plan.jobs()
+    bar = tqdm(total=len(jobs), desc="effort study", unit="episode", disable=not progress)
+    results: list[EpisodeMetrics] = []
+    if workers <= 1:
+        _init_worker(plan.model_path, plan.arbiter, plan.assist_path)
+        for job in jobs:
+            results.append(_run_job(job))
+            bar.update()
+    else:
+        with get_context("spawn").Pool(
+            workers, _init_worker, (plan.model_path, plan.arbiter, plan.assist_path)
+        ) as pool:
+            for metrics in pool.imap(_run_job, jobs):
+                results.append(metrics)
+                bar.update()
+    bar.close()
+    return results
+
+
+@dataclass(frozen=True)
+class SummaryCell:
+    """A metric's mean, 95 % CI and % change of the mean against unassisted (None for unassisted)."""
+
+    mean: float
+    low: float
+    high: float
+    change_pct: float | None
+
+
+def summarize(results: Sequence[EpisodeMetrics]) -> dict[tuple[str, str], dict[str, SummaryCell]]:
+    """(task, condition) -> metric -> mean, 95 % CI and % change against unassisted."""
+    groups: dict[tuple[str, str], list[EpisodeMetrics]] = {}
+    for result in results:
+        groups.setdefault((result.task, result.condition), []).append(result)
+    summary: dict[tuple[str, str], dict[str, SummaryCell]] = {}
+    for (task, condition), rows in groups.items():
+        cells = {}
+        for name, _, _ in SUMMARY_METRICS:
+            interval = mean_interval([float(getattr(row, name)) for row in rows])
+            cells[name] = SummaryCell(interval.mean, interval.low, interval.high, None)
+        summary[(task, condition)] = cells
+    for (task, condition), cells in summary.items():
+        base = summary.get((task, "unassisted"))
+        if base is None or condition == "unassisted":
+            continue
+        for name, cell in cells.items():
+            reference = base[name].mean
+            if math.isfinite(reference) and reference != 0.0 and math.isfinite(cell.mean):
+                change = 100.0 * (cell.mean - reference) / abs(reference)
+                cells[name] = SummaryCell(cell.mean, cell.low, cell.high, change)
+    return summary
+
+
+def goal_check(results: Sequence[EpisodeMetrics], *, condition: str = "intent") -> dict[str, float]:
+    """The issue's goal quantities for ``condition`` against unassisted, averaged over tasks.
+
+    ``*_change_pct``: mean over tasks of the per-task % change of the mean; success and
+    contacts as rates per episode; wrong takeovers per episode.
+    """
+    summary = summarize(results)
+    tasks = sorted({task for task, cond in summary if cond == condition and (task, "unassisted") in summary})
+    if not tasks:
+        raise ConfigurationError(f"goal check needs both {condition!r} and 'unassisted' episodes")
+    out: dict[str, float] = {}
+    for name in EFFORT_METRICS:
+        changes = [summary[(task, condition)][name].change_pct for task in tasks]
+        out[f"{name}_change_pct"] = float(np.mean([c for c in changes if c is not None])) if changes else math.nan
+    picked = [r for r in results if r.condition == condition and r.task in tasks]
+    base = [r for r in results if r.condition == "unassisted" and r.task in tasks]
+    out["success_rate"] = float(np.mean([r.success for r in picked]))
+    out["unassisted_success_rate"] = float(np.mean([r.success for r in base]))
+    out["wrong_takeover_rate"] = float(np.mean([r.wrong_takeovers > 0 for r in picked]))
+    out["contact_events"] = float(np.mean([r.contact_events for r in picked]))
+    out["unassisted_contact_events"] = float(np.mean([r.contact_events for r in base]))
+    return out
+
+
+def _format(cell: SummaryCell, spec: str) -> str:
+    if not math.isfinite(cell.mean):
+        return "n/a"
+    text = f"{cell.mean:{spec}} [{cell.low:{spec}}, {cell.high:{spec}}]"
+    if cell.change_pct is not None:
+        text += f" ({cell.change_pct:+.0f} %)"
+    return text
+
+
+def markdown_table(results: Sequence[EpisodeMetrics]) -> str:
+    """Means [95 % CI] (% change against unassisted), one row per task and condition."""
+    summary = summarize(results)
+    header = "| task | condition | n | " + " | ".join(heading for _, heading, _ in SUMMARY_METRICS) + " |"
+    lines = [header, "|" + "---|" * (3 + len(SUMMARY_METRICS))]
+    counts: dict[tuple[str, str], int] = {}
+    for result in results:
+        counts[(result.task, result.condition)] = counts.get((result.task, result.condition), 0) + 1
+    for task, condition in sorted(summary, key=lambda key: (key[0], CONDITIONS.index(key[1]))):
+        cells = summary[(task, condition)]
+        values = " | ".join(_format(cells[name], spec) for name, _, spec in SUMMARY_METRICS)
+        lines.append(f"| {task} | {condition} | {counts[(task, condition)]} | {values} |")
+    return "\n".join(lines)
+
+
+def write_results(results: Sequence[EpisodeMetrics], out: Path) -> dict[str, Path]:
+    """episodes.csv (one row per episode), summary.csv, summary.md; their paths."""
+    out.mkdir(parents=True, exist_ok=True)
+    names = [field.name for field in fields(EpisodeMetrics)]
+    paths = {"episodes": out / "episodes.csv", "summary_csv": out / "summary.csv", "summary_md": out / "summary.md"}
+    with paths["episodes"].open("w", newline="") as stream:
+        writer = csv.DictWriter(stream, fieldnames=names)
+        writer.writeheader()
+        writer.writerows(result.row() for result in results)
+    summary = summarize(results)
+    with paths["summary_csv"].open("w", newline="") as stream:
+        table = csv.writer(stream)
+        table.writerow(["task", "condition", "metric", "mean", "ci_low", "ci_high", "change_pct_vs_unassisted"])
+        for (task, condition), cells in sorted(summary.items()):
+            for name, cell in cells.items():
+                change = "" if cell.change_pct is None else f"{cell.change_pct:.3f}"
+                table.writerow([task, condition, name, cell.mean, cell.low, cell.high, change])
+    paths["summary_md"].write_text(markdown_table(results) + "\n")
+    return paths

@@ -1,0 +1,404 @@
+"""Dataset generation: simulated trials recorded as one CSV per trial plus a manifest.
+
+Presets after the paper's data sets:
+
+* ``data1``: autonomous pre-planned execution of tasks 1-6 with small randomisation (the task
+  plans followed through the assist channel, no operator), recording the paper's data-1
+  channels: end-effector pose, wrist force-torque, joint torques and finger positions;
+* ``data2``: one operator (persona "steady"), tasks 1-6 in succession, 20 trials by default;
+  each task's stretch of a trial becomes its own file;
+* ``data3``: the grid survey by the six named operators, 4 trials each by default.
+
+data2 and data3 record the 24 joint channels (position, velocity, effort of the 7 arm joints
+and the gripper) at 100 Hz. Files are named ``task{label}_trial{NN}.csv`` (data3:
+``task7_{persona}_trial{NN}.csv``) with a ``time_s`` column first. ``manifest.csv`` lists
+label, task, persona, seed, duration, success, clutch count and the simulation's fidelity
+(:data:`~glovebox_env.fidelity.FIDELITIES`) per file. Every file is written to a temporary name
+and renamed into place, so an interrupted run leaves only complete files; a rerun skips trials
+already in the manifest, and refuses to add trials of another fidelity to a folder.
+"""
+
+from __future__ import annotations
+
+import csv
+import os
+import tempfile
+from collections.abc import Iterator
+from dataclasses import dataclass, replace
+from multiprocessing import get_context
+from pathlib import Path
+from typing import cast
+
+import gymnasium as gym
+import numpy as np
+from tqdm import tqdm
+
+from glovebox_env.env import GloveboxEnv
+from glovebox_env.errors import ConfigurationError
+from glovebox_env.fidelity import fidelity_named
+from glovebox_env.haptics.assist_channel import AssistCommand
+from glovebox_env.operators import NAMED_PERSONAS, HumanOperator, Persona, sample_persona
+from glovebox_env.sim.physics import JOINT_STATE_CHANNELS
+from glovebox_env.tasks import TASK_CLASSES
+from glovebox_env.tasks.plans import Waypoint
+
+PRESETS = ("data1", "data2", "data3", "operators", "sampled")
+DEFAULT_TRIALS = {"data1": 20, "data2": 20, "data3": 4, "operators": 3, "sampled": 12}
+#: Persona ``sampledNN`` is drawn with seed SAMPLED_PERSONA_SEED + NN (the validation operators
+#: of the arbiter's tuning use another seed, so the two never coincide).
+SAMPLED_PERSONA_SEED = 5000
+MANIFEST = "manifest.csv"
+MANIFEST_COLUMNS = ("file", "label", "task", "persona", "seed", "duration_s", "success", "clutch_count", "fidelity")
+#: Manifests written before the fidelity column: their trials ran at the reference fidelity.
+_LEGACY_MANIFEST_COLUMNS = MANIFEST_COLUMNS[:-1]
+DATA1_CHANNELS: tuple[str, ...] = (
+    *(f"ee_{name}" for name in ("x", "y", "z", "qw", "qx", "qy", "qz")),
+    *(f"wrist_{name}" for name in ("fx", "fy", "fz", "tx", "ty", "tz")),
+    *(f"joint_{index}_torque" for index in range(1, 8)),
+    "finger_left_position",
+    "finger_right_position",
+)
+SEQUENCE_TASKS = ("post_in", "place_floor", "grasp_sensor", "radiation_survey", "return_sensor", "post_out")
+
+
+@dataclass(frozen=True)
+class TrialSpec:
+    """One trial to simulate: a preset, a trial number, the seed it runs with and its fidelity."""
+
+    preset: str
+    trial: int
+    seed: int
+    persona: str
+    task: str
+    fidelity: str = "reference"
+
+
+@dataclass(frozen=True)
+class RecordedFile:
+    """A file a trial produced (a CSV) and its manifest row."""
+
+    name: str
+    channels: tuple[str, ...]
+    rows: np.ndarray
+    manifest: dict[str, object]
+
+
+def persona_named(name: str) -> Persona:
+    """A named persona, or ``sampledNN``: the NN-th persona drawn from the persona distribution."""
+    if name in NAMED_PERSONAS:
+        return NAMED_PERSONAS[name]
+    if name.startswith("sampled") and name[len("sampled") :].isdigit():
+        index = int(name[len("sampled") :])
+        return sample_persona(np.random.default_rng(SAMPLED_PERSONA_SEED + index), name=name)
+    raise ConfigurationError(f"unknown persona {name!r}; named personas: {sorted(NAMED_PERSONAS)}, or sampledNN")
+
+
+def trial_specs(preset: str, *, trials: int, seed: int, fidelity: str = "reference") -> list[TrialSpec]:
+    """The trials a preset asks for, in a fixed order (seeds ``seed``, ``seed + 1``, ...)."""
+    fidelity_named(fidelity)  # names an unknown fidelity before anything runs
+    if preset not in PRESETS:
+        raise ConfigurationError(f"unknown preset {preset!r}; valid presets: {list(PRESETS)}")
+    if trials < 1:
+        raise ConfigurationError(f"trials must be at least 1, got {trials}")
+    specs = []
+    if preset == "data3":
+        for persona_index, persona in enumerate(sorted(NAMED_PERSONAS)):
+            for trial in range(1, trials + 1):
+                specs.append(TrialSpec(preset, trial, seed + 1000 * persona_index + trial, persona, "grid_survey"))
+    elif preset == "operators":
+        # Every task by every named operator, each from its own sampled start state: the set for
+        # leave-one-operator-out evaluation and held-out operators.
+        for persona_index, persona in enumerate(sorted(NAMED_PERSONAS)):
+            for task, task_class in TASK_CLASSES.items():
+                if task_class.label < 1:  # sequence, free teleoperation
+                    continue
+                for trial in range(1, trials + 1):
+                    seed_offset = 1000 * persona_index + 100 * task_class.label + trial
+                    specs.append(TrialSpec(preset, trial, seed + seed_offset, persona, task))
+    elif preset == "sampled":
+        # ``trials`` operators drawn from the persona distribution, each doing every task once:
+        # operator variety for training, beyond the named personas.
+        for index in range(1, trials + 1):
+            for task, task_class in TASK_CLASSES.items():
+                if task_class.label >= 1:
+                    specs.append(
+                        TrialSpec(preset, 1, seed + 100 * index + task_class.label, f"sampled{index:02d}", task)
+                    )
+    elif preset == "data2":
+        specs = [TrialSpec(preset, trial, seed + trial, "steady", "sequence") for trial in range(1, trials + 1)]
+    else:
+        for task in SEQUENCE_TASKS:
+            label = TASK_CLASSES[task].label
+            specs.extend(
+                TrialSpec(preset, trial, seed + 100 * label + trial, "none", task) for trial in range(1, trials + 1)
+            )
+    return [replace(spec, fidelity=fidelity) for spec in specs]
+
+
+def _file_name(spec: TrialSpec, task: str) -> str:
+    label = TASK_CLASSES[task].label
+    if spec.preset in ("data3", "operators", "sampled"):
+        return f"task{label}_{spec.persona}_trial{spec.trial:02d}.csv"
+    return f"task{label}_trial{spec.trial:02d}.csv"
+
+
+def _follow_plan_with_assist(env: gym.Env, plan: list[Waypoint]) -> Iterator[tuple[dict[str, np.ndarray], dict]]:
+    """Drive the arm through a plan on the assist channel alone (data 1's autonomous runs)."""
+    core = cast(GloveboxEnv, env.unwrapped)
+    idle = np.zeros(9)
+    idle[6], idle[7], idle[8] = -1.0, -1.0, 1.0
+    for waypoint in plan:
+        command = AssistCommand(
+            blend_weight=1.0,
+            target_position_world_m=np.asarray(waypoint.position_world_m),
+            target_quat_world=np.asarray(waypoint.quat_world),
+            gripper_closure=waypoint.gripper_closure,
+        )
+        core.set_assist(command)
+        dwell_steps = round(waypoint.dwell_s / core.dt)
+        settled = 0
+        for _ in range(1000):
+            observation, _, terminated, truncated, info = env.step(idle)
+            yield observation, info
+            if terminated or truncated:
+                return
+            if np.linalg.norm(observation["ee_pose"][:3] - command.target_position_world_m) < waypoint.tolerance_m:
+                settled += 1
+                if settled > dwell_steps:
+                    break
+
+
+def run_trial(spec: TrialSpec) -> list[RecordedFile]:
+    """Simulate one trial; the files it yields (several for a data-2 sequence)."""
+    # The env is this package's own, checked by its tests: no passive checker layer on every step.
+    env = gym.make(
+        "Glovebox-v0", task=spec.task, disable_env_checker=True, **fidelity_named(spec.fidelity).env_kwargs()
+    )
+    core = cast(GloveboxEnv, env.unwrapped)
+    observation, info = env.reset(seed=spec.seed)
+    rng = np.random.default_rng(spec.seed)
+    channels = DATA1_CHANNELS if spec.preset == "data1" else JOINT_STATE_CHANNELS
+    segments: list[tuple[str, list[np.ndarray], dict]] = []
+    current, rows = info["task"], []
+
+    def row(obs: dict[str, np.ndarray], time_s: float) -> np.ndarray:
+        if spec.preset == "data1":
+            fingers = core.physics.data.qpos[[core.physics.gripper_qpos_index, core.physics.gripper_qpos_index + 1]]
+            values = np.concatenate((obs["ee_pose"], obs["wrist_wrench"], obs["joint_state"][16:23], fingers))
+        else:
+            values = obs["joint_state"]
+        return np.concatenate(([time_s], values))
+
+    rows.append(row(observation, info["time_s"]))
+    start_clutch = 0
+    if spec.preset == "data1":
+        steps = _follow_plan_with_assist(env, core.task.nominal_plan(core.physics))
+        for observation, info in steps:
+            rows.append(row(observation, info["time_s"]))
+        segments.append((current, rows, info))
+    else:
+        persona = persona_named(spec.persona)
+
+        def operator() -> HumanOperator:
+            return HumanOperator.for_env(core, persona=persona, rng=rng)
+
+        person = operator()
+        for _ in range(env.spec.max_episode_steps if env.spec and env.spec.max_episode_steps else 12000):
+            observation, _, terminated, truncated, info = env.step(person.act(observation))
+            rows.append(row(observation, info["time_s"]))
+            if info.get("task_success") and not terminated:
+                # One task of the sequence is done: close its file, plan the next from here.
+                segments.append((current, rows, {**info, "clutch_since": start_clutch}))
+                current, rows, start_clutch = core.task.active_name, [], info["clutch_count"]
+                person = operator()
+            if terminated or truncated:
+                break
+        segments.append((current, rows, {**info, "clutch_since": start_clutch}))
+    env.close()
+
+    files = []
+    for task, task_rows, end_info in segments:
+        if not task_rows:
+            continue
+        data = np.asarray(task_rows)
+        files.append(
+            RecordedFile(
+                name=_file_name(spec, task),
+                channels=("time_s", *channels),
+                rows=data,
+                manifest={
+                    "label": TASK_CLASSES[task].label,
+                    "task": task,
+                    "persona": spec.persona,
+                    "seed": spec.seed,
+                    "duration_s": round(float(data[-1, 0] - data[0, 0]), 3),
+                    "success": bool(end_info.get("task_success", end_info.get("success", False))),
+                    "clutch_count": int(end_info["clutch_count"]) - int(end_info.get("clutch_since", 0)),
+                    "fidelity": spec.fidelity,
+                },
+            )
+        )
+    return files
+
+
+def _write_atomic(path: Path, write: object) -> None:
+    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(handle, "w", newline="") as stream:
+            write(stream)  # type: ignore[operator]
+        os.replace(temporary, path)
+    except BaseException:
+        Path(temporary).unlink(missing_ok=True)
+        raise
+
+
+def write_recording(directory: Path, recorded: RecordedFile) -> Path:
+    """Write one trial file atomically; returns its path."""
+    path = directory / recorded.name
+
+    def write(stream: object) -> None:
+        writer = csv.writer(stream)  # type: ignore[arg-type]
+        writer.writerow(recorded.channels)
+        writer.writerows(np.round(recorded.rows, 6).tolist())
+
+    _write_atomic(path, write)
+    return path
+
+
+#: Manifest columns that hold numbers, and how each must parse.
+_NUMERIC_COLUMNS = {"label": int, "seed": int, "duration_s": float, "clutch_count": int}
+
+
+def _check_manifest_row(row: dict, *, path: Path, line: int) -> None:
+    """A manifest row as :func:`_write_manifest` writes it, or a ConfigurationError naming its line."""
+    if None in row:
+        raise ConfigurationError(f"{path}, line {line}: more fields than the header's {len(row) - 1}")
+    missing = [column for column, value in row.items() if value is None]
+    if missing:
+        raise ConfigurationError(f"{path}, line {line}: no value for {missing} (a cut-off row?)")
+    for column, parse in _NUMERIC_COLUMNS.items():
+        try:
+            parse(row[column])
+        except ValueError:
+            raise ConfigurationError(f"{path}, line {line}: {column} {row[column]!r} is not a number") from None
+    if row["success"] not in ("True", "False"):
+        raise ConfigurationError(f"{path}, line {line}: success {row['success']!r} is neither True nor False")
+
+
+def read_manifest(directory: Path) -> list[dict[str, str]]:
+    """Rows of the manifest (empty if there is none yet); legacy rows read as fidelity "reference".
+
+    A malformed manifest (not UTF-8, a row cut off or with extra fields, a number that does not
+    parse) raises a ConfigurationError naming the file and the line.
+    """
+    path = directory / MANIFEST
+    if not path.exists():
+        return []
+    rows = []
+    try:
+        with path.open(newline="", encoding="utf-8-sig") as stream:
+            reader = csv.DictReader(stream)
+            columns = None if reader.fieldnames is None else tuple(reader.fieldnames)
+            if columns not in (MANIFEST_COLUMNS, _LEGACY_MANIFEST_COLUMNS):
+                raise ConfigurationError(f"{path} is not a glovebox manifest (columns {reader.fieldnames})")
+            for row in reader:
+                _check_manifest_row(row, path=path, line=reader.line_num)
+                rows.append({"fidelity": "reference", **row})
+    except UnicodeDecodeError as error:
+        raise ConfigurationError(f"{path} is not UTF-8 text: {error}") from None
+    return rows
+
+
+def _check_same_trials(existing: list[dict[str, str]], specs: list[TrialSpec], *, path: Path) -> None:
+    """Refuse to resume into a folder whose trials are not the ones ``specs`` would write.
+
+    File names alone do not tell the presets apart (data 1 and data 2 both write
+    ``task1_trial01.csv``), nor runs with another ``--seed``: every recorded trial this run would
+    keep must have the task, operator and seed its spec asks for.
+    """
+    expected: dict[str, tuple[str, str, str]] = {}
+    for spec in specs:
+        for task in SEQUENCE_TASKS if spec.task == "sequence" else (spec.task,):
+            expected[_file_name(spec, task)] = (task, spec.persona, str(spec.seed))
+    for row in existing:
+        wanted = expected.get(row["file"])
+        found = (row["task"], row["persona"], row["seed"])
+        if wanted is not None and found != wanted:
+            raise ConfigurationError(
+                f"{path} records {row['file']} as task {found[0]}, persona {found[1]}, seed {found[2]}, but this "
+                f"{specs[0].preset} run would write it as task {wanted[0]}, persona {wanted[1]}, seed {wanted[2]} "
+                "(another preset or --seed?); generate into another folder"
+            )
+
+
+def _write_manifest(directory: Path, rows: list[dict[str, object]]) -> None:
+    def write(stream: object) -> None:
+        writer = csv.DictWriter(stream, fieldnames=MANIFEST_COLUMNS)  # type: ignore[arg-type]
+        writer.writeheader()
+        writer.writerows(sorted(rows, key=lambda row: str(row["file"])))
+
+    _write_atomic(directory / MANIFEST, write)
+
+
+def _trial_files(spec: TrialSpec) -> set[str]:
+    tasks = SEQUENCE_TASKS if spec.task == "sequence" else (spec.task,)
+    return {_file_name(spec, task) for task in tasks}
+
+
+def generate(
+    *,
+    preset: str,
+    out: Path,
+    trials: int | None = None,
+    seed: int = 0,
+    workers: int = 1,
+    fidelity: str = "reference",
+    progress: bool = True,
+) -> list[dict[str, str]]:
+    """Simulate a preset into ``out`` (resuming what is there); returns the manifest rows.
+
+    ``fidelity`` names the simulation's fidelity (:data:`~glovebox_env.fidelity.FIDELITIES`); a
+    folder holds one fidelity, so resuming with another is refused before anything is written.
+    """
+    specs = trial_specs(
+        preset, trials=DEFAULT_TRIALS[preset] if trials is None else trials, seed=seed, fidelity=fidelity
+    )
+    if workers < 1:
+        raise ConfigurationError(f"workers must be at least 1, got {workers}")
+    existing = read_manifest(out) if out.is_dir() else []
+    other = sorted({row["fidelity"] for row in existing} - {fidelity})
+    if other:
+        raise ConfigurationError(
+            f"{out / MANIFEST} holds trials simulated at fidelity {other}; "
+            f"generate fidelity {fidelity!r} into another folder"
+        )
+    _check_same_trials(existing, specs, path=out / MANIFEST)
+    out.mkdir(parents=True, exist_ok=True)
+    for stale in out.glob(".*.tmp"):  # left by an interrupted run
+        stale.unlink()
+    manifest: list[dict[str, object]] = [dict(row) for row in existing]
+    done = {str(row["file"]) for row in manifest if (out / str(row["file"])).exists()}
+    manifest = [row for row in manifest if str(row["file"]) in done]
+    todo = [spec for spec in specs if not _trial_files(spec) <= done]
+    with tqdm(
+        total=len(specs), initial=len(specs) - len(todo), desc=f"generate {preset}", unit="trial", disable=not progress
+    ) as bar:
+        if workers == 1 or len(todo) < 2:
+            results: Iterator[list[RecordedFile]] = map(run_trial, todo)
+            pool = None
+        else:
+            pool = get_context("spawn").Pool(workers)
+            results = pool.imap_unordered(run_trial, todo)
+        try:
+            for files in results:
+                for recorded in files:
+                    write_recording(out, recorded)
+                    manifest = [row for row in manifest if row["file"] != recorded.name]
+                    manifest.append({"file": recorded.name, **recorded.manifest})
+                _write_manifest(out, manifest)
+                bar.update(1)
+        finally:
+            if pool is not None:
+                pool.close()
+                pool.join()
+    return read_manifest(out)
