@@ -12,8 +12,10 @@ from glovebox_env.radiation.field import PointSource
 from glovebox_env.sim.contacts import ContactReport
 from glovebox_env.sim.physics import GloveboxPhysics
 from glovebox_env.sim.spatial import Vec3
+from glovebox_env.tasks.plan_scene import PlanScene, TaskDisplay
+from glovebox_env.tasks.plan_style import NOMINAL_STYLE, PlanStyle
 from glovebox_env.tasks.plans import Waypoint
-from glovebox_env.tasks.scene import SceneFacts
+from glovebox_env.tasks.scene import FLOOR_PLACE_XY_M, SceneFacts
 
 
 class TaskStep(NamedTuple):
@@ -66,17 +68,37 @@ class Task(abc.ABC):
 
 
 class GloveboxTask(Task):
-    """A task with phases, a success test and the shared dense reward.
+    """A task with phases, a success test, the shared dense reward and one plan.
 
     Reward terms: ``reward_distance`` = -|TCP - the current phase's goal point| [m],
     ``reward_success`` = +10 on success, ``reward_unsafe_contact`` = -1 on every step with an
     unsafe contact. The episode terminates on success.
+
+    Plan: :meth:`plan` draws the task's waypoints from a :class:`PlanScene` in a
+    :class:`~glovebox_env.tasks.plan_style.PlanStyle`; the nominal plan is it in
+    :data:`~glovebox_env.tasks.plan_style.NOMINAL_STYLE`, the completer's in ``COMPLETER_STYLE``.
     """
 
     SUCCESS_REWARD = 10.0
+    #: The payload the task starts with in the gripper (None: it starts empty-handed).
+    start_held: str | None = None
 
     def continue_episode(self, physics: GloveboxPhysics, rng: np.random.Generator) -> None:
         self.scene = SceneFacts.from_model(physics.model)
+
+    @staticmethod
+    @abc.abstractmethod
+    def plan(scene: PlanScene, style: PlanStyle) -> list[Waypoint]:
+        """The task's one planner: tool-down keyframes with gripper states that finish the task."""
+
+    def display(self) -> TaskDisplay:
+        """What the task shows the operator: the floor place point, and the survey grid if any."""
+        return TaskDisplay(place_xy_m=FLOOR_PLACE_XY_M)
+
+    def nominal_plan(self, physics: GloveboxPhysics) -> list[Waypoint]:
+        """:meth:`plan` in the nominal style on the scene in ``physics`` (the whole task, as from its start)."""
+        scene = PlanScene.from_physics(physics, held=self.start_held, facts=self.scene, display=self.display())
+        return self.plan(scene, NOMINAL_STYLE)
 
     @abc.abstractmethod
     def phase(self, physics: GloveboxPhysics, held: str | None) -> tuple[str, Vec3]:

@@ -1,7 +1,8 @@
 """The glovebox's pick-and-place tasks: post in, place, grasp and return the probe, post out.
 
 Each samples a start state, reports its phase and goal point, tests success on the physics,
-and derives its nominal plan (tool-down top grasps) from the scene as it is.
+and has one planner (tool-down top grasps and set-downs, see :mod:`~glovebox_env.tasks.plan_parts`)
+for its nominal plan and the completer's.
 """
 
 from __future__ import annotations
@@ -13,14 +14,18 @@ import numpy as np
 from glovebox_env.sim.physics import GloveboxPhysics
 from glovebox_env.sim.spatial import Vec3
 from glovebox_env.tasks.base import GloveboxTask
-from glovebox_env.tasks.plans import TOOL_DOWN_QUAT, Waypoint
+from glovebox_env.tasks.plan_parts import LIFT_DWELL_S, grasp, place, rise_to, set_down, via
+from glovebox_env.tasks.plan_scene import PlanScene, TaskDisplay
+from glovebox_env.tasks.plan_style import PlanStyle
+from glovebox_env.tasks.plans import Waypoint, tool_down
 from glovebox_env.tasks.scene import (
     CANISTER_GRASP_HEIGHT_M,
     CANISTER_RADIUS_M,
+    FLOOR_PLACE_XY_M,
     FRONT_VIA_M,
     PROBE_GRASP_HEIGHT_M,
     PROBE_HANDLE_RADIUS_M,
-    REORIENT_POINT_M,
+    PROBE_TRAVEL_HEIGHT_M,
     TRAVEL_HEIGHT_M,
     place_free_body,
     start_arm_near_home,
@@ -31,15 +36,35 @@ from glovebox_env.tasks.scene import (
 LIFT_M = 0.03
 #: Largest tilt of an object that counts as standing [rad].
 UPRIGHT_TILT_RAD = math.radians(15.0)
-#: Where place_floor puts the canister (centre, world [m]) and how far off still counts.
-FLOOR_PLACE_XY_M = (0.20, -0.03)
+#: How far off place_floor's place point (FLOOR_PLACE_XY_M, jittered) the canister still counts [m].
 PLACE_TOLERANCE_M = 0.05
 #: post_out's target on the port tray: the canister's centre at the port mouth [m].
 PORT_MOUTH_XY_M = (0.50, 0.0)
-
-
-def _down(position: Vec3, closure: float, **kwargs: float) -> Waypoint:
-    return Waypoint(position, TOOL_DOWN_QUAT, closure, **kwargs)
+#: The port mouth's stand-off: plans come to and leave the port tray this far inside the box
+#: along -x, at travel height, as an operator does [m].
+PORT_SETBACK_M = 0.05
+#: Hold of the lifted object that ends post_in and grasp_sensor, before the task is done [s].
+POST_IN_HOLD_S = 0.5
+GRASP_SENSOR_HOLD_S = 0.3
+#: The canister is set down with its base this much above the surface it goes on [m].
+CANISTER_SET_DOWN_CLEARANCE_M = 0.005
+#: The probe lowered into its holder this much above its seat [m].
+PROBE_INSERT_CLEARANCE_M = 0.004
+#: place_floor: TCP height after letting go (and the approach from the scene) [m]; a person comes
+#: down to the lower one first.
+PLACE_FLOOR_RETREAT_Z_M = 0.28
+PLACE_FLOOR_LOW_APPROACH_Z_M = 0.25
+#: TCP height above the floor for coming down onto the canister on the floor: a person's approach
+#: in post_out, and the re-grasp of a canister dropped in place_floor [m].
+FLOOR_APPROACH_Z_M = 0.30
+#: post_out: TCP height the canister is lifted to off the floor (and approached from the scene) [m].
+POST_OUT_LIFT_Z_M = 0.36
+#: return_sensor: the held probe is first raised to this TCP height when lower, clear of the
+#: canister it surveyed [m].
+PROBE_CLEAR_Z_M = 0.30
+#: Closer than this (horizontally) to the holder, the probe goes straight there; from further
+#: away it goes through the front via, as straight across the elbow meets the back wall [m].
+HOLDER_DIRECT_RADIUS_M = 0.12
 
 
 def _body_position(physics: GloveboxPhysics, name: str) -> Vec3:
@@ -80,16 +105,22 @@ class PostInTask(GloveboxTask):
     def succeeded(self, physics: GloveboxPhysics, held: str | None) -> bool:
         return held == "canister" and _body_position(physics, "canister")[2] >= self.scene.tray_top_z_m + LIFT_M
 
-    def nominal_plan(self, physics: GloveboxPhysics) -> list[Waypoint]:
-        x, y, z = _body_position(physics, "canister")
-        grasp_z = z + CANISTER_GRASP_HEIGHT_M
-        return [
-            _down(REORIENT_POINT_M, 0.0, dwell_s=0.2, tolerance_m=0.02),
-            _down((x - 0.05, y, TRAVEL_HEIGHT_M), 0.0, dwell_s=0.2),
-            _down((x, y, grasp_z), 0.0, dwell_s=0.3, tolerance_m=0.005),
-            _down((x, y, grasp_z), 1.0, dwell_s=0.8),
-            _down((x, y, TRAVEL_HEIGHT_M), 1.0, dwell_s=0.5),
-        ]
+    @staticmethod
+    def plan(scene: PlanScene, style: PlanStyle) -> list[Waypoint]:
+        """Grasp the canister on the port tray and lift it to travel height."""
+        x, y, _ = scene.canister_position_world_m
+        if style.from_scene and scene.held == "canister":
+            return [tool_down((x, y, TRAVEL_HEIGHT_M), 1.0, dwell_s=POST_IN_HOLD_S)]
+        return grasp(
+            scene,
+            style,
+            scene.canister_position_world_m,
+            grasp_height_m=CANISTER_GRASP_HEIGHT_M,
+            approach_z_m=TRAVEL_HEIGHT_M,
+            lift_z_m=TRAVEL_HEIGHT_M,
+            lift_dwell_s=POST_IN_HOLD_S if style.hold_lift else LIFT_DWELL_S,
+            setback_x_m=PORT_SETBACK_M if style.port_setback else 0.0,
+        )
 
 
 class PlaceFloorTask(GloveboxTask):
@@ -97,6 +128,7 @@ class PlaceFloorTask(GloveboxTask):
 
     name = "place_floor"
     label = 2
+    start_held = "canister"
 
     def continue_episode(self, physics: GloveboxPhysics, rng: np.random.Generator) -> None:
         super().continue_episode(physics, rng)
@@ -118,21 +150,39 @@ class PlaceFloorTask(GloveboxTask):
         px, py = self.place_xy
         if held == "canister":
             return "carry", (px, py, CANISTER_GRASP_HEIGHT_M)
-        return "release", (px, py, 0.28)
+        return "release", (px, py, PLACE_FLOOR_RETREAT_Z_M)
 
     def succeeded(self, physics: GloveboxPhysics, held: str | None) -> bool:
         x, y, _ = _body_position(physics, "canister")
         near = math.hypot(x - self.place_xy[0], y - self.place_xy[1]) < PLACE_TOLERANCE_M
         return near and _resting_on(physics, "canister", 0.0, held)
 
-    def nominal_plan(self, physics: GloveboxPhysics) -> list[Waypoint]:
-        px, py = self.place_xy
-        return [
-            _down((px, py, 0.25), 1.0, dwell_s=0.2),
-            _down((px, py, CANISTER_GRASP_HEIGHT_M + 0.005), 1.0, dwell_s=0.3, tolerance_m=0.005),
-            _down((px, py, CANISTER_GRASP_HEIGHT_M + 0.005), 0.0, dwell_s=0.6),
-            _down((px, py, 0.28), 0.0, dwell_s=0.2),
-        ]
+    def display(self) -> TaskDisplay:
+        return TaskDisplay(place_xy_m=self.place_xy)
+
+    @staticmethod
+    def plan(scene: PlanScene, style: PlanStyle) -> list[Waypoint]:
+        """Set the canister down upright at the place point and let go (from the scene: re-grasping it if dropped)."""
+        regrasp: list[Waypoint] = []
+        if style.from_scene and scene.held != "canister":
+            regrasp = grasp(
+                scene,
+                style,
+                scene.canister_position_world_m,
+                grasp_height_m=CANISTER_GRASP_HEIGHT_M,
+                approach_z_m=FLOOR_APPROACH_Z_M,
+                lift_z_m=FLOOR_APPROACH_Z_M,
+            )
+        set_down_there = place(
+            style,
+            scene.place_xy_m,
+            place_z_m=CANISTER_GRASP_HEIGHT_M + CANISTER_SET_DOWN_CLEARANCE_M,
+            retreat_z_m=PLACE_FLOOR_RETREAT_Z_M,
+            approach_z_m=PLACE_FLOOR_LOW_APPROACH_Z_M if style.low_approach else PLACE_FLOOR_RETREAT_Z_M,
+            approach_dwell_s=style.pause_s,
+            start_m=None if regrasp else scene.tcp_position_world_m,
+        )
+        return regrasp + set_down_there
 
 
 class GraspSensorTask(GloveboxTask):
@@ -158,16 +208,21 @@ class GraspSensorTask(GloveboxTask):
         # The head (0.05 m) is clear of the cup once the probe is up by more than its depth.
         return held == "probe" and _body_position(physics, "probe")[2] > self.scene.holder_slot_m[2] + 0.07
 
-    def nominal_plan(self, physics: GloveboxPhysics) -> list[Waypoint]:
-        x, y, z = _body_position(physics, "probe")
-        grasp_z = z + PROBE_GRASP_HEIGHT_M
-        return [
-            _down(REORIENT_POINT_M, 0.0, dwell_s=0.2, tolerance_m=0.02),
-            _down((x, y, 0.44), 0.0, dwell_s=0.2),
-            _down((x, y, grasp_z), 0.0, dwell_s=0.3, tolerance_m=0.005),
-            _down((x, y, grasp_z), 1.0, dwell_s=0.8),
-            _down((x, y, 0.44), 1.0, dwell_s=0.3),
-        ]
+    @staticmethod
+    def plan(scene: PlanScene, style: PlanStyle) -> list[Waypoint]:
+        """Grasp the probe in its holder and lift it out of the cup."""
+        x, y, _ = scene.probe_position_world_m
+        if style.from_scene and scene.held == "probe":
+            return [tool_down((x, y, PROBE_TRAVEL_HEIGHT_M), 1.0, dwell_s=GRASP_SENSOR_HOLD_S)]
+        return grasp(
+            scene,
+            style,
+            scene.probe_position_world_m,
+            grasp_height_m=PROBE_GRASP_HEIGHT_M,
+            approach_z_m=PROBE_TRAVEL_HEIGHT_M,
+            lift_z_m=PROBE_TRAVEL_HEIGHT_M,
+            lift_dwell_s=GRASP_SENSOR_HOLD_S if style.hold_lift else LIFT_DWELL_S,
+        )
 
 
 class ReturnSensorTask(GloveboxTask):
@@ -175,6 +230,7 @@ class ReturnSensorTask(GloveboxTask):
 
     name = "return_sensor"
     label = 5
+    start_held = "probe"
 
     def initialize_episode(self, physics: GloveboxPhysics, rng: np.random.Generator) -> None:
         physics.reset_to_home()
@@ -197,7 +253,7 @@ class ReturnSensorTask(GloveboxTask):
         hx, hy, hz = self.scene.holder_slot_m
         if held == "probe":
             return "insert", (hx, hy, hz + PROBE_GRASP_HEIGHT_M)
-        return "release", (hx, hy, 0.44)
+        return "release", (hx, hy, PROBE_TRAVEL_HEIGHT_M)
 
     def succeeded(self, physics: GloveboxPhysics, held: str | None) -> bool:
         x, y, _ = _body_position(physics, "probe")
@@ -205,16 +261,38 @@ class ReturnSensorTask(GloveboxTask):
         seated = math.hypot(x - hx, y - hy) < 0.015
         return seated and _resting_on(physics, "probe", hz, held)
 
-    def nominal_plan(self, physics: GloveboxPhysics) -> list[Waypoint]:
-        hx, hy, hz = self.scene.holder_slot_m
-        insert_z = hz + PROBE_GRASP_HEIGHT_M + 0.004
-        return [
-            _down(FRONT_VIA_M, 1.0, dwell_s=0.0, tolerance_m=0.03),
-            _down((hx, hy, 0.44), 1.0, dwell_s=0.3),
-            _down((hx, hy, insert_z), 1.0, dwell_s=0.3, tolerance_m=0.004),
-            _down((hx, hy, insert_z), 0.0, dwell_s=0.6),
-            _down((hx, hy, 0.44), 0.0, dwell_s=0.2),
-        ]
+    @staticmethod
+    def plan(scene: PlanScene, style: PlanStyle) -> list[Waypoint]:
+        """Bring the held probe to the holder, lower it into the cup, let go, rise (re-grasping a dropped one)."""
+        hx, hy, hz = scene.facts.holder_slot_m
+        plan: list[Waypoint] = []
+        # From the start the probe is held at the far side of the box: always through the via.
+        from_xy: Vec3 | None = None
+        if style.from_scene and scene.held != "probe":
+            plan = grasp(
+                scene,
+                style,
+                scene.probe_position_world_m,
+                grasp_height_m=PROBE_GRASP_HEIGHT_M,
+                approach_z_m=PROBE_TRAVEL_HEIGHT_M,
+                lift_z_m=PROBE_TRAVEL_HEIGHT_M,
+            )
+            from_xy = scene.probe_position_world_m
+        elif style.from_scene:
+            plan = rise_to(scene, PROBE_CLEAR_Z_M, 1.0)
+            from_xy = scene.tcp_position_world_m
+        if from_xy is None or math.hypot(from_xy[0] - hx, from_xy[1] - hy) > HOLDER_DIRECT_RADIUS_M:
+            plan.append(via(FRONT_VIA_M, 1.0))
+        insert = place(
+            style,
+            (hx, hy),
+            place_z_m=hz + PROBE_GRASP_HEIGHT_M + PROBE_INSERT_CLEARANCE_M,
+            retreat_z_m=PROBE_TRAVEL_HEIGHT_M,
+            approach_dwell_s=style.align_s,
+            tolerance_m=style.insert_tolerance_m,
+            start_m=None if plan else scene.tcp_position_world_m,
+        )
+        return plan + insert
 
 
 class PostOutTask(GloveboxTask):
@@ -242,19 +320,26 @@ class PostOutTask(GloveboxTask):
         at_mouth = math.hypot(x - PORT_MOUTH_XY_M[0], y - PORT_MOUTH_XY_M[1]) < 0.03
         return at_mouth and _resting_on(physics, "canister", self.scene.tray_top_z_m, held)
 
-    def nominal_plan(self, physics: GloveboxPhysics) -> list[Waypoint]:
-        x, y, z = _body_position(physics, "canister")
-        grasp_z = z + CANISTER_GRASP_HEIGHT_M
+    @staticmethod
+    def plan(scene: PlanScene, style: PlanStyle) -> list[Waypoint]:
+        """Pick the canister up (from the scene: unless held), carry it to the port mouth, set it on the tray."""
+        plan: list[Waypoint] = []
+        if not (style.from_scene and scene.held == "canister"):
+            plan = grasp(
+                scene,
+                style,
+                scene.canister_position_world_m,
+                grasp_height_m=CANISTER_GRASP_HEIGHT_M,
+                approach_z_m=FLOOR_APPROACH_Z_M if style.low_approach else POST_OUT_LIFT_Z_M,
+                lift_z_m=POST_OUT_LIFT_Z_M,
+            )
         mx, my = PORT_MOUTH_XY_M
-        place_z = self.scene.tray_top_z_m + CANISTER_GRASP_HEIGHT_M + 0.005
+        # The last approach and retreat keep to the port mouth's stand-off, as an operator does.
+        standoff = (mx - PORT_SETBACK_M, my, TRAVEL_HEIGHT_M)
+        place_z = scene.facts.tray_top_z_m + CANISTER_GRASP_HEIGHT_M + CANISTER_SET_DOWN_CLEARANCE_M
         return [
-            _down(REORIENT_POINT_M, 0.0, dwell_s=0.2, tolerance_m=0.02),
-            _down((x, y, 0.30), 0.0, dwell_s=0.2),
-            _down((x, y, grasp_z), 0.0, dwell_s=0.3, tolerance_m=0.005),
-            _down((x, y, grasp_z), 1.0, dwell_s=0.8),
-            _down((x, y, 0.36), 1.0, dwell_s=0.2),
-            _down((mx - 0.05, my, TRAVEL_HEIGHT_M), 1.0, dwell_s=0.2),
-            _down((mx, my, place_z), 1.0, dwell_s=0.3, tolerance_m=0.005),
-            _down((mx, my, place_z), 0.0, dwell_s=0.6),
-            _down((mx - 0.05, my, TRAVEL_HEIGHT_M), 0.0, dwell_s=0.2),
+            *plan,
+            tool_down(standoff, 1.0, dwell_s=style.pause_s),
+            *set_down((mx, my), place_z),
+            tool_down(standoff, 0.0, dwell_s=style.pause_s),
         ]

@@ -1,8 +1,10 @@
-"""Task plans: task-space keyframes with gripper states."""
+"""Task plans: task-space keyframes with gripper states, and the tool-down keyframe helper."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+
+from glovebox_env.sim.spatial import Vec3
 
 #: TCP pointing down, fingers closing along world y: the pose for top grasps.
 TOOL_DOWN_QUAT = (0.0, 1.0, 0.0, 0.0)
@@ -25,3 +27,12 @@ class Waypoint:
     gripper_closure: float
     dwell_s: float = 0.3
     tolerance_m: float = 0.01
+
+
+def tool_down(position_world_m: Vec3, closure: float, *, dwell_s: float = 0.0, tolerance_m: float = 0.01) -> Waypoint:
+    """A waypoint with the tool pointing down (:data:`TOOL_DOWN_QUAT`) at a TCP position, world frame [m].
+
+    ``closure``: the gripper command, 0 open to 1 closed; ``dwell_s``: the hold once there [s];
+    ``tolerance_m``: the arrival tolerance [m].
+    """
+    return Waypoint(position_world_m, TOOL_DOWN_QUAT, closure, dwell_s=dwell_s, tolerance_m=tolerance_m)

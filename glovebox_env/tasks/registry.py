@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 from glovebox_env.errors import ConfigurationError
-from glovebox_env.tasks.base import Task
+from glovebox_env.tasks.base import GloveboxTask, Task
 from glovebox_env.tasks.free_teleop import FreeTeleopTask
 from glovebox_env.tasks.manipulation import (
     GraspSensorTask,
@@ -12,8 +14,14 @@ from glovebox_env.tasks.manipulation import (
     PostOutTask,
     ReturnSensorTask,
 )
+from glovebox_env.tasks.plan_scene import PlanScene
+from glovebox_env.tasks.plan_style import PlanStyle
+from glovebox_env.tasks.plans import Waypoint
 from glovebox_env.tasks.sequence import SequenceTask
 from glovebox_env.tasks.surveys import GridSurveyTask, RadiationSurveyTask
+
+#: A task's one planner: the scene and a style in, the waypoints that finish the task out.
+TaskPlanner = Callable[[PlanScene, PlanStyle], list[Waypoint]]
 
 TASK_CLASSES: dict[str, type[Task]] = {
     "post_in": PostInTask,
@@ -37,6 +45,23 @@ PAPER_TASKS: tuple[str, ...] = (
     "post_out",
     "grid_survey",
 )
+
+
+_PAPER_TASK_CLASSES: tuple[type[GloveboxTask], ...] = (
+    PostInTask,
+    PlaceFloorTask,
+    GraspSensorTask,
+    RadiationSurveyTask,
+    ReturnSensorTask,
+    PostOutTask,
+    GridSurveyTask,
+)
+#: The one planner of each of the paper's seven tasks, by name (``GloveboxTask.plan``).
+TASK_PLANNERS: dict[str, TaskPlanner] = {task.name: task.plan for task in _PAPER_TASK_CLASSES}
+
+
+#: Tasks 1-6, the order the paper recorded them in succession (``"sequence"``; data 2).
+SEQUENCE_TASKS: tuple[str, ...] = PAPER_TASKS[:6]
 
 
 def make_task(name: str) -> Task:

@@ -24,6 +24,10 @@ PROBE_GRASP_HEIGHT_M = 0.075
 PROBE_DETECTOR_DEPTH_M = 0.05
 #: Safe height for moving about with the tool down [m].
 TRAVEL_HEIGHT_M = 0.40
+#: TCP height for moving the probe in and out of its holder: its head clears the cup [m].
+PROBE_TRAVEL_HEIGHT_M = 0.44
+#: Where place_floor puts the canister (centre, world [m]); the other floor starts scatter round it.
+FLOOR_PLACE_XY_M = (0.20, -0.03)
 #: Where the arm turns its tool down first, clear of the back wall and the gloves [m].
 REORIENT_POINT_M: Vec3 = (0.15, -0.15, 0.40)
 #: A via point in front of the base for crossing the box: going straight across past the base
