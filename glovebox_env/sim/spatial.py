@@ -138,6 +138,11 @@ def quat_slerp(quat_a: VectorLike, quat_b: VectorLike, fraction: float) -> Quat:
     return rotate_world(quat_a, (fraction * x, fraction * y, fraction * z))
 
 
+def quat_angle_rad(quat_a: FloatArray, quat_b: FloatArray) -> float:
+    """Angle of the rotation between two unit quaternions (w, x, y, z), arrays (4,) [rad], in [0, pi]."""
+    return 2.0 * math.acos(min(1.0, abs(float(quat_a @ quat_b))))
+
+
 def quat_to_matrix(quaternion: VectorLike) -> FloatArray:
     """3 x 3 rotation matrix of a unit quaternion."""
     out = np.empty(9)
