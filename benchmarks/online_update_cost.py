@@ -21,7 +21,7 @@ from threadpoolctl import threadpool_limits
 from intent.model import IntentModel, LabelMap
 from intent.network import IntentNet, IntentNetConfig
 from intent.online import OnlineRecognizer
-from intent.recordings import JOINT_CHANNELS
+from intent.recording import JOINT_CHANNELS
 from intent.standardizer import ChannelStandardizer
 
 

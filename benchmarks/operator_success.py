@@ -17,25 +17,33 @@ import gymnasium as gym
 import numpy as np
 
 import glovebox_env  # noqa: F401  (registers Glovebox-v0)
+from glovebox_env.episode import Episode, EpisodeHook
 from glovebox_env.fidelity import FIDELITIES, fidelity_named
 from glovebox_env.operators import NAMED_PERSONAS, HumanOperator
+from glovebox_env.tasks.registry import PAPER_TASKS
 
-TASKS = ("post_in", "place_floor", "grasp_sensor", "radiation_survey", "return_sensor", "post_out", "grid_survey")
+TASKS = PAPER_TASKS
+
+
+class UnsafeContacts(EpisodeHook):
+    """Whether any step had an unsafe glovebox contact."""
+
+    seen = False
+
+    def after_step(self, episode: Episode) -> None:
+        self.seen |= bool(episode.info["unsafe_contact_count"])
 
 
 def episode(job: tuple[str, str, int, str]) -> tuple[str, str, bool, float, int, bool]:
     task, persona, seed, fidelity = job
     env = gym.make("Glovebox-v0", task=task, **fidelity_named(fidelity).env_kwargs())
-    observation, _ = env.reset(seed=seed)
+    observation, info = env.reset(seed=seed)
     core = env.unwrapped
     operator = HumanOperator.for_env(core, persona=NAMED_PERSONAS[persona], rng=np.random.default_rng(seed))
-    unsafe = False
-    for _ in range(env.spec.max_episode_steps):
-        observation, _, terminated, truncated, info = env.step(operator.act(observation))
-        unsafe |= bool(info["unsafe_contact_count"])
-        if terminated or truncated:
-            break
+    contacts = UnsafeContacts()
+    info = Episode(env, observation=observation, info=info, driver=operator.act, hooks=[contacts]).run().info
     env.close()
+    unsafe = contacts.seen
     return task, persona, bool(info["success"]), float(info["time_s"]), int(info["clutch_count"]), unsafe
 
 

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from typing import Any, cast
 
 import gymnasium as gym
@@ -10,15 +9,16 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
+from glovebox_env.action_layout import ACTION_SIZE, decode_action
 from glovebox_env.clocks import Clocks
-from glovebox_env.errors import ConfigurationError, InvalidActionError
+from glovebox_env.errors import ConfigurationError
 from glovebox_env.haptics.assist_channel import AssistCommand
 from glovebox_env.haptics.force_rendering import FeedbackGains
 from glovebox_env.haptics.master_device import MasterState
 from glovebox_env.haptics.master_handle import HandParams
 from glovebox_env.haptics.master_params import MasterParams
 from glovebox_env.haptics.slave_controller import SlaveControllerParams
-from glovebox_env.haptics.teleop import OperatorInput, TeleopLoop
+from glovebox_env.haptics.teleop import TeleopLoop
 from glovebox_env.haptics.workspace import SlaveWorkspace
 from glovebox_env.radiation.field import PointSource, ProbeCounter, RadiationField
 from glovebox_env.sim.contacts import ContactMonitor, ContactReport, contact_geoms
@@ -33,9 +33,7 @@ from glovebox_env.sim.physics import (
 from glovebox_env.sim.rendering import SceneRenderer
 from glovebox_env.sim.spatial import vec3
 from glovebox_env.tasks import Task, make_task
-from glovebox_env.validation import action_array
 
-ACTION_SIZE = 9
 #: Reach sphere radius about joint 2 for commanded TCP targets [m]: J2-to-flange 0.9026 plus
 #: flange-to-TCP 0.13, less a margin that keeps the arm out of its straight, singular pose.
 DEFAULT_REACH_RADIUS_M = 0.95
@@ -271,7 +269,14 @@ class GloveboxEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         return self._observation(), info
 
     def step(self, action: np.ndarray) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
-        self.teleop.run(self._operator_input(action))
+        params = self.master_params
+        self.teleop.run(
+            decode_action(
+                action,
+                max_handle_speed_m_s=params.max_handle_speed_m_s,
+                max_handle_rate_rad_s=params.max_handle_rate_rad_s,
+            )
+        )
         contacts, held = self._contacts_and_held()
         outcome = self.task.evaluate(self.physics, contacts, held)
         reward = float(sum(outcome.reward_terms.values()))
@@ -309,25 +314,6 @@ class GloveboxEnv(gym.Env[dict[str, np.ndarray], np.ndarray]):
         self._renderer.close()
 
     # ------------------------------------------------------------------ plumbing
-    def _operator_input(self, action: np.ndarray) -> OperatorInput:
-        values = action_array(action, shape=(ACTION_SIZE,)).tolist()
-        # A finite sum has no NaN or inf in it; only a non-finite one needs the closer look.
-        if not math.isfinite(sum(values)):
-            bad = [index for index, value in enumerate(values) if not math.isfinite(value)]
-            if bad:
-                raise InvalidActionError(f"action contains NaN or inf at indices {bad}: {values}")
-        clipped = [-1.0 if value < -1.0 else 1.0 if value > 1.0 else value for value in values]
-        params = self.master_params
-        speed = params.max_handle_speed_m_s
-        rate = params.max_handle_rate_rad_s
-        return OperatorInput(
-            velocity_m_s=(clipped[0] * speed, clipped[1] * speed, clipped[2] * speed),
-            rate_rad_s=(clipped[3] * rate, clipped[4] * rate, clipped[5] * rate),
-            clutch_pressed=clipped[6] > 0.0,
-            gripper_closure=0.5 * (clipped[7] + 1.0),
-            deadman_engaged=clipped[8] >= 0.0,
-        )
-
     def _contacts_and_held(self) -> tuple[ContactReport, str | None]:
         """The unsafe contacts and the held payload, from one read of MjData's contacts."""
         data = self.physics.data

@@ -27,12 +27,15 @@ takeover. Thresholds are chosen on validation operators
 from __future__ import annotations
 
 import enum
+import json
 import numbers
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
+from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
 
+from glovebox_env.action_layout import ACTION_VELOCITY
 from glovebox_env.errors import ConfigurationError
 
 
@@ -86,6 +89,28 @@ class ArbiterParams:
             and self.override_speed_m_s > self.active_speed_m_s >= 0.0
         ):
             raise ConfigurationError(f"ramps must be positive and override_speed > active_speed >= 0 in {self}")
+
+
+def save_arbiter_params(path: Path, params: ArbiterParams, *, provenance: dict[str, object]) -> None:
+    """Write the chosen parameters with how they were chosen (JSON)."""
+    if path.is_dir():
+        raise ConfigurationError(f"{path} is a folder; give a file name")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    temporary = path.with_suffix(path.suffix + ".tmp")
+    temporary.write_text(json.dumps({"arbiter": asdict(params), "provenance": provenance}, indent=2) + "\n")
+    temporary.replace(path)
+
+
+def load_arbiter_params(path: Path) -> ArbiterParams:
+    """Read parameters written by :func:`save_arbiter_params`; a bad file says what is wrong."""
+    try:
+        document = json.loads(Path(path).read_text())
+        values = document["arbiter"]
+        return ArbiterParams(**values)
+    except FileNotFoundError:
+        raise ConfigurationError(f"no arbiter parameters at {path}") from None
+    except (json.JSONDecodeError, KeyError, TypeError) as error:
+        raise ConfigurationError(f"{path} is not an arbiter-parameter file ({error})") from None
 
 
 class ArbiterEvent(enum.Enum):
@@ -245,4 +270,4 @@ def hand_velocity_world(
 
     The master's axes are the world's (the mapping is a translation and a scale).
     """
-    return np.clip(np.asarray(action[:3], dtype=float), -1.0, 1.0) * (max_handle_speed_m_s * motion_scale)
+    return np.clip(np.asarray(action[ACTION_VELOCITY], dtype=float), -1.0, 1.0) * (max_handle_speed_m_s * motion_scale)

@@ -16,13 +16,15 @@ import glovebox_env  # noqa: F401  (registers Glovebox-v0)
 from agents.autocomplete.completer import TaskCompleter
 from agents.autocomplete.kinematics import ArmKinematics
 from agents.autocomplete.trajectory import UnreachablePlanError
+from glovebox_env.action_layout import resting_action
 from glovebox_env.env import GloveboxEnv
+from glovebox_env.episode import Episode, EpisodeHook
 from glovebox_env.fidelity import fidelity_named
 from glovebox_env.operators import HumanOperator
 from glovebox_env.operators.persona import Persona
 
 #: The operator's action while the assist drives: hand still on the handle, no clutch.
-RESTING_ACTION = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -1.0, -1.0, 1.0])
+RESTING_ACTION = resting_action()
 #: Longest episode [s].
 HANDOVER_LIMIT_S = 60.0
 
@@ -47,6 +49,40 @@ class HandoverResult:
     completion_time_s: float
 
 
+class _Handover(EpisodeHook):
+    """From ``handover_step`` on, the completer drives at full weight; stops when it fails."""
+
+    def __init__(self, completer: TaskCompleter, task: str, handover_step: int) -> None:
+        self.completer = completer
+        self.task = task
+        self.handover_step = handover_step
+        self.handed_over = False
+        self.peak_contact_force_n = 0.0
+
+    def before_step(self, episode: Episode) -> None:
+        if episode.steps < self.handover_step:
+            return
+        core = episode.core
+        if episode.steps == self.handover_step:
+            self.handed_over = True
+            try:
+                self.completer.start(core, self.task)
+            except UnreachablePlanError as error:
+                self.completer.failure = f"unreachable plan: {error}"
+                episode.stop(self.completer.failure)
+                return
+        force_n = float(episode.info["max_unsafe_contact_force_n"])
+        core.set_assist(self.completer.command(core, blend_weight=1.0, contact_force_n=force_n))
+
+    def after_step(self, episode: Episode) -> None:
+        if self.handed_over:
+            self.peak_contact_force_n = max(
+                self.peak_contact_force_n, float(episode.info["max_unsafe_contact_force_n"])
+            )
+            if self.completer.failure:
+                episode.stop(self.completer.failure)
+
+
 def run_handover(
     *,
     task: str,
@@ -65,36 +101,18 @@ def run_handover(
     assert isinstance(core, GloveboxEnv)
     observation, info = env.reset(seed=seed)
     operator = HumanOperator.for_env(core, persona=persona, rng=np.random.default_rng(seed))
-    completer = TaskCompleter(kinematics or ArmKinematics(core.physics))
-    handover_step = round(handover_s / core.dt)
-    peak_contact = 0.0
-    handed_over = False
-    for step in range(round(HANDOVER_LIMIT_S / core.dt)):
-        if step < handover_step:
-            action = operator.act(observation)
-        else:
-            if step == handover_step:
-                handed_over = True
-                try:
-                    completer.start(core, task)
-                except UnreachablePlanError as error:
-                    completer.failure = f"unreachable plan: {error}"
-                    break
-            command = completer.command(
-                core, blend_weight=1.0, contact_force_n=float(info["max_unsafe_contact_force_n"])
-            )
-            core.set_assist(command)
-            action = RESTING_ACTION
-        observation, _, terminated, truncated, info = env.step(action)
-        if handed_over:
-            peak_contact = max(peak_contact, float(info["max_unsafe_contact_force_n"]))
-        if terminated or truncated or completer.failure:
-            break
+    handover = _Handover(TaskCompleter(kinematics or ArmKinematics(core.physics)), task, round(handover_s / core.dt))
+
+    def act(observation: dict[str, np.ndarray]) -> np.ndarray:
+        return RESTING_ACTION if handover.handed_over else operator.act(observation)
+
+    episode = Episode(env, observation=observation, info=info, driver=act, hooks=[handover])
+    info = episode.run(round(HANDOVER_LIMIT_S / core.dt)).info
     env.close()
     return HandoverResult(
         success=bool(info["success"]),
-        failure=completer.failure,
-        handed_over=handed_over,
-        peak_contact_force_n=peak_contact,
+        failure=handover.completer.failure,
+        handed_over=handover.handed_over,
+        peak_contact_force_n=handover.peak_contact_force_n,
         completion_time_s=float(info["time_s"]),
     )

@@ -20,6 +20,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from glovebox_env.sim.physics import ARM_JOINT_NAMES, GEN3_JOINT_SPEED_LIMIT_RAD_S, GloveboxPhysics
+from glovebox_env.sim.spatial import quat_to_matrix
 
 TCP_FRAME = "tcp"
 #: Bodies carried rigidly by joint_7 (their inertia joins the last link).
@@ -30,20 +31,14 @@ def _placement(rotation: NDArray[np.float64], translation: NDArray[np.float64]) 
     return pin.SE3(np.asarray(rotation, dtype=float), np.asarray(translation, dtype=float))
 
 
-def _quat_matrix(quat_wxyz: NDArray[np.float64]) -> NDArray[np.float64]:
-    matrix = np.empty(9)
-    mujoco.mju_quat2Mat(matrix, np.asarray(quat_wxyz, dtype=float))
-    return matrix.reshape(3, 3)
-
-
 def _body_placement(model: mujoco.MjModel, body: int) -> pin.SE3:
     """Body frame relative to its parent body's frame (as compiled)."""
-    return _placement(_quat_matrix(model.body_quat[body]), model.body_pos[body])
+    return _placement(quat_to_matrix(model.body_quat[body]), model.body_pos[body])
 
 
 def _body_inertia(model: mujoco.MjModel, body: int) -> pin.Inertia:
     """Spatial inertia of a body in its own frame."""
-    rotation = _quat_matrix(model.body_iquat[body])
+    rotation = quat_to_matrix(model.body_iquat[body])
     inertia = rotation @ np.diag(model.body_inertia[body]) @ rotation.T
     return pin.Inertia(float(model.body_mass[body]), np.array(model.body_ipos[body]), inertia)
 

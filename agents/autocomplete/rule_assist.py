@@ -49,11 +49,11 @@ class RuleAssist:
         #: Time of the first engagement on the right task [s]; NaN: none yet.
         self.takeover_latency_s = math.nan
 
-    def decide(
+    def command(
         self,
         env: GloveboxEnv,
-        probabilities: NDArray[np.floating],
         *,
+        probabilities: NDArray[np.floating],
         operator_action: NDArray[np.floating],
         contact_force_n: float,
         time_s: float,

@@ -5,8 +5,8 @@ Reproduce them (docs/assist.md)::
     glovebox generate --preset operators --out data/operators --workers 2
     glovebox generate --preset sampled --trials 48 --out data/sampled --workers 2
     glovebox intent train --data data/operators --data data/sampled --exclude-groups stretcher,shaky \
-        --min-prefix-s 0.5 --seed 0 --threads 2 --out agents/data/intent_model.pt
-    glovebox tune-arbiter --model agents/data/intent_model.pt --out agents/data/arbiter.json
+        --min-prefix-s 0.5 --seed 0 --threads 2 --out agents/autocomplete/data/intent_model.pt
+    glovebox tune-arbiter --model agents/autocomplete/data/intent_model.pt --out agents/autocomplete/data/arbiter.json
 """
 
 from __future__ import annotations

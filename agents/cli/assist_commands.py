@@ -24,11 +24,10 @@ def _names(text: str) -> tuple[str, ...]:
 
 def _evaluate(args: argparse.Namespace) -> int:
     writable_folder(args.out)
-    from agents.autocomplete.arbiter import ArbiterParams
+    from agents.autocomplete.arbiter import ArbiterParams, load_arbiter_params
     from agents.autocomplete.shipped import SHIPPED_ARBITER_PATH, SHIPPED_MODEL_PATH
     from agents.study.effort_study import StudyPlan, goal_check, markdown_table, run_study, write_results
     from agents.study.plots import plot_effort
-    from agents.study.threshold_tuning import load_arbiter_params
 
     arbiter_path = Path(args.arbiter) if args.arbiter else SHIPPED_ARBITER_PATH
     arbiter = load_arbiter_params(arbiter_path) if arbiter_path.exists() or args.arbiter else ArbiterParams()
@@ -81,7 +80,8 @@ def _evaluate(args: argparse.Namespace) -> int:
 
 def _tune(args: argparse.Namespace) -> int:
     writable_file(args.out)
-    from agents.study.threshold_tuning import save_arbiter_params, sweep_table, tune_thresholds, validation_personas
+    from agents.autocomplete.arbiter import save_arbiter_params
+    from agents.study.threshold_tuning import sweep_table, tune_thresholds, validation_personas
     from intent.model import IntentModel
 
     model = IntentModel.load(args.model)

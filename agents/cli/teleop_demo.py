@@ -13,6 +13,7 @@ import gymnasium as gym
 import numpy as np
 from tqdm import tqdm
 
+from glovebox_env.episode import Episode, EpisodeHook
 from glovebox_env.operators.scripted_master import ScriptedMaster
 from glovebox_env.tasks.plans import TOOL_DOWN_QUAT, Waypoint
 
@@ -112,6 +113,21 @@ def _path_length(points: list[np.ndarray]) -> float:
     return float(np.sum(np.linalg.norm(np.diff(np.asarray(points), axis=0), axis=1)))
 
 
+class _FollowScript(EpisodeHook):
+    """Records every step, shows the waypoints reached, and ends the episode with the script."""
+
+    def __init__(self, script: ScriptedMaster, record: EpisodeRecord, bar: tqdm) -> None:
+        self.script = script
+        self.record = record
+        self.bar = bar
+
+    def after_step(self, episode: Episode) -> None:
+        self.record.append(episode.observation, episode.info)
+        self.bar.update(self.script.index - self.bar.n)
+        if self.script.done:
+            episode.stop("script done")
+
+
 def run_teleop_demo(*, seed: int = 0, progress: bool = True) -> tuple[DemoSummary, EpisodeRecord]:
     """Run the scripted teleoperation episode; returns its summary and traces."""
     import time
@@ -124,15 +140,10 @@ def run_teleop_demo(*, seed: int = 0, progress: bool = True) -> tuple[DemoSummar
     script = ScriptedMaster(waypoints=demo_waypoints(), master_params=core.master_params, dt_s=core.dt)
     record = EpisodeRecord()
     record.append(observation, info)
-    limit = env.spec.max_episode_steps if env.spec is not None and env.spec.max_episode_steps else 3000
     start = time.perf_counter()
     with tqdm(total=len(script.waypoints), desc="teleop demo", unit="waypoint", disable=not progress) as bar:
-        for _ in range(limit):
-            observation, _, terminated, truncated, info = env.step(script.act(observation))
-            record.append(observation, info)
-            bar.update(script.index - bar.n)
-            if script.done or terminated or truncated:
-                break
+        follow = _FollowScript(script, record, bar)
+        info = Episode(env, observation=observation, info=info, driver=script.act, hooks=[follow]).run().info
     wall = time.perf_counter() - start
     canister = core.physics.data.body("canister").xpos.copy()
     env.close()

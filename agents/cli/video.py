@@ -11,9 +11,10 @@ from pathlib import Path
 
 from PIL import Image
 
+from agents.autocomplete.arbiter import load_arbiter_params
 from agents.autocomplete.shipped import SHIPPED_ARBITER_PATH, SHIPPED_MODEL_PATH
-from agents.episode.effort_episode import RecognizerSource, run_episode
-from agents.study.threshold_tuning import load_arbiter_params
+from agents.episode.effort_episode import run_episode
+from agents.episode.hooks import RecognizerSource
 from glovebox_env.operators import NAMED_PERSONAS
 from intent.model import IntentModel
 from intent.online import OnlineRecognizer

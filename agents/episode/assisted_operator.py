@@ -20,9 +20,9 @@ import numpy as np
 
 from agents.autocomplete.completion_plans import plan_rest
 from agents.autocomplete.scene_state import SceneState
+from glovebox_env.action_layout import ACTION_GRIPPER, resting_action
 from glovebox_env.env import GloveboxEnv
 from glovebox_env.operators import HumanOperator
-from glovebox_env.operators.human_operator import ACTION_CLUTCH, ACTION_DEADMAN, ACTION_GRIPPER
 from glovebox_env.operators.persona import Persona
 
 #: How long a resting operator watches an arm that does not move before taking over [s].
@@ -61,11 +61,7 @@ class AssistedOperator:
             self._noticed_s += self.env.dt
             if self._noticed_s >= self.persona.reaction_delay_s and not self._stalled(observation):
                 self.resting = True
-                action = np.zeros(9)
-                action[ACTION_CLUTCH] = -1.0
-                action[ACTION_DEADMAN] = 1.0
-                action[ACTION_GRIPPER] = self._trigger
-                return action
+                return resting_action(gripper=self._trigger)
         else:
             self._noticed_s = 0.0
             self.distrusting = self.distrusting and assist_task == self.task

@@ -14,7 +14,6 @@ from typing import Protocol
 
 import gymnasium as gym
 import numpy as np
-from numpy.typing import NDArray
 
 import glovebox_env  # noqa: F401  (registers Glovebox-v0)
 from agents.autocomplete.arbiter import ArbiterParams
@@ -22,10 +21,11 @@ from agents.autocomplete.kinematics import ArmKinematics
 from agents.autocomplete.rule_assist import RuleAssist
 from agents.episode.assisted_operator import AssistedOperator
 from agents.episode.effort_meter import EffortMeter
+from agents.episode.hooks import AssistHook, FrameHook, IntentSource, MeterHook, OracleSource, RecognizerHook
 from glovebox_env.env import GloveboxEnv
+from glovebox_env.episode import Episode, EpisodeHook
 from glovebox_env.errors import ConfigurationError
 from glovebox_env.operators.persona import Persona
-from intent.online import OnlineRecognizer
 
 #: The rule-based study's conditions; ``learned`` (a trained assist, :mod:`agents.learned.policy`)
 #: joins them where a policy is given.
@@ -33,46 +33,6 @@ STUDY_CONDITIONS = ("unassisted", "intent", "oracle")
 CONDITIONS = (*STUDY_CONDITIONS, "learned")
 #: Longest study episode [s]: unassisted tasks take 5-40 s.
 EPISODE_LIMIT_S = 90.0
-
-
-class IntentSource(Protocol):
-    """Class probabilities, one update per env step."""
-
-    task_names: tuple[str, ...]
-
-    def reset(self) -> None: ...
-
-    def update(self, joint_state: NDArray[np.floating]) -> NDArray[np.floating]: ...
-
-
-class RecognizerSource:
-    """The online recogniser on the arm's 24 joint signals."""
-
-    def __init__(self, recognizer: OnlineRecognizer) -> None:
-        self.recognizer = recognizer
-        self.task_names = tuple(recognizer.model.label_map.names)
-
-    def reset(self) -> None:
-        self.recognizer.reset()
-
-    def update(self, joint_state: NDArray[np.floating]) -> NDArray[np.floating]:
-        return self.recognizer.update(joint_state).probabilities
-
-
-class OracleSource:
-    """Certainty about the true task from the first step."""
-
-    def __init__(self, *, task_names: tuple[str, ...], task: str) -> None:
-        if task not in task_names:
-            raise ConfigurationError(f"task {task!r} is not one of {task_names}")
-        self.task_names = task_names
-        self._probabilities = np.array([1.0 if name == task else 0.0 for name in task_names])
-
-    def reset(self) -> None:
-        pass
-
-    def update(self, joint_state: NDArray[np.floating]) -> NDArray[np.floating]:
-        return self._probabilities
 
 
 @dataclass(frozen=True)
@@ -148,10 +108,9 @@ def run_episode(
     elif condition == "oracle":
         names = intent.task_names if intent is not None else (task,)
         source = OracleSource(task_names=names, task=task)
+    hooks: list[EpisodeHook] = [] if frames_out is None else [FrameHook(frames_out, every=frame_every)]
     assist: RuleAssist | None = None
-    probabilities = None
     if source is not None:
-        source.reset()
         assist = RuleAssist(
             task_names=source.task_names,
             kinematics=kinematics or ArmKinematics(core.physics),
@@ -159,36 +118,21 @@ def run_episode(
             dt_s=core.dt,
         )
         assist.reset(true_task=task)
-        probabilities = source.update(observation["joint_state"])
-    meter = EffortMeter(
-        handle_pose=observation["master_pose"],
-        max_handle_speed_m_s=core.master_params.max_handle_speed_m_s,
-        dt_s=core.dt,
-    )
-    action = np.zeros(9)
-    for step in range(round(limit_s / core.dt)):
-        if frames_out is not None and step % frame_every == 0:
-            frames_out.append(np.asarray(env.render()))
-        if assist is not None and probabilities is not None:
-            core.set_assist(
-                assist.decide(
-                    core,
-                    probabilities,
-                    operator_action=action,
-                    contact_force_n=float(info["max_unsafe_contact_force_n"]),
-                    time_s=float(info["time_s"]),
-                )
-            )
-        action = operator.act(observation, assist_task=None if assist is None else assist.assist_task)
-        observation, _, terminated, truncated, info = env.step(action)
-        if source is not None:
-            probabilities = source.update(observation["joint_state"])
-        meter.update(action, observation, info)
-        if terminated or truncated:
-            break
+        recognizer = RecognizerHook(source)
+        hooks += [recognizer, AssistHook(assist, recognizer)]
+    meter = MeterHook()
+    hooks.append(meter)
+
+    def act(observation: dict[str, np.ndarray]) -> np.ndarray:
+        return operator.act(observation, assist_task=None if assist is None else assist.assist_task)
+
+    episode = Episode(env, observation=observation, info=info, driver=act, hooks=hooks)
+    episode.run(round(limit_s / core.dt))
+    info = episode.info
+    assert meter.meter is not None
     env.close()
     return episode_metrics(
-        task=task, persona=persona.name, condition=condition, seed=seed, info=info, meter=meter, assist=assist
+        task=task, persona=persona.name, condition=condition, seed=seed, info=info, meter=meter.meter, assist=assist
     )
 
 

@@ -6,18 +6,13 @@ env (its per-step increments are reward terms), so both count effort the same wa
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
-from glovebox_env.operators.human_operator import ACTION_CLUTCH
-
-
-def quat_angle_rad(quat_a: NDArray[np.floating], quat_b: NDArray[np.floating]) -> float:
-    """Rotation angle between two unit quaternions (w, x, y, z) [rad]."""
-    return 2.0 * math.acos(min(1.0, abs(float(quat_a @ quat_b))))
+from glovebox_env.action_layout import ACTION_CLUTCH, ACTION_MOTION, ACTION_VELOCITY
+from glovebox_env.sim.spatial import quat_angle_rad
 
 
 @dataclass(frozen=True)
@@ -76,11 +71,11 @@ class EffortMeter:
         presses = int(clutch and not self._clutch_previous)
         self._clutch_previous = clutch
         clutched = bool(info["clutch_engaged"])
-        active = bool(np.any(action[:6] != 0.0)) or clutch
+        active = bool(np.any(action[ACTION_MOTION] != 0.0)) or clutch
         work = 0.0
         if active:
             # Work against the rendered force: hand velocity opposite the force on the handle.
-            hand_velocity = np.clip(action[:3], -1.0, 1.0) * self.max_handle_speed_m_s
+            hand_velocity = np.clip(action[ACTION_VELOCITY], -1.0, 1.0) * self.max_handle_speed_m_s
             work = max(0.0, -float(observation["feedback_wrench"][:3] @ hand_velocity)) * self.dt_s
         contact = int(info["unsafe_contact_count"]) > 0
         onset = contact and not self._in_contact

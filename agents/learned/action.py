@@ -243,9 +243,9 @@ class ResidualAssist(_LearnedChannel):
         wanted = self.correction[:3] * self.limits.max_offset_m
         step = self.limits.max_offset_rate_m_s * self.dt_s
         self.offset_m = self.offset_m + np.clip(wanted - self.offset_m, -step, step)
-        base = self.rule.decide(
+        base = self.rule.command(
             env,
-            probabilities,
+            probabilities=probabilities,
             operator_action=operator_action,
             contact_force_n=contact_force_n,
             time_s=time_s,

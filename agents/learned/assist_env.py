@@ -58,8 +58,8 @@ from agents.autocomplete.arbiter import ArbiterParams
 from agents.autocomplete.kinematics import ArmKinematics
 from agents.autocomplete.rule_assist import RuleAssist
 from agents.episode.assisted_operator import AssistedOperator
-from agents.episode.effort_episode import EpisodeMetrics, RecognizerSource, episode_metrics
-from agents.episode.effort_meter import EffortMeter
+from agents.episode.effort_episode import EpisodeMetrics, episode_metrics
+from agents.episode.hooks import AssistHook, MeterHook, RecognizerHook, RecognizerSource
 from agents.learned.action import ACTION_SIZES, ASSIST_MODES, AssistActionLimits, DirectAssist, ResidualAssist
 from agents.learned.observation import assist_observation, observation_size
 from agents.learned.reward import (
@@ -70,6 +70,7 @@ from agents.learned.reward import (
     step_reward_terms,
 )
 from glovebox_env.env import GloveboxEnv
+from glovebox_env.episode import Episode
 from glovebox_env.errors import ConfigurationError, InvalidActionError
 from glovebox_env.fidelity import fidelity_named
 from glovebox_env.operators import NAMED_PERSONAS, TRAINING_PERSONAS
@@ -102,8 +103,8 @@ class GloveboxAssistEnv(gym.Env[np.ndarray, np.ndarray]):
         episode_cycle: list[tuple[str, int]] | list[list[Any]] | None = None,
         render_mode: str | None = None,
     ) -> None:
+        from agents.autocomplete.arbiter import load_arbiter_params
         from agents.autocomplete.shipped import SHIPPED_ARBITER_PATH, SHIPPED_MODEL_PATH
-        from agents.study.threshold_tuning import load_arbiter_params
 
         if mode not in ASSIST_MODES:
             raise ConfigurationError(f"unknown assist mode {mode!r}; modes: {ASSIST_MODES}")
@@ -163,7 +164,9 @@ class GloveboxAssistEnv(gym.Env[np.ndarray, np.ndarray]):
         size = observation_size(len(self.intent.task_names))
         self.observation_space = spaces.Box(-np.inf, np.inf, shape=(size,), dtype=np.float32)
         self.persona_name = self.personas[0]
-        self.meter: EffortMeter | None = None
+        self.episode: Episode | None = None
+        self._recognizer = RecognizerHook(self.intent)
+        self._meter = MeterHook()
         self._seed = 0
 
     # ------------------------------------------------------------------ Gymnasium API
@@ -184,67 +187,54 @@ class GloveboxAssistEnv(gym.Env[np.ndarray, np.ndarray]):
         # With a seed the episode is the effort study's episode of that seed.
         self._seed = int(seed) if seed is not None else int(self.np_random.integers(2**31 - 1))
         core = self.glovebox
-        self._observation, info = core.reset(seed=self._seed)
+        observation, info = core.reset(seed=self._seed)
         self.operator = AssistedOperator(
             persona=NAMED_PERSONAS[self.persona_name],
             env=core,
             task=self.task_name,
             rng=np.random.default_rng(self._seed),
         )
-        self.intent.reset()
-        self._probabilities = self.intent.update(self._observation["joint_state"])
         self.assist.reset(true_task=self.task_name)
-        self.meter = EffortMeter(
-            handle_pose=self._observation["master_pose"],
-            max_handle_speed_m_s=core.master_params.max_handle_speed_m_s,
-            dt_s=core.dt,
+        self._recognizer = RecognizerHook(self.intent)
+        self._meter = MeterHook()
+        self.episode = Episode(
+            core,
+            observation=observation,
+            info=info,
+            driver=self._operator_act,
+            hooks=(self._recognizer, AssistHook(self.assist, self._recognizer), self._meter),
         )
-        self._operator_action = np.zeros(9)
-        self._info = info
         self._progress = self._phase_progress(info)
         self._takeovers = 0
         return self._assist_observation(), self._step_info({name: 0.0 for name in REWARD_TERMS})
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        if self.meter is None:
+        if self.episode is None:
             raise RuntimeError("GloveboxAssist-v0: step() before reset()")
         array = action_array(action, shape=(ACTION_SIZES[self.mode],))
         if not np.all(np.isfinite(array)):
             raise InvalidActionError(f"action contains NaN or inf: {array.tolist()}")
         self.assist.set_action(array)
-        core = self.glovebox
+        episode = self.episode
         terms = dict.fromkeys(REWARD_TERMS, 0.0)
         if isinstance(self.assist, ResidualAssist):
             terms["correction"] = correction_cost(self.reward_weights, self.assist.correction)
         terminated = truncated = False
         for _ in range(self.decision_period_steps):
-            info = self._info
-            core.set_assist(
-                self.assist.command(
-                    core,
-                    probabilities=self._probabilities,
-                    operator_action=self._operator_action,
-                    contact_force_n=float(info["max_unsafe_contact_force_n"]),
-                    time_s=float(info["time_s"]),
-                )
-            )
-            distrusting = self.operator.distrusting
-            self._operator_action = self.operator.act(self._observation, assist_task=self.assist.assist_task)
-            self._takeovers += int(self.operator.distrusting and not distrusting)
-            self._observation, _, terminated, _, info = core.step(self._operator_action)
-            self._info = info
-            self._probabilities = self.intent.update(self._observation["joint_state"])
-            effort = self.meter.update(self._operator_action, self._observation, info)
+            episode.step()
+            info = episode.info
+            terminated = episode.terminated
+            assert self._meter.last is not None
             progress = self._phase_progress(info)
             step_terms = step_reward_terms(
                 self.reward_weights,
-                effort=effort,
+                effort=self._meter.last,
                 previous=self._progress,
                 current=progress,
                 success=bool(info["success"]),
                 assist_weight=float(info["assist_weight"]),
                 operator_resting=self.operator.resting,
-                dt_s=core.dt,
+                dt_s=self.glovebox.dt,
             )
             self._progress = progress
             for name, value in step_terms.items():
@@ -260,6 +250,13 @@ class GloveboxAssistEnv(gym.Env[np.ndarray, np.ndarray]):
             self._step_info(terms),
         )
 
+    def _operator_act(self, observation: dict[str, np.ndarray]) -> np.ndarray:
+        """The operator's action beside the assist, counting takeovers from a standing assist."""
+        distrusting = self.operator.distrusting
+        action = self.operator.act(observation, assist_task=self.assist.assist_task)
+        self._takeovers += int(self.operator.distrusting and not distrusting)
+        return action
+
     def render(self) -> np.ndarray | None:
         """The front camera, 320 x 240 RGB, with ``render_mode="rgb_array"``; else None."""
         return self.glovebox.render()
@@ -274,15 +271,15 @@ class GloveboxAssistEnv(gym.Env[np.ndarray, np.ndarray]):
     # ------------------------------------------------------------------ the study's view
     def episode_metrics(self, *, condition: str = "learned") -> EpisodeMetrics:
         """The effort study's metrics of the episode so far (call when it has ended)."""
-        if self.meter is None:
+        if self.episode is None or self._meter.meter is None:
             raise RuntimeError("GloveboxAssist-v0: episode_metrics() before reset()")
         metrics = episode_metrics(
             task=self.task_name,
             persona=self.persona_name,
             condition=condition,
             seed=self._seed,
-            info=self._info,
-            meter=self.meter,
+            info=self.episode.info,
+            meter=self._meter.meter,
             assist=self.assist,
         )
         # Taking over from an assist that left the arm standing is an override too.
@@ -301,7 +298,7 @@ class GloveboxAssistEnv(gym.Env[np.ndarray, np.ndarray]):
         core = self.glovebox
         task = core.task
         assert isinstance(task, GloveboxTask)
-        _, goal = task.phase(core.physics, self._info["held_object"])
+        _, goal = task.phase(core.physics, self._episode().info["held_object"])
         return np.asarray(goal, dtype=float) - core.physics.tcp_position_view
 
     def _assist_observation(self) -> np.ndarray:
@@ -316,22 +313,30 @@ class GloveboxAssistEnv(gym.Env[np.ndarray, np.ndarray]):
                 target, _, _ = completer.target()
                 completer_offset = np.asarray(target, dtype=float) - core.physics.tcp_position_view
             rule_weight = self.assist.rule_weight
+        episode = self._episode()
+        probabilities = self._recognizer.probabilities
+        assert probabilities is not None
         return assist_observation(
-            glovebox_observation=self._observation,
-            operator_action=self._operator_action,
-            probabilities=self._probabilities,
-            assist_weight=float(self._info["assist_weight"]),
-            held=self._info["held_object"],
+            glovebox_observation=episode.observation,
+            operator_action=episode.action,
+            probabilities=probabilities,
+            assist_weight=float(episode.info["assist_weight"]),
+            held=episode.info["held_object"],
             goal_minus_tcp_m=self._goal_minus_tcp_m(),
             coverage=self._progress.coverage,
-            elapsed_s=float(self._info["time_s"]),
+            elapsed_s=float(episode.info["time_s"]),
             completer_target_minus_tcp_m=completer_offset,
             rule_weight=rule_weight,
             completer_active=active,
         )
 
+    def _episode(self) -> Episode:
+        if self.episode is None:
+            raise RuntimeError("GloveboxAssist-v0: used before reset()")
+        return self.episode
+
     def _step_info(self, terms: dict[str, float]) -> dict[str, Any]:
-        info = self._info
+        info = self._episode().info
         return {
             **{f"reward_{name}": value for name, value in terms.items()},
             "success": bool(info["success"]),

@@ -2,13 +2,17 @@
 
 Episodes run in worker processes (``workers``), each loading the intent model once. The
 summary pools a task's episodes over the personas and seeds asked for; each metric is a mean
-with a 95 % t-interval, and the assisted conditions carry their % change against unassisted.
+with a 95 % t-interval (none over a single episode), and the assisted conditions carry their
+% change against unassisted. :func:`markdown_table` is every metric (summary.md);
+:func:`compact_table` the key figures, narrow enough for a terminal.
 """
 
 from __future__ import annotations
 
 import csv
+import dataclasses
 import math
+import textwrap
 from collections.abc import Sequence
 from dataclasses import dataclass, fields
 from multiprocessing import get_context
@@ -19,7 +23,8 @@ from tqdm import tqdm
 
 from agents.autocomplete.arbiter import ArbiterParams
 from agents.autocomplete.kinematics import ArmKinematics
-from agents.episode.effort_episode import CONDITIONS, EPISODE_LIMIT_S, EpisodeMetrics, RecognizerSource, run_episode
+from agents.episode.effort_episode import CONDITIONS, EPISODE_LIMIT_S, EpisodeMetrics, run_episode
+from agents.episode.hooks import RecognizerSource
 from agents.learned.policy import LearnedAssistPolicy, run_learned_episode
 from glovebox_env.errors import ConfigurationError
 from glovebox_env.operators import NAMED_PERSONAS
@@ -49,6 +54,26 @@ SUMMARY_METRICS: tuple[tuple[str, str, str], ...] = (
 )
 #: Metrics whose change against unassisted the study's goal is stated in.
 EFFORT_METRICS = ("master_path_m", "clutch_count")
+#: The key figures of the compact table: (field, heading, format).
+KEY_METRICS: tuple[tuple[str, str, str], ...] = (
+    ("success", "success", ".2f"),
+    ("completion_time_s", "time s", ".1f"),
+    ("master_path_m", "path m", ".2f"),
+    ("clutch_count", "clutches", ".1f"),
+    ("takeover_latency_s", "takeover s", ".1f"),
+    ("wrong_takeovers", "wrong", ".2f"),
+)
+#: What the compact table's headings mean.
+KEY_LEGEND = (
+    "success: rate; time: completion time [s]; path: master handle path [m]; clutches: presses; "
+    "takeover: time to the first takeover on the right task [s]; wrong: wrong takeovers per episode."
+)
+#: Metrics whose % change against unassisted the compact table's footer gives.
+KEY_CHANGES: tuple[tuple[str, str], ...] = (
+    ("completion_time_s", "time"),
+    ("master_path_m", "path"),
+    ("clutch_count", "clutches"),
+)
 
 
 @dataclass(frozen=True)
@@ -162,12 +187,17 @@ def run_study(plan: StudyPlan, *, workers: int = 1, progress: bool = True) -> li
 
 @dataclass(frozen=True)
 class SummaryCell:
-    """A metric's mean, 95 % CI and % change of the mean against unassisted (None for unassisted)."""
+    """A metric's mean, 95 % CI and % change of the mean against unassisted (None for unassisted).
+
+    ``count`` is the episodes the mean is over (those with a finite value); with fewer than 2
+    the interval is the mean itself, and the tables print the mean alone.
+    """
 
     mean: float
     low: float
     high: float
     change_pct: float | None
+    count: int = 0
 
 
 def summarize(results: Sequence[EpisodeMetrics]) -> dict[tuple[str, str], dict[str, SummaryCell]]:
@@ -180,7 +210,7 @@ def summarize(results: Sequence[EpisodeMetrics]) -> dict[tuple[str, str], dict[s
         cells = {}
         for name, _, _ in SUMMARY_METRICS:
             interval = mean_interval([float(getattr(row, name)) for row in rows])
-            cells[name] = SummaryCell(interval.mean, interval.low, interval.high, None)
+            cells[name] = SummaryCell(interval.mean, interval.low, interval.high, None, interval.n)
         summary[(task, condition)] = cells
     for (task, condition), cells in summary.items():
         base = summary.get((task, "unassisted"))
@@ -190,7 +220,7 @@ def summarize(results: Sequence[EpisodeMetrics]) -> dict[tuple[str, str], dict[s
             reference = base[name].mean
             if math.isfinite(reference) and reference != 0.0 and math.isfinite(cell.mean):
                 change = 100.0 * (cell.mean - reference) / abs(reference)
-                cells[name] = SummaryCell(cell.mean, cell.low, cell.high, change)
+                cells[name] = dataclasses.replace(cell, change_pct=change)
     return summary
 
 
@@ -221,25 +251,106 @@ def goal_check(results: Sequence[EpisodeMetrics], *, condition: str = "intent") 
 def _format(cell: SummaryCell, spec: str) -> str:
     if not math.isfinite(cell.mean):
         return "n/a"
-    text = f"{cell.mean:{spec}} [{cell.low:{spec}}, {cell.high:{spec}}]"
+    text = f"{cell.mean:{spec}}"
+    if cell.count >= 2:
+        text += f" [{cell.low:{spec}}, {cell.high:{spec}}]"
     if cell.change_pct is not None:
         text += f" ({cell.change_pct:+.0f} %)"
     return text
 
 
-def markdown_table(results: Sequence[EpisodeMetrics]) -> str:
-    """Means [95 % CI] (% change against unassisted), one row per task and condition."""
-    summary = summarize(results)
-    header = "| task | condition | n | " + " | ".join(heading for _, heading, _ in SUMMARY_METRICS) + " |"
-    lines = [header, "|" + "---|" * (3 + len(SUMMARY_METRICS))]
+def _episode_counts(results: Sequence[EpisodeMetrics]) -> dict[tuple[str, str], int]:
     counts: dict[tuple[str, str], int] = {}
     for result in results:
         counts[(result.task, result.condition)] = counts.get((result.task, result.condition), 0) + 1
-    for task, condition in sorted(summary, key=lambda key: (key[0], CONDITIONS.index(key[1]))):
+    return counts
+
+
+def _row_order(summary: dict[tuple[str, str], dict[str, SummaryCell]]) -> list[tuple[str, str]]:
+    return sorted(summary, key=lambda key: (key[0], CONDITIONS.index(key[1])))
+
+
+def markdown_table(results: Sequence[EpisodeMetrics]) -> str:
+    """Means [95 % CI] (% change against unassisted), one row per task and condition; every metric.
+
+    A cell over one episode is its mean alone (no interval).
+    """
+    summary = summarize(results)
+    header = "| task | condition | n | " + " | ".join(heading for _, heading, _ in SUMMARY_METRICS) + " |"
+    lines = [header, "|" + "---|" * (3 + len(SUMMARY_METRICS))]
+    counts = _episode_counts(results)
+    for task, condition in _row_order(summary):
         cells = summary[(task, condition)]
         values = " | ".join(_format(cells[name], spec) for name, _, spec in SUMMARY_METRICS)
         lines.append(f"| {task} | {condition} | {counts[(task, condition)]} | {values} |")
     return "\n".join(lines)
+
+
+def _key_cell(cell: SummaryCell, spec: str, *, interval: bool) -> str:
+    """A compact cell: the mean, with ± the 95 % CI's half-width over 2 or more episodes."""
+    if not math.isfinite(cell.mean):
+        return "n/a"
+    if interval and cell.count >= 2:
+        return f"{cell.mean:{spec}}±{(cell.high - cell.low) / 2.0:{spec}}"
+    return f"{cell.mean:{spec}}"
+
+
+def _aligned(rows: Sequence[Sequence[str]], *, numeric_from: int) -> list[str]:
+    """Rows (the first the headings) as a padded Markdown table; columns from ``numeric_from`` right-aligned."""
+    widths = [max(len(row[column]) for row in rows) for column in range(len(rows[0]))]
+
+    def line(row: Sequence[str]) -> str:
+        cells = [
+            text.rjust(width) if column >= numeric_from else text.ljust(width)
+            for column, (text, width) in enumerate(zip(row, widths, strict=True))
+        ]
+        return "| " + " | ".join(cells) + " |"
+
+    rule = "|" + "|".join(("-" * (w + 1) + ":") if c >= numeric_from else "-" * (w + 2) for c, w in enumerate(widths))
+    return [line(rows[0]), rule + "|", *(line(row) for row in rows[1:])]
+
+
+def compact_table(results: Sequence[EpisodeMetrics], *, width: int = 100) -> str:
+    """The key figures (:data:`KEY_METRICS`) as a Markdown table no wider than ``width`` characters.
+
+    One row per task and condition: n episodes, then each figure's mean, ± the half-width of its
+    95 % CI where the cell has 2 or more episodes (none over one); if those intervals would make
+    a row wider than ``width``, means only (the intervals are in :func:`markdown_table`). Below
+    it the legend (units) and, per assisted condition, the mean over tasks of the % change
+    against unassisted of time, path and clutches; all lines wrapped to ``width``.
+    """
+    if width < 40:
+        raise ValueError(f"width must be at least 40 characters, got {width}")
+    summary = summarize(results)
+    counts = _episode_counts(results)
+    headings = ["task", "condition", "n", *(heading for _, heading, _ in KEY_METRICS)]
+    for interval in (True, False):
+        rows = [headings]
+        for task, condition in _row_order(summary):
+            cells = summary[(task, condition)]
+            figures = [_key_cell(cells[name], spec, interval=interval) for name, _, spec in KEY_METRICS]
+            rows.append([task, condition, str(counts[(task, condition)]), *figures])
+        table = _aligned(rows, numeric_from=2)
+        if max(len(line) for line in table) <= width:
+            break
+    notes = [KEY_LEGEND]
+    if any(cell.count >= 2 for cells in summary.values() for cell in cells.values()):
+        notes.append(
+            "± is the half-width of the 95 % CI." if interval else "Means; their 95 % CIs are in the full table."
+        )
+    tasks = sorted({task for task, _ in summary})
+    for condition in CONDITIONS:
+        paired = [task for task in tasks if (task, condition) in summary and (task, "unassisted") in summary]
+        if condition == "unassisted" or not paired:
+            continue
+        changes = []
+        for name, label in KEY_CHANGES:
+            values = [summary[(task, condition)][name].change_pct for task in paired]
+            finite = [value for value in values if value is not None]
+            changes.append(f"{label} {np.mean(finite):+.0f} %" if finite else f"{label} n/a")
+        notes.append(f"{condition} vs unassisted, mean change over {len(paired)} tasks: {', '.join(changes)}.")
+    wrapped = [line for note in notes for line in textwrap.wrap(note, width)]
+    return "\n".join([*table, "", *wrapped])
 
 
 def write_results(results: Sequence[EpisodeMetrics], out: Path) -> dict[str, Path]:

@@ -15,11 +15,9 @@ its whole duration as latency (no help is the slowest help).
 from __future__ import annotations
 
 import itertools
-import json
 import math
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass
-from pathlib import Path
+from dataclasses import dataclass
 
 import gymnasium as gym
 import numpy as np
@@ -28,7 +26,9 @@ from tqdm import tqdm
 
 import glovebox_env  # noqa: F401
 from agents.autocomplete.arbiter import Arbiter, ArbiterEvent, ArbiterParams
+from agents.episode.hooks import RecognizerHook, RecognizerSource
 from glovebox_env.env import GloveboxEnv
+from glovebox_env.episode import Episode
 from glovebox_env.errors import ConfigurationError
 from glovebox_env.operators import HumanOperator, sample_persona
 from glovebox_env.operators.persona import Persona
@@ -73,19 +73,15 @@ def record_stream(*, model: IntentModel, task: str, persona: Persona, seed: int)
     names = tuple(model.label_map.names)
     if task not in names:
         raise ConfigurationError(f"task {task!r} is not one of the model's classes {names}")
-    recognizer = OnlineRecognizer(model)
     env = gym.make("Glovebox-v0", task=task)
     core = env.unwrapped
     assert isinstance(core, GloveboxEnv)
-    observation, _ = env.reset(seed=seed)
+    observation, info = env.reset(seed=seed)
     operator = HumanOperator.for_env(core, persona=persona, rng=np.random.default_rng(seed))
-    rows = []
-    for _ in range(env.spec.max_episode_steps if env.spec and env.spec.max_episode_steps else 12000):
-        observation, _, terminated, truncated, _ = env.step(operator.act(observation))
-        rows.append(recognizer.update(observation["joint_state"]).probabilities)
-        if terminated or truncated:
-            break
+    recognizer = RecognizerHook(RecognizerSource(OnlineRecognizer(model)), include_start=False, keep=True)
+    Episode(env, observation=observation, info=info, driver=operator.act, hooks=[recognizer]).run()
     env.close()
+    rows = recognizer.history
     return ProbabilityStream(task, persona.name, names.index(task), np.asarray(rows), core.dt)
 
 
@@ -184,28 +180,6 @@ def tune_thresholds(
         off_threshold=_off_threshold(best.on_threshold),
     )
     return params, rows, best
-
-
-def save_arbiter_params(path: Path, params: ArbiterParams, *, provenance: dict[str, object]) -> None:
-    """Write the chosen parameters with how they were chosen (JSON)."""
-    if path.is_dir():
-        raise ConfigurationError(f"{path} is a folder; give a file name")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    temporary = path.with_suffix(path.suffix + ".tmp")
-    temporary.write_text(json.dumps({"arbiter": asdict(params), "provenance": provenance}, indent=2) + "\n")
-    temporary.replace(path)
-
-
-def load_arbiter_params(path: Path) -> ArbiterParams:
-    """Read parameters written by :func:`save_arbiter_params`; a bad file says what is wrong."""
-    try:
-        document = json.loads(Path(path).read_text())
-        values = document["arbiter"]
-        return ArbiterParams(**values)
-    except FileNotFoundError:
-        raise ConfigurationError(f"no arbiter parameters at {path}") from None
-    except (json.JSONDecodeError, KeyError, TypeError) as error:
-        raise ConfigurationError(f"{path} is not an arbiter-parameter file ({error})") from None
 
 
 def sweep_table(rows: Sequence[SweepRow], chosen: SweepRow) -> str:

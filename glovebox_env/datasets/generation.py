@@ -21,9 +21,7 @@ already in the manifest, and refuses to add trials of another fidelity to a fold
 from __future__ import annotations
 
 import csv
-import os
-import tempfile
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, replace
 from multiprocessing import get_context
 from pathlib import Path
@@ -33,7 +31,10 @@ import gymnasium as gym
 import numpy as np
 from tqdm import tqdm
 
+from glovebox_env.action_layout import resting_action
+from glovebox_env.datasets.manifest import MANIFEST, read_manifest, write_atomic, write_manifest
 from glovebox_env.env import GloveboxEnv
+from glovebox_env.episode import Driver, Episode, EpisodeHook
 from glovebox_env.errors import ConfigurationError
 from glovebox_env.fidelity import fidelity_named
 from glovebox_env.haptics.assist_channel import AssistCommand
@@ -41,16 +42,13 @@ from glovebox_env.operators import NAMED_PERSONAS, HumanOperator, Persona, sampl
 from glovebox_env.sim.physics import JOINT_STATE_CHANNELS
 from glovebox_env.tasks import TASK_CLASSES
 from glovebox_env.tasks.plans import Waypoint
+from glovebox_env.tasks.registry import SEQUENCE_TASKS
 
 PRESETS = ("data1", "data2", "data3", "operators", "sampled")
 DEFAULT_TRIALS = {"data1": 20, "data2": 20, "data3": 4, "operators": 3, "sampled": 12}
 #: Persona ``sampledNN`` is drawn with seed SAMPLED_PERSONA_SEED + NN (the validation operators
 #: of the arbiter's tuning use another seed, so the two never coincide).
 SAMPLED_PERSONA_SEED = 5000
-MANIFEST = "manifest.csv"
-MANIFEST_COLUMNS = ("file", "label", "task", "persona", "seed", "duration_s", "success", "clutch_count", "fidelity")
-#: Manifests written before the fidelity column: their trials ran at the reference fidelity.
-_LEGACY_MANIFEST_COLUMNS = MANIFEST_COLUMNS[:-1]
 DATA1_CHANNELS: tuple[str, ...] = (
     *(f"ee_{name}" for name in ("x", "y", "z", "qw", "qx", "qy", "qz")),
     *(f"wrist_{name}" for name in ("fx", "fy", "fz", "tx", "ty", "tz")),
@@ -58,7 +56,6 @@ DATA1_CHANNELS: tuple[str, ...] = (
     "finger_left_position",
     "finger_right_position",
 )
-SEQUENCE_TASKS = ("post_in", "place_floor", "grasp_sensor", "radiation_survey", "return_sensor", "post_out")
 
 
 @dataclass(frozen=True)
@@ -142,30 +139,84 @@ def _file_name(spec: TrialSpec, task: str) -> str:
     return f"task{label}_trial{spec.trial:02d}.csv"
 
 
-def _follow_plan_with_assist(env: gym.Env, plan: list[Waypoint]) -> Iterator[tuple[dict[str, np.ndarray], dict]]:
-    """Drive the arm through a plan on the assist channel alone (data 1's autonomous runs)."""
-    core = cast(GloveboxEnv, env.unwrapped)
-    idle = np.zeros(9)
-    idle[6], idle[7], idle[8] = -1.0, -1.0, 1.0
-    for waypoint in plan:
-        command = AssistCommand(
+class _PlanFollower(EpisodeHook):
+    """Drives the arm through a plan on the assist channel alone (data 1's autonomous runs).
+
+    Each waypoint is commanded once; the next follows when the TCP has stayed within the
+    waypoint's tolerance for its dwell, or after 1000 steps. The episode stops after the last.
+    """
+
+    def __init__(self, plan: list[Waypoint]) -> None:
+        self.plan = plan
+        self.index = -1
+        self.command: AssistCommand | None = None
+        self._steps = self._settled = 0
+
+    def on_start(self, episode: Episode) -> None:
+        self._advance(episode)
+
+    def after_step(self, episode: Episode) -> None:
+        assert self.command is not None
+        waypoint = self.plan[self.index]
+        self._steps += 1
+        tcp_m = episode.observation["ee_pose"][:3]
+        if np.linalg.norm(tcp_m - self.command.target_position_world_m) < waypoint.tolerance_m:
+            self._settled += 1
+            if self._settled > round(waypoint.dwell_s / episode.core.dt):
+                self._advance(episode)
+                return
+        if self._steps >= 1000:
+            self._advance(episode)
+
+    def _advance(self, episode: Episode) -> None:
+        self.index += 1
+        self._steps = self._settled = 0
+        if self.index >= len(self.plan):
+            episode.stop("plan done")
+            return
+        waypoint = self.plan[self.index]
+        self.command = AssistCommand(
             blend_weight=1.0,
             target_position_world_m=np.asarray(waypoint.position_world_m),
             target_quat_world=np.asarray(waypoint.quat_world),
             gripper_closure=waypoint.gripper_closure,
         )
-        core.set_assist(command)
-        dwell_steps = round(waypoint.dwell_s / core.dt)
-        settled = 0
-        for _ in range(1000):
-            observation, _, terminated, truncated, info = env.step(idle)
-            yield observation, info
-            if terminated or truncated:
-                return
-            if np.linalg.norm(observation["ee_pose"][:3] - command.target_position_world_m) < waypoint.tolerance_m:
-                settled += 1
-                if settled > dwell_steps:
-                    break
+        episode.core.set_assist(self.command)
+
+
+class _Recorder(EpisodeHook):
+    """One row per frame (the start state's, then each step's), cut into one segment per task.
+
+    With ``next_operator`` a sequence is cut where a task succeeds, and the operator for the
+    next task is planned afresh from the scene there; without it the trial is one segment.
+    """
+
+    def __init__(
+        self,
+        row: Callable[[dict[str, np.ndarray], float], np.ndarray],
+        next_operator: Callable[[], Driver] | None = None,
+    ) -> None:
+        self.row = row
+        self.next_operator = next_operator
+        self.segments: list[tuple[str, list[np.ndarray], dict]] = []
+
+    def on_start(self, episode: Episode) -> None:
+        self.current = episode.info["task"]
+        self.rows = [self.row(episode.observation, episode.info["time_s"])]
+        self.start_clutch = 0
+
+    def after_step(self, episode: Episode) -> None:
+        info = episode.info
+        self.rows.append(self.row(episode.observation, info["time_s"]))
+        if self.next_operator is not None and info.get("task_success") and not episode.terminated:
+            # One task of the sequence is done: close its file, plan the next from here.
+            self.segments.append((self.current, self.rows, {**info, "clutch_since": self.start_clutch}))
+            self.current, self.rows, self.start_clutch = episode.core.task.active_name, [], info["clutch_count"]
+            episode.driver = self.next_operator()
+
+    def finish(self, info: dict) -> list[tuple[str, list[np.ndarray], dict]]:
+        """The segments, the last one closed with the episode's final ``info``."""
+        return [*self.segments, (self.current, self.rows, {**info, "clutch_since": self.start_clutch})]
 
 
 def run_trial(spec: TrialSpec) -> list[RecordedFile]:
@@ -178,8 +229,6 @@ def run_trial(spec: TrialSpec) -> list[RecordedFile]:
     observation, info = env.reset(seed=spec.seed)
     rng = np.random.default_rng(spec.seed)
     channels = DATA1_CHANNELS if spec.preset == "data1" else JOINT_STATE_CHANNELS
-    segments: list[tuple[str, list[np.ndarray], dict]] = []
-    current, rows = info["task"], []
 
     def row(obs: dict[str, np.ndarray], time_s: float) -> np.ndarray:
         if spec.preset == "data1":
@@ -189,32 +238,22 @@ def run_trial(spec: TrialSpec) -> list[RecordedFile]:
             values = obs["joint_state"]
         return np.concatenate(([time_s], values))
 
-    rows.append(row(observation, info["time_s"]))
-    start_clutch = 0
     if spec.preset == "data1":
-        steps = _follow_plan_with_assist(env, core.task.nominal_plan(core.physics))
-        for observation, info in steps:
-            rows.append(row(observation, info["time_s"]))
-        segments.append((current, rows, info))
+        idle = resting_action()
+        recorder = _Recorder(row)
+        hooks: list[EpisodeHook] = [recorder, _PlanFollower(core.task.nominal_plan(core.physics))]
+        episode = Episode(env, observation=observation, info=info, driver=lambda _: idle, hooks=hooks)
     else:
         persona = persona_named(spec.persona)
 
-        def operator() -> HumanOperator:
-            return HumanOperator.for_env(core, persona=persona, rng=rng)
+        def operator() -> Driver:
+            return HumanOperator.for_env(core, persona=persona, rng=rng).act
 
-        person = operator()
-        for _ in range(env.spec.max_episode_steps if env.spec and env.spec.max_episode_steps else 12000):
-            observation, _, terminated, truncated, info = env.step(person.act(observation))
-            rows.append(row(observation, info["time_s"]))
-            if info.get("task_success") and not terminated:
-                # One task of the sequence is done: close its file, plan the next from here.
-                segments.append((current, rows, {**info, "clutch_since": start_clutch}))
-                current, rows, start_clutch = core.task.active_name, [], info["clutch_count"]
-                person = operator()
-            if terminated or truncated:
-                break
-        segments.append((current, rows, {**info, "clutch_since": start_clutch}))
+        recorder = _Recorder(row, operator)
+        episode = Episode(env, observation=observation, info=info, driver=operator(), hooks=[recorder])
+    episode.run()
     env.close()
+    segments = recorder.finish(episode.info)
 
     files = []
     for task, task_rows, end_info in segments:
@@ -241,17 +280,6 @@ def run_trial(spec: TrialSpec) -> list[RecordedFile]:
     return files
 
 
-def _write_atomic(path: Path, write: object) -> None:
-    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(handle, "w", newline="") as stream:
-            write(stream)  # type: ignore[operator]
-        os.replace(temporary, path)
-    except BaseException:
-        Path(temporary).unlink(missing_ok=True)
-        raise
-
-
 def write_recording(directory: Path, recorded: RecordedFile) -> Path:
     """Write one trial file atomically; returns its path."""
     path = directory / recorded.name
@@ -261,52 +289,8 @@ def write_recording(directory: Path, recorded: RecordedFile) -> Path:
         writer.writerow(recorded.channels)
         writer.writerows(np.round(recorded.rows, 6).tolist())
 
-    _write_atomic(path, write)
+    write_atomic(path, write)
     return path
-
-
-#: Manifest columns that hold numbers, and how each must parse.
-_NUMERIC_COLUMNS = {"label": int, "seed": int, "duration_s": float, "clutch_count": int}
-
-
-def _check_manifest_row(row: dict, *, path: Path, line: int) -> None:
-    """A manifest row as :func:`_write_manifest` writes it, or a ConfigurationError naming its line."""
-    if None in row:
-        raise ConfigurationError(f"{path}, line {line}: more fields than the header's {len(row) - 1}")
-    missing = [column for column, value in row.items() if value is None]
-    if missing:
-        raise ConfigurationError(f"{path}, line {line}: no value for {missing} (a cut-off row?)")
-    for column, parse in _NUMERIC_COLUMNS.items():
-        try:
-            parse(row[column])
-        except ValueError:
-            raise ConfigurationError(f"{path}, line {line}: {column} {row[column]!r} is not a number") from None
-    if row["success"] not in ("True", "False"):
-        raise ConfigurationError(f"{path}, line {line}: success {row['success']!r} is neither True nor False")
-
-
-def read_manifest(directory: Path) -> list[dict[str, str]]:
-    """Rows of the manifest (empty if there is none yet); legacy rows read as fidelity "reference".
-
-    A malformed manifest (not UTF-8, a row cut off or with extra fields, a number that does not
-    parse) raises a ConfigurationError naming the file and the line.
-    """
-    path = directory / MANIFEST
-    if not path.exists():
-        return []
-    rows = []
-    try:
-        with path.open(newline="", encoding="utf-8-sig") as stream:
-            reader = csv.DictReader(stream)
-            columns = None if reader.fieldnames is None else tuple(reader.fieldnames)
-            if columns not in (MANIFEST_COLUMNS, _LEGACY_MANIFEST_COLUMNS):
-                raise ConfigurationError(f"{path} is not a glovebox manifest (columns {reader.fieldnames})")
-            for row in reader:
-                _check_manifest_row(row, path=path, line=reader.line_num)
-                rows.append({"fidelity": "reference", **row})
-    except UnicodeDecodeError as error:
-        raise ConfigurationError(f"{path} is not UTF-8 text: {error}") from None
-    return rows
 
 
 def _check_same_trials(existing: list[dict[str, str]], specs: list[TrialSpec], *, path: Path) -> None:
@@ -329,15 +313,6 @@ def _check_same_trials(existing: list[dict[str, str]], specs: list[TrialSpec], *
                 f"{specs[0].preset} run would write it as task {wanted[0]}, persona {wanted[1]}, seed {wanted[2]} "
                 "(another preset or --seed?); generate into another folder"
             )
-
-
-def _write_manifest(directory: Path, rows: list[dict[str, object]]) -> None:
-    def write(stream: object) -> None:
-        writer = csv.DictWriter(stream, fieldnames=MANIFEST_COLUMNS)  # type: ignore[arg-type]
-        writer.writeheader()
-        writer.writerows(sorted(rows, key=lambda row: str(row["file"])))
-
-    _write_atomic(directory / MANIFEST, write)
 
 
 def _trial_files(spec: TrialSpec) -> set[str]:
@@ -395,7 +370,7 @@ def generate(
                     write_recording(out, recorded)
                     manifest = [row for row in manifest if row["file"] != recorded.name]
                     manifest.append({"file": recorded.name, **recorded.manifest})
-                _write_manifest(out, manifest)
+                write_manifest(out, manifest)
                 bar.update(1)
         finally:
             if pool is not None:

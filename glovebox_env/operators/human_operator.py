@@ -32,6 +32,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from glovebox_env.action_layout import ACTION_CLUTCH, ACTION_MOTION, gripper_command, resting_action
 from glovebox_env.haptics.master_params import MasterParams
 from glovebox_env.operators.motion_kernel import Motion6, MotionConstants, motion_action, reach_motion
 from glovebox_env.operators.persona import Persona
@@ -53,9 +54,6 @@ from glovebox_env.tasks.plans import Waypoint
 if TYPE_CHECKING:
     from glovebox_env.env import GloveboxEnv
 
-ACTION_CLUTCH = 6
-ACTION_GRIPPER = 7
-ACTION_DEADMAN = 8
 #: Proportional correction of the reach towards its reference [1/s].
 TRACKING_GAIN_PER_S = 3.0
 #: Peak angular speed a person asks for [rad/s].
@@ -258,11 +256,8 @@ class HumanOperator:
     def act(self, observation: dict[str, np.ndarray], feedback_wrench_master: FloatArray | None = None) -> np.ndarray:
         """The action for this env step; ``feedback_wrench_master`` defaults to the observation's."""
         self._time_s += self.dt_s
-        action = np.zeros(9)
-        action[ACTION_DEADMAN] = 1.0
-        action[ACTION_CLUTCH] = -1.0
         waypoint = self.waypoints[min(self.index, len(self.waypoints) - 1)]
-        action[ACTION_GRIPPER] = 2.0 * waypoint.gripper_closure - 1.0
+        action = resting_action(gripper=gripper_command(waypoint.gripper_closure))
         if self.done:
             return action
         master_pose = tuple(observation["master_pose"].tolist())
@@ -283,7 +278,7 @@ class HumanOperator:
             hx, hy, hz = handle_position
             rx, ry, rz = handle_rotation
             velocity, rate = (-4.0 * hx, -4.0 * hy, -4.0 * hz), (-4.0 * rx, -4.0 * ry, -4.0 * rz)
-            action[0:6] = motion_action(velocity, rate, self._constants)
+            action[ACTION_MOTION] = motion_action(velocity, rate, self._constants)
             return action
 
         if self._mode is _Mode.WAIT:
@@ -352,5 +347,5 @@ class HumanOperator:
             # After re-indexing the person plans the rest of the reach afresh.
             self._aim_off = False
             return action
-        action[0:6] = motion
+        action[ACTION_MOTION] = motion
         return action

@@ -12,14 +12,17 @@ import math
 
 import numpy as np
 
+from glovebox_env.action_layout import (
+    ACTION_CLUTCH,
+    ACTION_RATE,
+    ACTION_VELOCITY,
+    gripper_command,
+    resting_action,
+)
 from glovebox_env.haptics.master_params import MasterParams
 from glovebox_env.operators.reindexing import heading_out, recentred
 from glovebox_env.sim.spatial import FloatArray, clamp_norm, quat_error_world, rotvec_from_quat
 from glovebox_env.tasks.plans import Waypoint
-
-ACTION_CLUTCH = 6
-ACTION_GRIPPER = 7
-ACTION_DEADMAN = 8
 
 
 class ScriptedMaster:
@@ -67,14 +70,10 @@ class ScriptedMaster:
 
     def act(self, observation: dict[str, np.ndarray]) -> np.ndarray:
         """The action for this env step (see ``GloveboxEnv`` for its layout)."""
-        action = np.zeros(9)
-        action[ACTION_DEADMAN] = 1.0
-        action[ACTION_CLUTCH] = -1.0
         if self.done:
-            action[ACTION_GRIPPER] = 2.0 * self.waypoints[-1].gripper_closure - 1.0
-            return action
+            return resting_action(gripper=gripper_command(self.waypoints[-1].gripper_closure))
         waypoint = self.waypoints[self.index]
-        action[ACTION_GRIPPER] = 2.0 * waypoint.gripper_closure - 1.0
+        action = resting_action(gripper=gripper_command(waypoint.gripper_closure))
         handle_position = observation["master_pose"][:3]
         handle_rotation: FloatArray = np.array(rotvec_from_quat(observation["master_pose"][3:]))
         if self._clutching:
@@ -88,8 +87,12 @@ class ScriptedMaster:
                 self._clutching = False
             else:
                 action[ACTION_CLUTCH] = 1.0
-                action[0:3] = self._scaled(-self.gain_per_s * 2.0 * handle_position, self.params.max_handle_speed_m_s)
-                action[3:6] = self._scaled(-self.gain_per_s * 2.0 * handle_rotation, self.params.max_handle_rate_rad_s)
+                action[ACTION_VELOCITY] = self._scaled(
+                    -self.gain_per_s * 2.0 * handle_position, self.params.max_handle_speed_m_s
+                )
+                action[ACTION_RATE] = self._scaled(
+                    -self.gain_per_s * 2.0 * handle_rotation, self.params.max_handle_rate_rad_s
+                )
                 return action
 
         goal = np.asarray(waypoint.position_world_m)
@@ -121,8 +124,8 @@ class ScriptedMaster:
             self._clutching = True
             action[ACTION_CLUTCH] = 1.0
             return action
-        action[0:3] = self._scaled(velocity, self.params.max_handle_speed_m_s)
-        action[3:6] = self._scaled(rate, self.params.max_handle_rate_rad_s)
+        action[ACTION_VELOCITY] = self._scaled(velocity, self.params.max_handle_speed_m_s)
+        action[ACTION_RATE] = self._scaled(rate, self.params.max_handle_rate_rad_s)
         return action
 
     @staticmethod

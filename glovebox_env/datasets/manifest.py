@@ -1,0 +1,94 @@
+"""The manifest of a generated folder: its schema, defined once, and its reading and writing.
+
+``manifest.csv`` has one row per recorded file, with the columns of :data:`MANIFEST_COLUMNS`:
+the file name, the task's label (1-7) and name, the operator (persona), the trial's seed, its
+duration [s], whether the task succeeded, the clutch presses and the simulation's fidelity.
+:mod:`intent.recordings` reads the same files (it imports nothing of the simulation, so it reads
+the columns it needs by name: ``file``, ``label``, ``task``, ``persona``, ``success``). Every
+write goes to a temporary file renamed into place.
+"""
+
+from __future__ import annotations
+
+import csv
+import os
+import tempfile
+from pathlib import Path
+
+from glovebox_env.errors import ConfigurationError
+
+MANIFEST = "manifest.csv"
+#: The manifest's columns, in file order.
+MANIFEST_COLUMNS = ("file", "label", "task", "persona", "seed", "duration_s", "success", "clutch_count", "fidelity")
+#: Manifests written before the fidelity column: their trials ran at the reference fidelity.
+_LEGACY_MANIFEST_COLUMNS = MANIFEST_COLUMNS[:-1]
+
+
+def write_atomic(path: Path, write: object) -> None:
+    """Write ``path`` through ``write(stream)`` into a temporary file renamed into place.
+
+    An interrupted write leaves the earlier file (or none), never a partial one.
+    """
+    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(handle, "w", newline="") as stream:
+            write(stream)  # type: ignore[operator]
+        os.replace(temporary, path)
+    except BaseException:
+        Path(temporary).unlink(missing_ok=True)
+        raise
+
+
+#: Manifest columns that hold numbers, and how each must parse.
+_NUMERIC_COLUMNS = {"label": int, "seed": int, "duration_s": float, "clutch_count": int}
+
+
+def _check_manifest_row(row: dict, *, path: Path, line: int) -> None:
+    """A manifest row as :func:`write_manifest` writes it, or a ConfigurationError naming its line."""
+    if None in row:
+        raise ConfigurationError(f"{path}, line {line}: more fields than the header's {len(row) - 1}")
+    missing = [column for column, value in row.items() if value is None]
+    if missing:
+        raise ConfigurationError(f"{path}, line {line}: no value for {missing} (a cut-off row?)")
+    for column, parse in _NUMERIC_COLUMNS.items():
+        try:
+            parse(row[column])
+        except ValueError:
+            raise ConfigurationError(f"{path}, line {line}: {column} {row[column]!r} is not a number") from None
+    if row["success"] not in ("True", "False"):
+        raise ConfigurationError(f"{path}, line {line}: success {row['success']!r} is neither True nor False")
+
+
+def read_manifest(directory: Path) -> list[dict[str, str]]:
+    """Rows of the manifest (empty if there is none yet); legacy rows read as fidelity "reference".
+
+    A malformed manifest (not UTF-8, a row cut off or with extra fields, a number that does not
+    parse) raises a ConfigurationError naming the file and the line.
+    """
+    path = directory / MANIFEST
+    if not path.exists():
+        return []
+    rows = []
+    try:
+        with path.open(newline="", encoding="utf-8-sig") as stream:
+            reader = csv.DictReader(stream)
+            columns = None if reader.fieldnames is None else tuple(reader.fieldnames)
+            if columns not in (MANIFEST_COLUMNS, _LEGACY_MANIFEST_COLUMNS):
+                raise ConfigurationError(f"{path} is not a glovebox manifest (columns {reader.fieldnames})")
+            for row in reader:
+                _check_manifest_row(row, path=path, line=reader.line_num)
+                rows.append({"fidelity": "reference", **row})
+    except UnicodeDecodeError as error:
+        raise ConfigurationError(f"{path} is not UTF-8 text: {error}") from None
+    return rows
+
+
+def write_manifest(directory: Path, rows: list[dict[str, object]]) -> None:
+    """Write ``directory``'s manifest atomically, one row per file, sorted by file name."""
+
+    def write(stream: object) -> None:
+        writer = csv.DictWriter(stream, fieldnames=MANIFEST_COLUMNS)  # type: ignore[arg-type]
+        writer.writeheader()
+        writer.writerows(sorted(rows, key=lambda row: str(row["file"])))
+
+    write_atomic(directory / MANIFEST, write)
