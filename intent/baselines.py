@@ -14,7 +14,7 @@ from numpy.typing import NDArray
 from sklearn.neighbors import KNeighborsClassifier
 
 from intent.preprocessing import batch_channels_first
-from intent.recordings import Recording
+from intent.recording import Recording
 from intent.standardizer import ChannelStandardizer
 
 #: Neighbours of the duration-only classifier.

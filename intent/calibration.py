@@ -10,7 +10,7 @@ from scipy.optimize import minimize_scalar
 
 from intent.metrics import ClassIndices
 from intent.model import IntentModel
-from intent.recordings import Recording, prefix_recording, prefix_recording_s
+from intent.recording import Recording, prefix_recording, prefix_recording_s
 
 #: Search range for log T: T from 0.5 to about 20. With a validation set classified perfectly the
 #: likelihood keeps rising as T falls, so an unbounded fit would sharpen without limit; no more

@@ -11,9 +11,11 @@ import numpy as np
 import torch
 
 from intent.arguments import at_least, unit_fraction
+from intent.channels import parse_channel_selection
 from intent.errors import IntentError
 from intent.output_paths import writable_file, writable_folder
-from intent.recordings import Recording, load_recordings
+from intent.recording import Recording
+from intent.recordings import load_recordings
 
 
 def _groups(text: str | None) -> list[str]:
@@ -29,11 +31,28 @@ def _checked_groups(option: str, text: str | None, recordings: list[Recording]) 
     return names
 
 
-def _load(paths: list[str], args: argparse.Namespace) -> list[Recording]:
+def _load(paths: list[str], args: argparse.Namespace, channels: tuple[str, ...] | None = None) -> list[Recording]:
+    """The recordings of every ``--data``, with the channels selected (None: the 24 joint channels)."""
     recordings: list[Recording] = []
     for path in paths:
-        recordings += load_recordings(path, topic=args.topic, successful_only=not args.include_unsuccessful)
+        recordings += load_recordings(
+            path, topic=args.topic, successful_only=not args.include_unsuccessful, channels=channels
+        )
+    layouts = {recording.channels for recording in recordings}
+    if len(layouts) > 1:
+        first = recordings[0]
+        other = next(r for r in recordings if r.channels != first.channels)
+        raise IntentError(
+            f"the --data folders hold different channels: {first.name} has {len(first.channels)} "
+            f"({', '.join(first.channels[:3])}, ...), {other.name} {len(other.channels)} "
+            f"({', '.join(other.channels[:3])}, ...); select the same ones with --channels"
+        )
     return recordings
+
+
+def _selection(args: argparse.Namespace) -> tuple[str, ...] | None:
+    """``--channels`` as its items (names or glob patterns), None when not given."""
+    return None if args.channels is None else parse_channel_selection(args.channels)
 
 
 def _train(args: argparse.Namespace) -> int:
@@ -46,7 +65,7 @@ def _train(args: argparse.Namespace) -> int:
 
     if args.threads:
         torch.set_num_threads(args.threads)
-    recordings = _load(args.data, args)
+    recordings = _load(args.data, args, _selection(args))
     excluded = _checked_groups("--exclude-groups", args.exclude_groups, recordings)
     recordings = [r for r in recordings if r.group not in excluded]
     if not recordings:
@@ -110,7 +129,13 @@ def _evaluate(args: argparse.Namespace) -> int:
     if args.threads:
         torch.set_num_threads(args.threads)
     model = IntentModel.load(args.model)
-    recordings = _load(args.data, args)
+    # The model file names its channels: the data are read with those unless --channels says
+    # otherwise, and then the selection must be the model's, in its order.
+    selection = _selection(args)
+    recordings = _load(args.data, args, model.channels if selection is None else selection)
+    model.check_channels(
+        recordings[0].channels, source="the data" if selection is None else f"--channels {args.channels!r}"
+    )
     wanted = _checked_groups("--groups", args.groups, recordings)
     if wanted:
         recordings = [r for r in recordings if r.group in wanted]
@@ -209,34 +234,39 @@ def _experiments(args: argparse.Namespace) -> int:
     return 0
 
 
-def add_intent_commands(commands: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    """Register ``intent train | evaluate | experiments`` under a parent parser's subcommands."""
-    intent = commands.add_parser(
-        "intent", help="train, evaluate and study the intent CNN", description="Operator intention detection."
-    )
-    sub = intent.add_subparsers(dest="intent_command", required=True)
+def _add_source_options(parser: argparse.ArgumentParser) -> None:
+    """Options every intent command takes: threads, ROS topic, unsuccessful trials, quiet."""
+    parser.add_argument("--threads", type=at_least(0), default=0, help="torch threads (default: torch's own choice)")
+    parser.add_argument("--topic", default="/joint_states", help="JointState topic in ROS bags (default /joint_states)")
+    parser.add_argument("--include-unsuccessful", action="store_true", help="keep trials a manifest marks unsuccessful")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
-    def common(parser: argparse.ArgumentParser) -> None:
-        parser.add_argument(
-            "--threads", type=at_least(0), default=0, help="torch threads (default: torch's own choice)"
-        )
-        parser.add_argument(
-            "--topic", default="/joint_states", help="JointState topic in ROS bags (default /joint_states)"
-        )
-        parser.add_argument(
-            "--include-unsuccessful", action="store_true", help="keep trials a manifest marks unsuccessful"
-        )
-        parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
-    sources = (
-        "DIR is a generated folder (manifest.csv), a folder of CSV files labelled by name (task<N>_...csv, "
-        "time_s plus the 24 joint channels), a ROS 1 .bag / ROS 2 bag folder, or a folder of bags"
+def _add_channels_option(parser: argparse.ArgumentParser, default: str) -> None:
+    parser.add_argument(
+        "--channels",
+        default=None,
+        metavar="LIST",
+        help="the channels to read, in model input order: comma-separated column names and shell-style glob "
+        "patterns (fnmatch, case-sensitive: * ? [seq]; not regular expressions), a pattern taking every matching "
+        "column in the file's order; e.g. 'ur5_*_position,ur5_*_velocity' or 'fx,fy,fz'. Every file must have "
+        f"them (an error names the missing ones). Default: {default}",
     )
+
+
+_SOURCES = (
+    "DIR is a generated folder (manifest.csv), a folder of CSV files labelled by name (task<N>_...csv, "
+    "time_s plus the 24 joint channels, or the columns --channels names), a ROS 1 .bag / ROS 2 bag folder, "
+    "or a folder of bags"
+)
+
+
+def _add_train(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     train = sub.add_parser(
         "train",
         help="train an intent model on recordings",
         description=f"Train the intent CNN and write one model file (weights, standardiser, labels, channels, rate, "
-        f"calibrated temperature). {sources}. Validation: --validation-groups, else 20 % of the groups "
+        f"calibrated temperature). {_SOURCES}. Validation: --validation-groups, else 20 % of the groups "
         f"(operators or recording blocks), else 20 % of the trials.",
     )
     train.add_argument(
@@ -276,14 +306,17 @@ def add_intent_commands(commands: argparse._SubParsersAction[argparse.ArgumentPa
         help="also write a torch.export program (.pt2) taking raw (B, C, L) frames to probabilities",
     )
     train.add_argument("--onnx", default=None, help="also write the same as an ONNX model (needs the 'onnx' extra)")
-    common(train)
+    _add_channels_option(train, "the Gen3's 24 joint channels (a generated folder without them: all its columns)")
+    _add_source_options(train)
     train.set_defaults(handler=_train)
 
+
+def _add_evaluate(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     evaluate = sub.add_parser(
         "evaluate",
         help="score a model on recordings",
         description=f"Macro-F1, per-class F1, confusion matrix and calibration error; for average-head models also "
-        f"online early-classification (accuracy vs fraction observed, earliness, harmonic mean). {sources}. "
+        f"online early-classification (accuracy vs fraction observed, earliness, harmonic mean). {_SOURCES}. "
         f"Writes OUT/scores.json, OUT/confusion.png and OUT/early.png.",
     )
     evaluate.add_argument("--model", required=True, help="model file from `glovebox intent train`")
@@ -300,9 +333,14 @@ def add_intent_commands(commands: argparse._SubParsersAction[argparse.ArgumentPa
         default=0.8,
         help="online 'sure' threshold on the top probability (default 0.8)",
     )
-    common(evaluate)
+    _add_channels_option(
+        evaluate, "the model's own channels (the model file names them); given, they must be the model's"
+    )
+    _add_source_options(evaluate)
     evaluate.set_defaults(handler=_evaluate)
 
+
+def _add_experiments(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     experiments = sub.add_parser(
         "experiments",
         help="the paper's E1-E8 (and D1) under its protocol and a grouped one",
@@ -319,5 +357,16 @@ def add_intent_commands(commands: argparse._SubParsersAction[argparse.ArgumentPa
     experiments.add_argument("--seed", type=at_least(0), default=0, help="first seed (default 0)")
     experiments.add_argument("--epochs", type=int, default=80, help="most epochs per training (default 80)")
     experiments.add_argument("--no-minirocket", action="store_true", help="skip MiniRocket even if aeon is installed")
-    common(experiments)
+    _add_source_options(experiments)
     experiments.set_defaults(handler=_experiments)
+
+
+def add_intent_commands(commands: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    """Register ``intent train | evaluate | experiments`` under a parent parser's subcommands."""
+    intent = commands.add_parser(
+        "intent", help="train, evaluate and study the intent CNN", description="Operator intention detection."
+    )
+    sub = intent.add_subparsers(dest="intent_command", required=True)
+    _add_train(sub)
+    _add_evaluate(sub)
+    _add_experiments(sub)

@@ -18,7 +18,7 @@ import numpy as np
 from intent.metrics import expected_calibration_error, score
 from intent.model import IntentModel
 from intent.online import OnlineRecognizer
-from intent.recordings import Recording
+from intent.recording import Recording
 
 DEFAULT_FRACTIONS = (0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0)
 

@@ -33,7 +33,7 @@ from intent.metrics import ClassificationScores, mean_interval, score
 from intent.model import LabelMap
 from intent.network import IntentNetConfig
 from intent.preprocessing import padded_length
-from intent.recordings import Recording
+from intent.recording import Recording
 from intent.splits import PAPER_SPLITS, Split, grouped_split, random_split
 from intent.standardizer import ChannelStandardizer
 from intent.training import TrainingConfig, train_intent_model

@@ -22,7 +22,7 @@ from numpy.typing import NDArray
 from intent.errors import IntentError
 from intent.network import IntentNet, IntentNetConfig
 from intent.preprocessing import batch_channels_first
-from intent.recordings import SAMPLE_RATE_HZ, Recording
+from intent.recording import SAMPLE_RATE_HZ, Recording
 from intent.standardizer import ChannelStandardizer
 
 ARTIFACT_FORMAT = "glovebox-intent/1"

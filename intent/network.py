@@ -7,7 +7,10 @@ rest of the trial follows. Two heads:
 * ``"flatten"`` — the paper's: the last feature map, batch-normalised per channel, flattened
   into the first dense layer; needs a fixed input length (:attr:`IntentNetConfig.length_frames`).
 * ``"average"`` — length-agnostic for online use: the mean of the last feature map over the
-  valid (non-padded) positions, batch-normalised, into the dense layers. Any prefix length works.
+  valid (non-padded) positions, batch-normalised, into the dense layers. Any prefix length works:
+  a trial shorter than one feature (16 frames) is padded causally, on the left, with zeros (the
+  training mean of each standardised channel, as the flatten head pads), so its one feature
+  sees the whole trial; whatever follows its valid frames in the batch is masked out.
 
 The network returns logits; the softmax lives in the loss (cross-entropy) and in prediction.
 """
@@ -137,9 +140,15 @@ class IntentNet(nn.Module):
         """Logits for a batch.
 
         Args:
-            frames: (B, C, L) standardised, zero-padded at the end.
-            valid_frames: (B,) real frames per trial (``"average"`` head: the mean covers only
-                the features these frames complete); None means all L.
+            frames: (B, C, L) standardised frames, a trial's valid frames first (what follows
+                them is padding and ignored by the ``"average"`` head).
+            valid_frames: (B,) real frames per trial, each >= 1 (``"average"`` head: the mean
+                covers only the features these frames complete; a trial of fewer than
+                :attr:`IntentNetConfig.frames_per_feature` frames is left-padded with zeros to
+                one feature); None means all L.
+
+        Returns:
+            (B, num_classes) logits.
         """
         if frames.ndim != 3 or frames.shape[1] != self.config.in_channels:
             raise ValueError(f"expected (B, {self.config.in_channels}, L) frames, got {tuple(frames.shape)}")
@@ -147,15 +156,39 @@ class IntentNet(nn.Module):
             if frames.shape[2] != self.config.length_frames:
                 raise ValueError(f"the flatten head takes L = {self.config.length_frames}, got {frames.shape[2]}")
             return self.dense(torch.flatten(self.norm(self.features(frames)), 1))
-        if frames.shape[2] < self.config.frames_per_feature:
-            raise ValueError(f"need at least {self.config.frames_per_feature} frames, got {frames.shape[2]}")
-        features = self.features(frames)  # (B, W, L // 16)
+        per_feature = self.config.frames_per_feature
         if valid_frames is None:
-            pooled = features.mean(dim=2)
-        else:
-            if bool((valid_frames < self.config.frames_per_feature).any()):
-                raise ValueError(f"every trial needs at least {self.config.frames_per_feature} frames")
-            count = valid_frames // self.config.frames_per_feature
-            mask = torch.arange(features.shape[2], device=frames.device)[None, :] < count[:, None]
-            pooled = (features * mask[:, None, :]).sum(dim=2) / count[:, None]
+            if frames.shape[2] < 1:
+                raise ValueError("need at least 1 frame, got 0")
+            if frames.shape[2] < per_feature:
+                frames = functional.pad(frames, (per_feature - frames.shape[2], 0))
+            return self.dense(self.norm(self.features(frames).mean(dim=2)))
+        valid = valid_frames.to(device=frames.device, dtype=torch.long)
+        if valid.shape != (frames.shape[0],):
+            raise ValueError(f"valid_frames must be ({frames.shape[0]},), got {tuple(valid.shape)}")
+        if bool((valid < 1).any()) or bool((valid > frames.shape[2]).any()):
+            raise ValueError(f"every trial needs 1 to {frames.shape[2]} valid frames (L), got {valid.tolist()}")
+        short = valid < per_feature
+        if bool(short.any()):
+            frames = self._pad_short(frames, valid)
+            valid = torch.clamp(valid, min=per_feature)
+        features = self.features(frames)  # (B, W, L // 16)
+        count = valid // per_feature
+        mask = torch.arange(features.shape[2], device=frames.device)[None, :] < count[:, None]
+        pooled = (features * mask[:, None, :]).sum(dim=2) / count[:, None]
         return self.dense(self.norm(pooled))
+
+    def _pad_short(self, frames: torch.Tensor, valid: torch.Tensor) -> torch.Tensor:
+        """(B, C, max(L, 16)) frames with each trial shorter than 16 frames moved to end at frame 16.
+
+        Zeros fill the frames before it (causal padding) and every frame after its valid ones,
+        so nothing but its own frames reaches its feature. Longer trials are kept as they are.
+        """
+        per_feature = self.config.frames_per_feature
+        length = max(frames.shape[2], per_feature)
+        shift = torch.clamp(per_feature - valid, min=0)  # (B,) zeros in front of each trial
+        source = torch.arange(length, device=frames.device)[None, :] - shift[:, None]  # (B, L')
+        keep = (source >= 0) & (source < valid[:, None])
+        source = torch.clamp(source, 0, frames.shape[2] - 1)
+        gathered = torch.gather(frames, 2, source[:, None, :].expand(-1, frames.shape[1], -1))
+        return gathered * keep[:, None, :].to(frames.dtype)

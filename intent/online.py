@@ -3,9 +3,11 @@
 :class:`OnlineRecognizer` runs a trained ``"average"``-head network incrementally in numpy:
 each causal convolution keeps the last k inputs of its layer, each pooling the pending half of
 its pair, and the head keeps the running sum of the last layer's features. A frame costs one
-small matrix-vector product at layer 1 and, every 2, 4, 8 frames, one at layers 2-4: the
-result equals the batch network on the same prefix (to float32 rounding), with no future frame
-and no padding to a full length. Probabilities are temperature-scaled; below the confidence
+small matrix-vector product at layer 1 and, every 2, 4, 8 frames, one at layers 2-4: from the
+first complete feature (16 frames) on, the result equals the batch network on the same prefix
+(to float32 rounding), with no future frame and no padding to a full length. Before it the
+recogniser reports uniform probabilities, where the batch network would pad the short prefix
+(:class:`intent.network.IntentNet`). Probabilities are temperature-scaled; below the confidence
 threshold the recogniser reports "not sure" (``label`` None).
 """
 

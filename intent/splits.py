@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from intent.recordings import Recording
+from intent.recording import Recording
 
 #: The paper's three random protocols (train, validation, test).
 PAPER_SPLITS: dict[str, tuple[float, float, float]] = {

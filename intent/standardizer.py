@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from intent.recordings import Recording, stack_channels
+from intent.recording import Recording, stack_channels
 
 #: Below this standard deviation a channel is treated as constant (divided by 1, not by ~0).
 MIN_STD = 1e-6

@@ -21,7 +21,7 @@ from tqdm import tqdm
 from intent.model import IntentModel, LabelMap
 from intent.network import IntentNet, IntentNetConfig
 from intent.preprocessing import batch_channels_first, padded_length
-from intent.recordings import SAMPLE_RATE_HZ, Recording, prefix_recording, prefix_recording_s
+from intent.recording import SAMPLE_RATE_HZ, Recording, prefix_recording, prefix_recording_s
 from intent.standardizer import ChannelStandardizer
 
 #: Prefix fractions the validation loss is averaged over when training on prefixes.
@@ -119,12 +119,8 @@ def train_intent_model(
     missing = sorted({r.label for r in validation} - set(label_map.labels))
     if missing:
         raise ValueError(f"validation has labels {missing} that training lacks")
-    if net_config is None:
-        net_config = IntentNetConfig(num_classes=len(label_map.labels), in_channels=len(channels))
-    if net_config.head == "flatten" and net_config.length_frames == 0:
-        net_config = dataclasses.replace(net_config, length_frames=padded_length([r.data.shape[0] for r in train]))
-    if net_config.num_classes != len(label_map.labels) or net_config.in_channels != len(channels):
-        raise ValueError("net_config's classes or channels do not match the data")
+    net_config = _sized_net_config(net_config, train, classes=len(label_map.labels), channels=len(channels))
+    per_feature = net_config.frames_per_feature
 
     torch.manual_seed(training.seed)
     rng = np.random.default_rng(training.seed)
@@ -155,17 +151,10 @@ def train_intent_model(
             if len(picked) < 2 and len(order) > 1:
                 continue  # batch norm needs two samples
             trials = [train_frames[i] for i in picked]
-            if timed:
-                assert training.min_prefix_s is not None
-                shortest = max(net_config.frames_per_feature, math.ceil(training.min_prefix_s * SAMPLE_RATE_HZ))
-                lengths = rng.integers(shortest, max(shortest, longest_frames) + 1, size=len(trials))
-                trials = [t[:keep] for t, keep in zip(trials, lengths, strict=True)]
-            elif prefixes:
-                fractions = rng.uniform(training.min_prefix_fraction, 1.0, size=len(trials))
-                trials = [
-                    t[: max(net_config.frames_per_feature, math.ceil(f * len(t)))]
-                    for t, f in zip(trials, fractions, strict=True)
-                ]
+            if prefixes:
+                trials = _sample_prefixes(
+                    trials, rng, training, timed=timed, longest_frames=longest_frames, min_frames=per_feature
+                )
             frames, valid = batch_channels_first(trials, length_frames=length)
             logits = net(torch.from_numpy(frames), torch.from_numpy(valid))
             loss = functional.cross_entropy(logits, torch.from_numpy(train_targets[picked]), weight=weights)
@@ -192,6 +181,43 @@ def train_intent_model(
     net.load_state_dict(best_state)
     net.eval()
     return model, history
+
+
+def _sized_net_config(
+    net_config: IntentNetConfig | None, train: Sequence[Recording], *, classes: int, channels: int
+) -> IntentNetConfig:
+    """The network for ``classes`` and ``channels``: the default, or ``net_config`` checked (and sized)."""
+    if net_config is None:
+        net_config = IntentNetConfig(num_classes=classes, in_channels=channels)
+    if net_config.head == "flatten" and net_config.length_frames == 0:
+        net_config = dataclasses.replace(net_config, length_frames=padded_length([r.data.shape[0] for r in train]))
+    if net_config.num_classes != classes or net_config.in_channels != channels:
+        raise ValueError("net_config's classes or channels do not match the data")
+    return net_config
+
+
+def _sample_prefixes(
+    trials: list[np.ndarray],
+    rng: np.random.Generator,
+    training: TrainingConfig,
+    *,
+    timed: bool,
+    longest_frames: int,
+    min_frames: int,
+) -> list[np.ndarray]:
+    """The causal prefixes one batch trains on, each at least ``min_frames`` long (T, C) arrays.
+
+    ``timed``: the first L seconds, L uniform from ``min_prefix_s`` to the longest trial (what an
+    online recogniser sees after L s, whatever the task); else a uniform fraction of each trial
+    from ``min_prefix_fraction`` to 1.
+    """
+    if timed:
+        assert training.min_prefix_s is not None
+        shortest = max(min_frames, math.ceil(training.min_prefix_s * SAMPLE_RATE_HZ))
+        lengths = rng.integers(shortest, max(shortest, longest_frames) + 1, size=len(trials))
+        return [t[:keep] for t, keep in zip(trials, lengths, strict=True)]
+    fractions = rng.uniform(training.min_prefix_fraction, 1.0, size=len(trials))
+    return [t[: max(min_frames, math.ceil(f * len(t)))] for t, f in zip(trials, fractions, strict=True)]
 
 
 def _validation_batches(

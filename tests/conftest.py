@@ -1,36 +1,31 @@
-"""Shared fixtures and helpers for the glovebox tests."""
+"""Shared fixtures for the glovebox tests (helper functions are in helpers.py).
+
+Markers (registered in pyproject.toml): ``slow`` tests run only with ``-m slow``; ``integration``
+tests run the simulation for many steps, train networks or policies, export them (torch.export,
+ONNX) or spawn processes. The
+default run takes every test but the slow ones; ``-m "not integration"`` is the quick check (a
+slow test counts as integration too, so that expression leaves it out as well).
+"""
 
 from __future__ import annotations
 
-import functools
-import subprocess
-import sys
-
 import gymnasium as gym
-import numpy as np
 import pytest
+import torch
 
 import glovebox_env  # noqa: F401  (registers Glovebox-v0)
 
+# The suite's networks are small: intra-op threads only contend on a shared machine (a 16-frame
+# convolution took 25x as long on 2 busy cores with 2 threads as with 1).
+torch.set_num_threads(1)
 
-def operator_action(
-    *,
-    velocity_m_s: tuple[float, float, float] = (0.0, 0.0, 0.0),
-    rate_rad_s: tuple[float, float, float] = (0.0, 0.0, 0.0),
-    clutch: bool = False,
-    gripper: float = 0.0,
-    deadman: bool = True,
-    max_speed_m_s: float = 0.5,
-    max_rate_rad_s: float = 1.5,
-) -> np.ndarray:
-    """A Glovebox-v0 action from physical units (defaults of MasterParams for the scaling)."""
-    action = np.zeros(9)
-    action[0:3] = np.asarray(velocity_m_s) / max_speed_m_s
-    action[3:6] = np.asarray(rate_rad_s) / max_rate_rad_s
-    action[6] = 1.0 if clutch else -1.0
-    action[7] = 2.0 * gripper - 1.0
-    action[8] = 1.0 if deadman else -1.0
-    return action
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """Every slow test is an integration test too, before ``-m`` selects (``not integration`` skips it)."""
+    for item in items:
+        if item.get_closest_marker("slow") is not None and item.get_closest_marker("integration") is None:
+            item.add_marker(pytest.mark.integration)
 
 
 @pytest.fixture
@@ -38,27 +33,6 @@ def env():
     environment = gym.make("Glovebox-v0")
     yield environment
     environment.close()
-
-
-_GL_PROBE = (
-    "import mujoco\n"
-    "model = mujoco.MjModel.from_xml_string('<mujoco><worldbody><geom size=\"1\"/></worldbody></mujoco>')\n"
-    "renderer = mujoco.Renderer(model, 16, 16)\n"
-    "renderer.close()\n"
-)
-
-
-@functools.cache
-def gl_unavailable_reason() -> str | None:
-    """None when MuJoCo can render offscreen here, else why not.
-
-    Probed in a child process: without a usable backend MuJoCo may abort the whole process.
-    """
-    probe = subprocess.run([sys.executable, "-c", _GL_PROBE], capture_output=True, text=True, timeout=120)
-    if probe.returncode == 0:
-        return None
-    detail = (probe.stderr.strip().splitlines() or ["no output"])[-1]
-    return f"no OpenGL backend for offscreen rendering ({detail}); install libosmesa6 and set MUJOCO_GL=osmesa"
 
 
 @pytest.fixture(scope="session")

@@ -5,7 +5,7 @@ import torch
 
 from intent.model import IntentModel, LabelMap
 from intent.network import IntentNet, IntentNetConfig
-from intent.recordings import JOINT_CHANNELS, Recording
+from intent.recording import JOINT_CHANNELS, Recording
 from intent.standardizer import ChannelStandardizer
 
 

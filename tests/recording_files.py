@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from intent.recordings import JOINT_CHANNELS
+from intent.recording import JOINT_CHANNELS
 
 
 def write_csv(path, data, *, time_step=0.01, channels=JOINT_CHANNELS):

@@ -2,10 +2,10 @@
 
 import numpy as np
 import pytest
+from helpers import operator_action
 
 from glovebox_env import AssistCommand, InvalidActionError
 from glovebox_env.sim.spatial import quat_error_world
-from tests.conftest import operator_action
 
 TOOL_DOWN = np.array([0.0, 1.0, 0.0, 0.0])
 

@@ -9,12 +9,13 @@ from gymnasium.utils.env_checker import check_env
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 import glovebox_env  # noqa: F401  (registers the envs)
+from agents.autocomplete.arbiter import load_arbiter_params
 from agents.autocomplete.shipped import SHIPPED_ARBITER_PATH, SHIPPED_MODEL_PATH
-from agents.episode.effort_episode import RecognizerSource, run_episode
+from agents.episode.effort_episode import run_episode
+from agents.episode.hooks import RecognizerSource
 from agents.learned.assist_env import GloveboxAssistEnv
 from agents.learned.observation import observation_size
 from agents.learned.reward import REWARD_TERMS
-from agents.study.threshold_tuning import load_arbiter_params
 from glovebox_env.errors import ConfigurationError, InvalidActionError
 from glovebox_env.operators import NAMED_PERSONAS
 from intent.model import IntentModel
@@ -31,6 +32,7 @@ def direct_env() -> GloveboxAssistEnv:
     return GloveboxAssistEnv(task="place_floor", mode="direct")
 
 
+@pytest.mark.integration
 @pytest.mark.parametrize("mode", ["residual", "direct"])
 def test_passes_gymnasium_and_sb3_env_checkers(mode: str) -> None:
     env = gym.make("GloveboxAssist-v0", task="place_floor", mode=mode)
@@ -41,6 +43,7 @@ def test_passes_gymnasium_and_sb3_env_checkers(mode: str) -> None:
     env.close()
 
 
+@pytest.mark.integration
 def test_zero_residual_is_the_rule_based_assist() -> None:
     """The residual's zero action reproduces the study's intent episode exactly (same seed and persona)."""
     persona = NAMED_PERSONAS["stretcher"]
@@ -67,6 +70,7 @@ def test_zero_residual_is_the_rule_based_assist() -> None:
         assert same, (name, value, got.row()[name])
 
 
+@pytest.mark.integration
 def test_reward_is_the_sum_of_its_terms_and_unassisted_costs_effort(direct_env: GloveboxAssistEnv) -> None:
     direct_env.reset(seed=0, options={"persona": "steady"})
     never = np.array([-1.0, 0.0, 0.0, 0.0, 0.0])  # asks for weight 0: the operator alone
@@ -100,6 +104,7 @@ def _record_targets(env: GloveboxAssistEnv) -> list[np.ndarray]:
     return targets
 
 
+@pytest.mark.integration
 @pytest.mark.parametrize("mode", ["direct", "residual"])
 def test_random_policies_never_make_the_target_jump(mode: str) -> None:
     """Weight ramps, offset slew and re-anchoring keep the arm's target continuous under any action."""
@@ -120,6 +125,7 @@ def test_random_policies_never_make_the_target_jump(mode: str) -> None:
     assert max(weights) > 0.0  # the random policy did take a share of the arm
 
 
+@pytest.mark.integration
 def test_seeded_episodes_repeat_and_personas_are_drawn_from_the_list(residual_env: GloveboxAssistEnv) -> None:
     first, _ = residual_env.reset(seed=11)
     persona = residual_env.persona_name
@@ -136,6 +142,7 @@ def test_seeded_episodes_repeat_and_personas_are_drawn_from_the_list(residual_en
     assert drawn <= {"steady", "brisk", "cautious", "clutch_happy"} and len(drawn) > 1
 
 
+@pytest.mark.integration
 def test_episode_cycle_repeats_the_same_episodes() -> None:
     env = GloveboxAssistEnv(task="place_floor", episode_cycle=[["shaky", 7], ["stretcher", 8]])
     seen = []
@@ -148,6 +155,7 @@ def test_episode_cycle_repeats_the_same_episodes() -> None:
     np.testing.assert_array_equal(again, seen[0][1])
 
 
+@pytest.mark.integration
 def test_vectorised_with_gymnasium_and_sb3_subprocesses() -> None:
     from stable_baselines3.common.env_util import make_vec_env
     from stable_baselines3.common.vec_env import SubprocVecEnv
@@ -201,6 +209,7 @@ def test_bad_actions_and_settings_are_named(residual_env: GloveboxAssistEnv) -> 
     assert GloveboxAssistEnv(decision_period_steps=np.int64(5)).decision_period_steps == 5
 
 
+@pytest.mark.integration
 def test_the_residual_pays_for_its_correction_and_the_zero_action_does_not(residual_env: GloveboxAssistEnv) -> None:
     residual_env.reset(seed=1)
     info = residual_env.step(np.full(4, 0.55))[4]

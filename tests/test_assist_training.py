@@ -39,6 +39,7 @@ def trained(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     return {algo: train_assist(_tiny_config(algo), root / algo, progress=False) for algo in ("ppo", "sac")}
 
 
+@pytest.mark.integration
 @pytest.mark.parametrize("algo", ["ppo", "sac"])
 def test_tiny_training_writes_a_complete_folder(trained: dict[str, Path], algo: str) -> None:
     out = trained[algo]
@@ -61,6 +62,7 @@ def test_tiny_training_writes_a_complete_folder(trained: dict[str, Path], algo: 
     assert (out / "learning_curve.png").stat().st_size > 0
 
 
+@pytest.mark.integration
 @pytest.mark.parametrize("algo", ["ppo", "sac"])
 def test_save_then_load_gives_identical_deterministic_actions(tmp_path: Path, algo: str) -> None:
     from stable_baselines3 import PPO, SAC
@@ -88,6 +90,7 @@ def test_save_then_load_gives_identical_deterministic_actions(tmp_path: Path, al
     assert loaded.make_env().limit_s == TINY_LIMIT_S  # the env settings travel with the policy
 
 
+@pytest.mark.integration
 def test_bad_folders_are_named_and_nothing_is_overwritten(trained: dict[str, Path], tmp_path: Path) -> None:
     source = trained["ppo"]
     with pytest.raises(ConfigurationError, match=r"settings\.json is missing"):
@@ -125,6 +128,7 @@ def test_bad_folders_are_named_and_nothing_is_overwritten(trained: dict[str, Pat
     assert (source / "policy.zip").read_bytes() == kept
 
 
+@pytest.mark.integration
 def test_overwrite_moves_the_earlier_run_aside_and_touches_nothing_else(tmp_path: Path) -> None:
     from agents.learned.training import REPLACED_RUN, RUN_OUTPUTS, _check_out
 
@@ -159,6 +163,7 @@ def test_overwrite_moves_the_earlier_run_aside_and_touches_nothing_else(tmp_path
         _check_out(tmp_path / "file", overwrite=True)
 
 
+@pytest.mark.integration
 def test_evaluate_runs_the_learned_assist_as_a_study_condition(
     trained: dict[str, Path], tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
@@ -220,6 +225,7 @@ def test_train_assist_takes_a_fidelity_by_name(capsys: pytest.CaptureFixture[str
     assert "invalid choice: 'coarse'" in capsys.readouterr().err
 
 
+@pytest.mark.integration
 def test_a_finished_overwrite_keeps_only_the_new_run(trained: dict[str, Path], tmp_path: Path) -> None:
     import shutil
 

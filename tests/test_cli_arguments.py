@@ -68,6 +68,7 @@ def test_the_output_path_helpers(tmp_path):
         writable_folder(tmp_path / "f" / "below")
 
 
+@pytest.mark.integration
 def test_evaluate_leaves_no_goal_file_of_an_earlier_run(tmp_path, capsys):
     for name in ("goal.json", "goal_learned.json"):
         (tmp_path / name).write_text('{"met": true}')

@@ -95,6 +95,7 @@ def test_plans_skip_what_is_done():
     env.close()
 
 
+@pytest.mark.integration
 @pytest.mark.parametrize("task", sorted(PLANNERS))
 def test_the_completer_finishes_each_task_after_a_handover(task, kinematics):
     result = run_handover(task=task, persona=NAMED_PERSONAS["brisk"], handover_s=2.5, seed=3, kinematics=kinematics)
@@ -117,6 +118,7 @@ def test_autonomous_success_from_handovers_across_operators_and_times(task, kine
     assert max(result.peak_contact_force_n for result in results) <= DEFAULT_CONTACT_FORCE_CAP_N
 
 
+@pytest.mark.integration
 def test_an_offset_shifts_the_target_and_arrival_is_judged_against_it(kinematics):
     """The residual assist's correction: the plan is driven shifted, and its legs still complete."""
     from agents.autocomplete.completer import TaskCompleter

@@ -11,13 +11,13 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 from gymnasium.utils.passive_env_checker import env_render_passive_checker
 from gymnasium.wrappers import FlattenObservation
+from helpers import gl_unavailable_reason
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 import glovebox_env
 from glovebox_env import GloveboxError, InvalidActionError
 from glovebox_env.env import GloveboxEnv
 from glovebox_env.errors import ConfigurationError
-from tests.conftest import gl_unavailable_reason
 
 # Warnings the checkers may raise and why they are acceptable.
 ALLOWED_WARNINGS = (
@@ -39,6 +39,7 @@ def test_registered_under_both_ids():
         env.close()
 
 
+@pytest.mark.integration
 def test_gymnasium_check_env_has_no_unexpected_warnings():
     env = gym.make("Glovebox-v0")
     with warnings.catch_warnings(record=True) as caught:
@@ -65,6 +66,7 @@ def test_human_mode_without_a_display_fails_with_a_clear_error(monkeypatch):
     env.close()
 
 
+@pytest.mark.integration
 def test_stable_baselines3_checker_on_flattened_view_has_no_warnings():
     env = FlattenObservation(gym.make("Glovebox-v0"))
     with warnings.catch_warnings(record=True) as caught:
@@ -88,6 +90,7 @@ def _rollout(seed: int, steps: int):
     return np.array(trace), np.array(rewards)
 
 
+@pytest.mark.integration
 def test_same_seed_gives_identical_1000_step_rollout():
     first, first_rewards = _rollout(seed=7, steps=1000)
     second, second_rewards = _rollout(seed=7, steps=1000)
@@ -132,6 +135,7 @@ def test_huge_finite_actions_are_clipped_not_rejected(env):
     assert np.all(np.isfinite(observation["joint_state"]))
 
 
+@pytest.mark.integration
 def test_reset_after_a_busy_episode_reproduces_a_fresh_rollout():
     fresh, _ = _rollout(seed=11, steps=200)
     env = gym.make("Glovebox-v0")
@@ -210,6 +214,7 @@ def test_observations_are_fresh_arrays(env):
         assert not np.shares_memory(first[key], second[key]), key
 
 
+@pytest.mark.integration
 def test_rendered_front_frame_is_not_blank():
     reason = gl_unavailable_reason()
     if reason:

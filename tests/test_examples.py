@@ -4,12 +4,13 @@ import runpy
 from pathlib import Path
 
 import numpy as np
-
-from tests.conftest import gl_unavailable_reason
+import pytest
+from helpers import gl_unavailable_reason
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
 
+@pytest.mark.integration
 def test_random_rollout_example_runs(capsys):
     runpy.run_path(str(EXAMPLES / "random_rollout.py"), run_name="__main__")
     assert "clutches=" in capsys.readouterr().out
@@ -29,6 +30,7 @@ def test_keyboard_operator_maps_keys_to_the_action():
     np.testing.assert_array_equal(operator.current()[:6], np.zeros(6))
 
 
+@pytest.mark.integration
 def test_snapshot_module_writes_a_png_or_the_demo_reports_why_not(tmp_path):
     from agents.cli.main import _snapshot
 
@@ -39,6 +41,7 @@ def test_snapshot_module_writes_a_png_or_the_demo_reports_why_not(tmp_path):
         assert result.startswith("skipped: no OpenGL rendering here")
 
 
+@pytest.mark.integration
 def test_sb3_assist_example_trains_and_compares_with_the_rule(capsys, monkeypatch):
     monkeypatch.setattr("sys.argv", ["assist_with_sb3.py", "--steps", "64", "--task", "place_floor"])
     runpy.run_path(str(EXAMPLES / "assist_with_sb3.py"), run_name="__main__")

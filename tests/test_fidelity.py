@@ -63,6 +63,7 @@ def _episode_digest(env, seed: int) -> tuple[bytes, bool]:
     return np.asarray(states).tobytes(), bool(info["success"])
 
 
+@pytest.mark.integration
 def test_a_seeded_fast_episode_repeats_in_a_reused_env():
     # place_floor: the probe sleeps in its holder the whole episode; a reset must not leave a
     # body asleep where the last episode put it.

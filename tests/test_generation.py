@@ -8,7 +8,8 @@ import pytest
 
 from agents.cli.main import main
 from glovebox_env import ConfigurationError
-from glovebox_env.datasets.generation import MANIFEST_COLUMNS, generate, read_manifest, trial_specs
+from glovebox_env.datasets.generation import generate, trial_specs
+from glovebox_env.datasets.manifest import MANIFEST_COLUMNS, read_manifest
 from glovebox_env.sim.physics import JOINT_STATE_CHANNELS
 
 
@@ -18,6 +19,7 @@ def _read(path):
     return rows[0], np.array(rows[1:], dtype=float)
 
 
+@pytest.mark.integration
 def test_data3_writes_a_file_per_operator_trial_with_the_24_channels(tmp_path):
     rows = generate(preset="data3", out=tmp_path, trials=1, seed=3, workers=2, progress=False)
     assert len(rows) == 6 and {row["persona"] for row in rows} == {
@@ -37,6 +39,7 @@ def test_data3_writes_a_file_per_operator_trial_with_the_24_channels(tmp_path):
     assert not list(tmp_path.glob(".*.tmp"))
 
 
+@pytest.mark.integration
 def test_data2_splits_the_sequence_into_one_file_per_task(tmp_path):
     rows = generate(preset="data2", out=tmp_path, trials=1, seed=1, progress=False)
     assert [row["file"] for row in rows] == [f"task{label}_trial01.csv" for label in range(1, 7)]
@@ -46,6 +49,7 @@ def test_data2_splits_the_sequence_into_one_file_per_task(tmp_path):
         assert following[0] == pytest.approx(previous[1] + 0.01, abs=1e-6)  # each starts where the last ended
 
 
+@pytest.mark.integration
 def test_data1_records_the_autonomous_channels(tmp_path):
     rows = generate(preset="data1", out=tmp_path, trials=1, seed=2, progress=False)
     assert len(rows) == 6 and all(row["persona"] == "none" for row in rows)
@@ -53,6 +57,7 @@ def test_data1_records_the_autonomous_channels(tmp_path):
     assert header[:4] == ["time_s", "ee_x", "ee_y", "ee_z"] and "wrist_fz" in header and data.shape[1] == len(header)
 
 
+@pytest.mark.integration
 def test_an_interrupted_run_resumes_without_duplicates(tmp_path, monkeypatch):
     import glovebox_env.datasets.generation as generation
 
@@ -87,6 +92,7 @@ def test_bad_arguments_and_foreign_manifests_are_rejected(tmp_path):
     assert MANIFEST_COLUMNS[0] == "file"
 
 
+@pytest.mark.integration
 def test_cli_generate(tmp_path, capsys):
     assert main(["generate", "--preset", "data1", "--out", str(tmp_path), "--trials", "1", "--quiet"]) == 0
     assert "6 files in" in capsys.readouterr().out
@@ -113,6 +119,7 @@ def test_the_sampled_preset_draws_fixed_new_operators_for_every_task():
         persona_named("nobody")
 
 
+@pytest.mark.integration
 def test_the_manifest_records_the_fidelity_and_a_folder_keeps_one(tmp_path):
     rows = generate(preset="data3", out=tmp_path, trials=1, seed=5, fidelity="fast", progress=False)
     assert len(rows) == 6 and {row["fidelity"] for row in rows} == {"fast"}
@@ -125,6 +132,7 @@ def test_the_manifest_records_the_fidelity_and_a_folder_keeps_one(tmp_path):
         trial_specs("data3", trials=1, seed=0, fidelity="coarse")
 
 
+@pytest.mark.integration
 def test_manifests_from_before_the_fidelity_column_read_as_reference(tmp_path):
     generate(preset="data1", out=tmp_path, trials=1, seed=2, progress=False)
     path = tmp_path / "manifest.csv"
@@ -142,6 +150,7 @@ def test_manifests_from_before_the_fidelity_column_read_as_reference(tmp_path):
     assert len(resumed) == 6 and {row["fidelity"] for row in resumed} == {"reference"}
 
 
+@pytest.mark.integration
 def test_resuming_with_another_preset_or_seed_is_refused_and_writes_nothing(tmp_path):
     generate(preset="data1", out=tmp_path, trials=1, seed=2, fidelity="fast", progress=False)
     before = {path.name: path.read_bytes() for path in tmp_path.iterdir()}
@@ -157,6 +166,7 @@ def test_resuming_with_another_preset_or_seed_is_refused_and_writes_nothing(tmp_
     assert len(generate(preset="data1", out=tmp_path, trials=1, seed=2, fidelity="fast", progress=False)) == 6
 
 
+@pytest.mark.integration
 @pytest.mark.parametrize(
     ("damage", "message"),
     [

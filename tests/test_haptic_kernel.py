@@ -7,12 +7,16 @@ import textwrap
 
 import gymnasium as gym
 import numpy as np
+import pytest
 
 import glovebox_env  # noqa: F401
 from glovebox_env.fidelity import fidelity_named
 from glovebox_env.haptics.assist_channel import AssistCommand
 from glovebox_env.haptics.haptic_kernel import run_ticks
 from glovebox_env.haptics.master_params import MasterParams
+
+# Every test here runs the loop for many ticks or compiles it in a child process.
+pytestmark = pytest.mark.integration
 
 # A scripted episode that takes every branch of the tick: free motion and contact, clutch,
 # dead-man release, a command delay, and assist twists, pose targets and hand-backs.

@@ -8,7 +8,7 @@ import torch
 from intent_fixtures import random_model, random_recording
 
 from intent.model import IntentModel, ModelFileError
-from intent.recordings import JOINT_CHANNELS
+from intent.recording import JOINT_CHANNELS
 
 
 @pytest.mark.parametrize("head", ["average", "flatten"])
@@ -91,6 +91,7 @@ def test_a_failed_save_leaves_the_previous_file_intact(tmp_path, monkeypatch):
     assert path.read_bytes() == before
 
 
+@pytest.mark.integration
 @pytest.mark.parametrize("head", ["average", "flatten"])
 def test_the_exported_program_matches_the_model_on_raw_frames(tmp_path, head):
     model = random_model(head=head, classes=3, seed=6)
@@ -104,6 +105,7 @@ def test_the_exported_program_matches_the_model_on_raw_frames(tmp_path, head):
         np.testing.assert_allclose(probabilities, model.predict_proba([recording]), atol=1e-5)
 
 
+@pytest.mark.integration
 @pytest.mark.parametrize("head", ["average", "flatten"])
 def test_the_onnx_export_runs_in_onnxruntime_like_the_model(tmp_path, head):
     runtime = pytest.importorskip(

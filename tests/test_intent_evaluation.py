@@ -7,7 +7,7 @@ from intent_fixtures import random_recording
 from intent.baselines import duration_only_predict
 from intent.calibration import fit_temperature
 from intent.metrics import expected_calibration_error, mean_interval, score
-from intent.recordings import Recording
+from intent.recording import Recording
 from intent.splits import PAPER_SPLITS, grouped_split, leave_groups_out, random_split
 
 

@@ -65,10 +65,44 @@ def test_wrong_input_shapes_are_refused():
     net = IntentNet(IntentNetConfig(num_classes=3)).eval()
     with pytest.raises(ValueError, match=r"\(B, 24, L\)"):
         net(torch.zeros(1, 23, 100))
-    with pytest.raises(ValueError, match="at least 16 frames"):
-        net(torch.zeros(1, 24, 8))
-    with pytest.raises(ValueError, match="every trial needs at least 16 frames"):
-        net(torch.zeros(2, 24, 64), torch.tensor([64, 10]))
+    with pytest.raises(ValueError, match="at least 1 frame"):
+        net(torch.zeros(1, 24, 0))
+    with pytest.raises(ValueError, match=r"every trial needs 1 to 64 valid frames \(L\), got \[64, 0\]"):
+        net(torch.zeros(2, 24, 64), torch.tensor([64, 0]))
+    with pytest.raises(ValueError, match="1 to 64 valid frames"):
+        net(torch.zeros(2, 24, 64), torch.tensor([64, 65]))
+
+
+def test_a_trial_shorter_than_one_feature_is_padded_causally_with_zeros():
+    torch.manual_seed(0)
+    net = IntentNet(IntentNetConfig(num_classes=4)).eval()
+    short = torch.randn(1, 24, 5)
+    alone = net(short, torch.tensor([5]))
+    assert alone.shape == (1, 4) and torch.isfinite(alone).all()
+    # The same as padding it on the left by hand with the standardised mean (zeros) to 16 frames.
+    torch.testing.assert_close(alone, net(torch.cat([torch.zeros(1, 24, 11), short], dim=2)))
+    torch.testing.assert_close(alone, net(short))
+    # Its frames matter: another short trial gets other logits.
+    assert not torch.allclose(alone, net(torch.randn(1, 24, 5), torch.tensor([5])))
+
+
+def test_padding_a_short_trial_is_masked_and_leaves_longer_trials_alone():
+    torch.manual_seed(1)
+    net = IntentNet(IntentNetConfig(num_classes=4)).eval()
+    long, short = torch.randn(1, 24, 200), torch.randn(1, 24, 7)
+    long_alone, short_alone = net(long, torch.tensor([200])), net(short, torch.tensor([7]))
+    for scale in (0.0, 50.0, -1e3):
+        batch = torch.randn(2, 24, 200) * scale
+        batch[0] = long[0]
+        batch[1, :, :7] = short[0]
+        both = net(batch, torch.tensor([200, 7]))
+        torch.testing.assert_close(both[0:1], long_alone)
+        torch.testing.assert_close(both[1:2], short_alone)
+    # A longer trial with frames after its valid ones: still its own prediction.
+    batch = torch.randn(2, 24, 200) * 10.0
+    batch[0, :, :120] = long[0, :, :120]
+    batch[1, :, :7] = short[0]
+    torch.testing.assert_close(net(batch, torch.tensor([120, 7]))[0:1], net(long[:, :, :120]))
 
 
 @pytest.mark.parametrize("length", [2, 15, 16, 101])

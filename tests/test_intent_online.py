@@ -6,7 +6,7 @@ from intent_fixtures import random_model, random_recording
 
 from intent.model import softmax
 from intent.online import OnlineRecognizer
-from intent.recordings import prefix_recording
+from intent.recording import prefix_recording
 
 
 def test_streaming_equals_the_batch_network_on_every_prefix():

@@ -16,7 +16,7 @@ from intent.calibration import (
 )
 from intent.metrics import score
 from intent.network import IntentNetConfig
-from intent.recordings import prefix_recording, prefix_recording_s, stack_channels
+from intent.recording import prefix_recording, prefix_recording_s, stack_channels
 from intent.standardizer import ChannelStandardizer
 from intent.training import TrainingConfig, targets_of, train_intent_model
 
@@ -37,6 +37,7 @@ def trained(small_data2):
     return model, history, train, validation, test
 
 
+@pytest.mark.integration
 def test_the_network_learns_a_small_generated_set(trained):
     model, history, _, _, test = trained
     assert len({r.label for r in test}) == 6
@@ -46,6 +47,7 @@ def test_the_network_learns_a_small_generated_set(trained):
     assert history.train_loss[-1] < history.train_loss[0]
 
 
+@pytest.mark.integration
 def test_the_standardiser_sees_training_trials_only(trained):
     model, _, train, validation, test = trained
     frames = stack_channels(train).astype(np.float64)
@@ -54,6 +56,7 @@ def test_the_standardiser_sees_training_trials_only(trained):
     assert not np.allclose(model.standardizer.mean, everything.mean, atol=1e-4)
 
 
+@pytest.mark.integration
 def test_the_same_seed_gives_the_same_weights(small_data2):
     _, recordings = small_data2
     train, validation = _by_trial(recordings, {"trial01", "trial02"}), _by_trial(recordings, {"trial03"})
@@ -66,6 +69,7 @@ def test_the_same_seed_gives_the_same_weights(small_data2):
     assert any(not torch.equal(a, c) for a, c in zip(first.net.parameters(), third.net.parameters(), strict=True))
 
 
+@pytest.mark.integration
 def test_the_flatten_head_is_sized_by_the_paper_padding_rule(small_data2):
     _, recordings = small_data2
     train, validation = _by_trial(recordings, {"trial01", "trial02"}), _by_trial(recordings, {"trial03"})
@@ -77,6 +81,7 @@ def test_the_flatten_head_is_sized_by_the_paper_padding_rule(small_data2):
     assert model.config.length_frames % 1000 == 0 and longest <= model.config.length_frames < longest + 1000
 
 
+@pytest.mark.integration
 def test_an_online_model_is_calibrated_on_prefixes_not_only_on_whole_trials(trained):
     model, _, _, validation, _ = trained
     prefixes = [prefix_recording(r, f, 16) for f in PREFIX_FRACTIONS for r in validation]
@@ -88,6 +93,7 @@ def test_an_online_model_is_calibrated_on_prefixes_not_only_on_whole_trials(trai
     assert negative_log_likelihood(logits, true, temperature) <= negative_log_likelihood(logits, true, 1.0) + 1e-9
 
 
+@pytest.mark.integration
 def test_bad_training_inputs_name_the_problem(small_data2):
     _, recordings = small_data2
     with pytest.raises(ValueError, match="need training and validation"):
@@ -99,6 +105,7 @@ def test_bad_training_inputs_name_the_problem(small_data2):
         TrainingConfig(min_prefix_fraction=0.0)
 
 
+@pytest.mark.integration
 def test_timed_prefixes_cut_by_seconds_whatever_the_trial_length(small_data2):
     _, recordings = small_data2
     recording = recordings[0]
@@ -113,6 +120,7 @@ def test_timed_prefixes_cut_by_seconds_whatever_the_trial_length(small_data2):
         TrainingConfig(min_prefix_s=-1.0)
 
 
+@pytest.mark.integration
 def test_a_model_trained_on_timed_prefixes_learns_and_is_calibrated_on_them(small_data2):
     _, recordings = small_data2
     train = _by_trial(recordings, {"trial01", "trial02"})
@@ -126,3 +134,36 @@ def test_a_model_trained_on_timed_prefixes_learns_and_is_calibrated_on_them(smal
     prefixes = [prefix_recording_s(r, seconds, 16) for seconds in PREFIX_TIMES_S for r in validation]
     logits, true = model.logits(prefixes), targets_of(model, prefixes)
     assert calibrate(model, validation, times_s=PREFIX_TIMES_S) == pytest.approx(fit_temperature(logits, true))
+
+
+def _short_trials(count, *, seed, channels=24):
+    """Trials of 3 to 12 frames: task 1 drifts up, task 2 down (a whole trial is under one 16-frame feature)."""
+    from intent.recording import Recording
+
+    rng = np.random.default_rng(seed)
+    trials = []
+    for index in range(count):
+        label = 1 + index % 2
+        frames = int(rng.integers(3, 13))
+        slope = 0.5 if label == 1 else -0.5
+        data = slope * np.arange(frames)[:, None] + rng.normal(0.0, 0.3, size=(frames, channels))
+        trials.append(Recording(data.astype(np.float32), label, f"g{index % 4}", f"task{label}_{seed}_{index}.csv"))
+    return trials
+
+
+@pytest.mark.integration
+def test_the_average_head_trains_and_predicts_on_trials_shorter_than_one_feature():
+    train, validation, test = _short_trials(40, seed=0), _short_trials(10, seed=1), _short_trials(20, seed=2)
+    assert max(r.data.shape[0] for r in (*train, *validation, *test)) < 16
+    model, history = train_intent_model(
+        train, validation, training=TrainingConfig(epochs=30, patience=30, seed=0), progress=False
+    )
+    assert history.train_loss[-1] < history.train_loss[0]
+    probabilities = model.predict_proba(test)
+    assert probabilities.shape == (20, 2) and np.allclose(probabilities.sum(axis=1), 1.0, atol=1e-5)
+    assert (probabilities.argmax(axis=1) == targets_of(model, test)).mean() >= 0.9
+    # A 5-frame trial's prediction is its own: batched beside a long trial (and its padding) or alone.
+    five = dataclasses.replace(test[0], data=test[0].data[:5])
+    long = dataclasses.replace(test[1], data=np.tile(test[1].data, (30, 1)))
+    np.testing.assert_allclose(model.predict_proba([five, long])[0], model.predict_proba([five])[0], atol=1e-6)
+    np.testing.assert_allclose(model.predict_proba([five, long])[1], model.predict_proba([long])[0], atol=1e-6)

@@ -14,8 +14,9 @@ from glovebox_env.operators import (
     Persona,
     sample_persona,
 )
+from glovebox_env.tasks.registry import PAPER_TASKS
 
-TASKS = ["post_in", "place_floor", "grasp_sensor", "radiation_survey", "return_sensor", "post_out", "grid_survey"]
+TASKS = PAPER_TASKS
 
 
 def run_episode(task, persona, seed, fidelity="reference"):
@@ -61,6 +62,7 @@ def test_bad_persona_is_rejected():
 
 
 # Each task by one persona and each persona on some task (the full matrix is marked slow).
+@pytest.mark.integration
 @pytest.mark.parametrize(
     ("task", "persona"),
     list(zip(TASKS, ["steady", "brisk", "cautious", "clutch_happy", "stretcher", "shaky", "steady"], strict=True)),
@@ -75,6 +77,7 @@ def test_operators_complete_tasks_through_the_master_in_a_human_time(task, perso
     np.testing.assert_array_equal(actions[:delay_steps, :6], 0.0)
 
 
+@pytest.mark.integration
 @pytest.mark.parametrize(
     ("task", "persona"),
     list(zip(TASKS, ["brisk", "cautious", "clutch_happy", "stretcher", "shaky", "steady", "shaky"], strict=True)),
@@ -86,6 +89,7 @@ def test_operators_complete_tasks_at_the_fast_fidelity(task, persona):
     assert unsafe_steps == 0
 
 
+@pytest.mark.integration
 def test_clutch_habits_differ_between_personas():
     eager, _, _ = run_episode("post_in", NAMED_PERSONAS["clutch_happy"], seed=1)
     sparing, _, _ = run_episode("post_in", NAMED_PERSONAS["stretcher"], seed=1)
@@ -93,6 +97,7 @@ def test_clutch_habits_differ_between_personas():
     assert eager["clutch_count"] > sparing["clutch_count"] + 2
 
 
+@pytest.mark.integration
 def test_motion_is_noisy_and_seeded():
     _, _, first = run_episode("place_floor", NAMED_PERSONAS["shaky"], seed=3)
     _, _, again = run_episode("place_floor", NAMED_PERSONAS["shaky"], seed=3)
@@ -227,6 +232,7 @@ def _lift_then_slip(operator_scene: bool):
     return operator, info, min(gripper_after_slip)
 
 
+@pytest.mark.integration
 def test_an_operator_that_drops_what_it_lifts_grasps_it_again():
     operator, info, lowest_gripper = _lift_then_slip(operator_scene=True)
     assert info["success"] and info["held_object"] == "canister"

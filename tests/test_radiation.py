@@ -187,11 +187,12 @@ def test_probe_counter_reports_a_poisson_rate_per_window_and_forgets_when_let_go
         ProbeCounter(integration_time_s=0.015, step_s=0.01)
 
 
+@pytest.mark.integration
 def test_env_reports_the_held_probe_and_its_readings():
     import gymnasium as gym
+    from helpers import operator_action
 
     from glovebox_env import AssistCommand
-    from tests.conftest import operator_action
 
     env = gym.make("Glovebox-v0")
     env.reset(seed=0)

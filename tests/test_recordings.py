@@ -6,7 +6,8 @@ from recording_files import write_bag, write_csv
 
 from glovebox_env.datasets.generation import generate
 from glovebox_env.sim.physics import JOINT_STATE_CHANNELS
-from intent.recordings import JOINT_CHANNELS, RecordingError, group_from_name, label_from_name, load_recordings
+from intent.recording import JOINT_CHANNELS, RecordingError, group_from_name, label_from_name
+from intent.recordings import load_recordings
 
 T = 250
 
@@ -20,6 +21,7 @@ def test_the_channel_layout_is_the_one_the_env_records():
     assert JOINT_CHANNELS == JOINT_STATE_CHANNELS
 
 
+@pytest.mark.integration
 def test_generated_folders_load_with_labels_and_groups(tmp_path):
     generate(preset="data3", out=tmp_path, trials=1, seed=4, progress=False)
     recordings = load_recordings(tmp_path)
@@ -143,6 +145,7 @@ def test_csv_text_details_a_user_may_meet(tmp_path):
         load_recordings(path)
 
 
+@pytest.mark.integration
 def test_a_damaged_manifest_names_its_line(tmp_path):
     generate(preset="data3", out=tmp_path, trials=1, seed=4, progress=False)
     manifest = tmp_path / "manifest.csv"

@@ -11,10 +11,12 @@ from agents.autocomplete.arbiter import Arbiter, ArbiterEvent, ArbiterParams
 from agents.autocomplete.completer import TaskCompleter
 from agents.autocomplete.kinematics import ArmKinematics
 from agents.cli.main import main
-from agents.episode.effort_episode import OracleSource, run_episode
+from agents.episode.effort_episode import run_episode
+from agents.episode.hooks import OracleSource
 from glovebox_env.operators import NAMED_PERSONAS
+from glovebox_env.tasks.registry import PAPER_TASKS
 
-NAMES = ("post_in", "place_floor", "grasp_sensor", "radiation_survey", "return_sensor", "post_out", "grid_survey")
+NAMES = PAPER_TASKS
 REST = np.array([0, 0, 0, 0, 0, 0, -1.0, 1.0, 1.0])  # hand still, gripper trigger held closed
 
 
@@ -32,6 +34,7 @@ def _one_hot(name):
     return np.array([1.0 if n == name else 0.0 for n in NAMES])
 
 
+@pytest.mark.integration
 def test_no_jump_in_target_or_rendered_force_at_engage_release_and_override(kinematics):
     env = gym.make("Glovebox-v0", task="place_floor")
     core = env.unwrapped
@@ -85,6 +88,7 @@ def test_no_jump_in_target_or_rendered_force_at_engage_release_and_override(kine
     env.close()
 
 
+@pytest.mark.integration
 def test_oracle_autocompletion_saves_master_motion_and_clutching(kinematics):
     persona = NAMED_PERSONAS["stretcher"]
     alone = run_episode(task="place_floor", persona=persona, condition="unassisted", seed=2, kinematics=kinematics)
@@ -120,6 +124,7 @@ class _WrongThenRight:
         return _one_hot("post_out" if self.steps < 200 else self.true_task)
 
 
+@pytest.mark.integration
 def test_a_wrong_takeover_is_counted_and_the_operator_takes_control_back(kinematics):
     result = run_episode(
         task="grasp_sensor",
@@ -134,6 +139,7 @@ def test_a_wrong_takeover_is_counted_and_the_operator_takes_control_back(kinemat
     assert result.success
 
 
+@pytest.mark.integration
 def test_glovebox_evaluate_writes_the_table_and_plot(tmp_path, capsys):
     out = tmp_path / "study"
     status = main(

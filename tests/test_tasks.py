@@ -6,8 +6,8 @@ import pytest
 
 from glovebox_env.operators.scripted_master import ScriptedMaster
 from glovebox_env.tasks import TASK_CLASSES
+from glovebox_env.tasks.registry import PAPER_TASKS, SEQUENCE_TASKS
 
-PAPER_TASKS = ["post_in", "place_floor", "grasp_sensor", "radiation_survey", "return_sensor", "post_out", "grid_survey"]
 STARTS_HOLDING = {
     "place_floor": "canister",
     "radiation_survey": "probe",
@@ -40,6 +40,7 @@ def test_the_seven_paper_tasks_are_registered_with_their_labels():
     assert [TASK_CLASSES[name].label for name in PAPER_TASKS] == [1, 2, 3, 4, 5, 6, 7]
 
 
+@pytest.mark.integration
 @pytest.mark.parametrize("name", PAPER_TASKS)
 @pytest.mark.parametrize("seed", [0, 1])
 def test_each_task_is_done_through_the_master_by_its_nominal_plan(name, seed):
@@ -83,6 +84,7 @@ def test_dense_reward_rises_as_the_tcp_nears_the_goal():
     env.close()
 
 
+@pytest.mark.integration
 def test_sequence_runs_tasks_one_to_six_each_from_where_the_last_ended():
     env = gym.make("Glovebox-v0", task="sequence")
     observation, info = env.reset(seed=0)
@@ -106,8 +108,14 @@ def test_sequence_runs_tasks_one_to_six_each_from_where_the_last_ended():
             )
         if terminated or truncated:
             break
-    assert done_order == PAPER_TASKS[:6]
+    assert tuple(done_order) == SEQUENCE_TASKS
     assert terminated and info["success"] and info["sequence_index"] == 5
     assert 20.0 < info["time_s"] < 100.0
     assert unsafe_steps == 0
     env.close()
+
+
+def test_the_sequence_task_does_the_registry_order():
+    from glovebox_env.tasks.sequence import SequenceTask
+
+    assert tuple(task.name for task in SequenceTask().tasks) == SEQUENCE_TASKS

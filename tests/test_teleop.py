@@ -3,10 +3,10 @@
 import gymnasium as gym
 import numpy as np
 import pytest
+from helpers import operator_action
 
 from glovebox_env import ConfigurationError, IndexingMode, MasterParams
 from glovebox_env.sim.spatial import quat_error_world
-from tests.conftest import operator_action
 
 #: On clutch release with the hand holding still the commanded target moves by at most this in
 #: the next env step: only the hand's compliance answers the feedback that comes back on.

@@ -24,15 +24,17 @@ from intent.output_paths import writable_folder
 #: operator, under every condition.
 DEMO_TASKS = ("place_floor", "return_sensor", "grid_survey")
 DEMO_PERSONAS = ("stretcher",)
+#: The widest line the demo prints [characters]: its table fits a 100-column terminal.
+DEMO_WIDTH = 100
 
 
 def _demo(args: argparse.Namespace) -> int:
     writable_folder(args.out)
+    from agents.autocomplete.arbiter import load_arbiter_params
     from agents.autocomplete.shipped import SHIPPED_ARBITER_PATH, SHIPPED_MODEL_PATH
     from agents.episode.effort_episode import STUDY_CONDITIONS
-    from agents.study.effort_study import StudyPlan, markdown_table, run_study, write_results
+    from agents.study.effort_study import StudyPlan, compact_table, run_study, write_results
     from agents.study.plots import plot_effort
-    from agents.study.threshold_tuning import load_arbiter_params
 
     plan = StudyPlan(
         tasks=DEMO_TASKS,
@@ -47,8 +49,8 @@ def _demo(args: argparse.Namespace) -> int:
     paths = write_results(results, out)
     plot = plot_effort(results, out / "effort.png")
     print("Glovebox shared-autonomy demo: held-out operator 'stretcher', shipped intent model")
-    print(markdown_table(results))
-    print(f"\ntable {paths['summary_md']}, plot {plot}")
+    print(compact_table(results, width=DEMO_WIDTH))
+    print(f"\nfull table (every metric): {paths['summary_md']}\nplot: {plot}")
     video = _child(
         [
             sys.executable,
@@ -129,7 +131,8 @@ def build_parser() -> argparse.ArgumentParser:
         help="the main job: operators with and without intent-driven autocompletion, effort table and plots",
         description="Run a held-out simulated operator on place_floor, return_sensor and grid_survey unassisted, "
         "with the shipped intent model driving the autocompleter, and with the true task given (oracle); "
-        "print the effort table and write OUT/summary.md, OUT/summary.csv, OUT/episodes.csv, OUT/effort.png "
+        "print the key figures (success, time, master path, clutches, takeover latency, wrong takeovers) and "
+        "write the full table OUT/summary.md, OUT/summary.csv, OUT/episodes.csv, OUT/effort.png "
         "and, where OpenGL works, OUT/assisted_place_floor.gif. Exit status 1 if an assisted episode failed.",
     )
     demo.add_argument("--out", default="glovebox_demo", help="output folder (default: glovebox_demo)")

@@ -1,0 +1,57 @@
+"""Helper functions the glovebox tests share (fixtures live in conftest.py).
+
+Imported as ``from helpers import ...``: pytest puts ``tests/`` on the import path.
+"""
+
+from __future__ import annotations
+
+import functools
+import subprocess
+import sys
+
+import numpy as np
+
+
+def operator_action(
+    *,
+    velocity_m_s: tuple[float, float, float] = (0.0, 0.0, 0.0),
+    rate_rad_s: tuple[float, float, float] = (0.0, 0.0, 0.0),
+    clutch: bool = False,
+    gripper: float = 0.0,
+    deadman: bool = True,
+    max_speed_m_s: float = 0.5,
+    max_rate_rad_s: float = 1.5,
+) -> np.ndarray:
+    """A Glovebox-v0 action, (9,), from physical units (defaults of MasterParams for the scaling).
+
+    ``velocity_m_s`` [m/s] and ``rate_rad_s`` [rad/s] are the master handle's; ``gripper`` is the
+    closure in [0, 1].
+    """
+    action = np.zeros(9)
+    action[0:3] = np.asarray(velocity_m_s) / max_speed_m_s
+    action[3:6] = np.asarray(rate_rad_s) / max_rate_rad_s
+    action[6] = 1.0 if clutch else -1.0
+    action[7] = 2.0 * gripper - 1.0
+    action[8] = 1.0 if deadman else -1.0
+    return action
+
+
+_GL_PROBE = (
+    "import mujoco\n"
+    "model = mujoco.MjModel.from_xml_string('<mujoco><worldbody><geom size=\"1\"/></worldbody></mujoco>')\n"
+    "renderer = mujoco.Renderer(model, 16, 16)\n"
+    "renderer.close()\n"
+)
+
+
+@functools.cache
+def gl_unavailable_reason() -> str | None:
+    """None when MuJoCo can render offscreen here, else why not.
+
+    Probed in a child process: without a usable backend MuJoCo may abort the whole process.
+    """
+    probe = subprocess.run([sys.executable, "-c", _GL_PROBE], capture_output=True, text=True, timeout=120)
+    if probe.returncode == 0:
+        return None
+    detail = (probe.stderr.strip().splitlines() or ["no output"])[-1]
+    return f"no OpenGL backend for offscreen rendering ({detail}); install libosmesa6 and set MUJOCO_GL=osmesa"
