@@ -12,10 +12,10 @@ from __future__ import annotations
 import argparse
 from multiprocessing import get_context
 
-from agents.autocomplete.completion_plans import PLANNERS
 from agents.autocomplete.handover import HandoverResult, run_handover
 from glovebox_env.fidelity import FIDELITIES
 from glovebox_env.operators import NAMED_PERSONAS
+from glovebox_env.tasks.registry import TASK_PLANNERS
 
 
 def trial(job: tuple[str, str, float, int, str]) -> tuple[str, str, float, int, HandoverResult]:
@@ -36,7 +36,7 @@ def main() -> None:
     times = [float(value) for value in args.handover.split(",")]
     jobs = [
         (task, persona, handover_s, 100 * index + seed, args.fidelity)
-        for task in PLANNERS
+        for task in TASK_PLANNERS
         for persona in sorted(NAMED_PERSONAS)
         for index, handover_s in enumerate(times)
         for seed in range(args.seeds)
@@ -45,7 +45,7 @@ def main() -> None:
         results = pool.map(trial, jobs)
     print("| task | handed over | autonomous success | peak contact N after handover |")
     print("|---|---|---|---|")
-    for task in PLANNERS:
+    for task in TASK_PLANNERS:
         rows = [r[4] for r in results if r[0] == task and r[4].handed_over]
         ok = sum(r.success for r in rows)
         peak = max((r.peak_contact_force_n for r in rows), default=0.0)

@@ -28,7 +28,8 @@ TASKS = PAPER_TASKS
 class UnsafeContacts(EpisodeHook):
     """Whether any step had an unsafe glovebox contact."""
 
-    seen = False
+    def __init__(self) -> None:
+        self.seen = False
 
     def after_step(self, episode: Episode) -> None:
         self.seen |= bool(episode.info["unsafe_contact_count"])

@@ -28,6 +28,7 @@ import mujoco
 import numpy as np
 
 import glovebox_env  # noqa: F401  (registers Glovebox-v0)
+from glovebox_env.action_layout import ACTION_SIZE
 from glovebox_env.fidelity import fidelity_named
 from glovebox_env.haptics.teleop import OperatorInput, TeleopLoop
 from glovebox_env.operators import NAMED_PERSONAS, HumanOperator
@@ -51,7 +52,7 @@ def breakdown(task: str, fidelity: str, *, seeds: int = 3) -> tuple[float, dict[
         SECONDS[key] = 0.0
     env = gym.make("Glovebox-v0", task=task, **fidelity_named(fidelity).env_kwargs())
     env.reset(seed=0)
-    env.step(np.zeros(9))  # warm-up: loads (or compiles) the haptic loop
+    env.step(np.zeros(ACTION_SIZE))  # warm-up: loads (or compiles) the haptic loop
     SECONDS["teleop"] = 0.0
     steps, operator_s = 0, 0.0
     start = time.perf_counter()

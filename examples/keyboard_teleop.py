@@ -24,6 +24,7 @@ import mujoco.viewer
 import numpy as np
 
 import glovebox_env  # noqa: F401  (registers Glovebox-v0)
+from glovebox_env.action_layout import ACTION_CLUTCH, ACTION_DEADMAN, ACTION_GRIPPER, ACTION_MOTION, resting_action
 
 NUDGE_S = 0.15
 KEY_MOTION = {
@@ -42,10 +43,7 @@ class KeyboardOperator:
     """Turns viewer key presses into Glovebox-v0 actions."""
 
     def __init__(self) -> None:
-        self.action = np.zeros(9)
-        self.action[6] = -1.0  # clutch released
-        self.action[7] = -1.0  # gripper open
-        self.action[8] = 1.0  # hand on the handle
+        self.action = resting_action()  # clutch released, gripper open, hand on the handle
         self._nudge_until = np.zeros(6)
 
     def on_key(self, keycode: int) -> None:
@@ -55,15 +53,15 @@ class KeyboardOperator:
             self.action[axis] = 0.6 * sign
             self._nudge_until[axis] = now + NUDGE_S
         elif keycode == ord(" "):
-            self.action[6] *= -1.0
+            self.action[ACTION_CLUTCH] *= -1.0
         elif keycode == ord("G"):
-            self.action[7] *= -1.0
+            self.action[ACTION_GRIPPER] *= -1.0
         elif keycode == ord("X"):
-            self.action[8] *= -1.0
+            self.action[ACTION_DEADMAN] *= -1.0
 
     def current(self) -> np.ndarray:
         expired = time.monotonic() > self._nudge_until
-        self.action[:6][expired] = 0.0
+        self.action[ACTION_MOTION][expired] = 0.0
         return self.action.astype(np.float32)
 
 

@@ -40,14 +40,15 @@ def gripper_command(closure: float) -> float:
     return 2.0 * closure - 1.0
 
 
-def resting_action(*, gripper: float = -1.0) -> np.ndarray:
+def resting_action(*, gripper_entry: float = -1.0) -> np.ndarray:
     """The hand resting on the handle: no motion, no clutch, dead-man held; (9,).
 
-    ``gripper`` is the gripper entry itself (-1 open .. +1 closed), as the hand holds the trigger.
+    ``gripper_entry`` is the action's gripper entry (-1 open .. +1 closed; from a closure:
+    :func:`gripper_command`), where the hand holds the trigger.
     """
     action = np.zeros(ACTION_SIZE)
     action[ACTION_CLUTCH] = -1.0
-    action[ACTION_GRIPPER] = gripper
+    action[ACTION_GRIPPER] = gripper_entry
     action[ACTION_DEADMAN] = 1.0
     return action
 

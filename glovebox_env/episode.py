@@ -101,8 +101,8 @@ class Episode:
             raise RuntimeError(f"the episode is over ({self._end()}); build a new one after env.reset()")
         for hook in self.hooks:
             hook.before_step(self)
-        if self.stop_reason is not None:
-            return True
+            if self.stop_reason is not None:
+                return True  # the later hooks do not act on a step that will not be taken
         self.action = self.driver(self.observation)
         self.observation, _, terminated, truncated, self.info = self.env.step(self.action)
         self.terminated, self.truncated = bool(terminated), bool(truncated)
@@ -112,10 +112,13 @@ class Episode:
         return self.done
 
     def run(self, max_steps: int | None = None) -> Episode:
-        """Step until done or ``max_steps`` steps (default: the env's registered limit, or 12000)."""
+        """Step until done or until :attr:`steps` reaches ``max_steps`` (default: the env's limit, or 12000).
+
+        ``max_steps`` counts from the episode's start, not from this call.
+        """
         limit = self.max_steps(self.env) if max_steps is None else max_steps
-        while self.steps < limit and not self.step():
-            pass
+        while self.steps < limit and not self.done:
+            self.step()
         return self
 
     @staticmethod

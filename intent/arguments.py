@@ -31,3 +31,29 @@ def unit_fraction(text: str) -> float:
     if not 0.0 <= value <= 1.0:  # NaN fails this too
         raise argparse.ArgumentTypeError(f"must lie in [0, 1], got {text}")
     return value
+
+
+def add_run_options(
+    parser: argparse.ArgumentParser,
+    *,
+    out_default: str | None,
+    out_help: str = "output folder",
+    seed_help: str | None = None,
+    workers_default: int | None = None,
+) -> None:
+    """The options the long-running commands share: ``--out``, ``--seed``, ``--workers``, ``--quiet``.
+
+    ``out_default`` None makes ``--out`` required; ``seed_help`` None leaves out ``--seed`` (0 by
+    default), ``workers_default`` None leaves out ``--workers`` (processes).
+    """
+    if out_default is None:
+        parser.add_argument("--out", required=True, help=out_help)
+    else:
+        parser.add_argument("--out", default=out_default, help=f"{out_help} (default: {out_default})")
+    if seed_help is not None:
+        parser.add_argument("--seed", type=at_least(0), default=0, help=f"{seed_help} (default: 0)")
+    if workers_default is not None:
+        parser.add_argument(
+            "--workers", type=at_least(1), default=workers_default, help=f"processes (default: {workers_default})"
+        )
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")

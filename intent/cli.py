@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from intent.arguments import at_least, unit_fraction
+from intent.arguments import add_run_options, at_least, unit_fraction
 from intent.channels import parse_channel_selection
 from intent.errors import IntentError
 from intent.output_paths import writable_file, writable_folder
@@ -235,11 +235,10 @@ def _experiments(args: argparse.Namespace) -> int:
 
 
 def _add_source_options(parser: argparse.ArgumentParser) -> None:
-    """Options every intent command takes: threads, ROS topic, unsuccessful trials, quiet."""
+    """Options every intent command takes: threads, ROS topic, unsuccessful trials."""
     parser.add_argument("--threads", type=at_least(0), default=0, help="torch threads (default: torch's own choice)")
     parser.add_argument("--topic", default="/joint_states", help="JointState topic in ROS bags (default /joint_states)")
     parser.add_argument("--include-unsuccessful", action="store_true", help="keep trials a manifest marks unsuccessful")
-    parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
 def _add_channels_option(parser: argparse.ArgumentParser, default: str) -> None:
@@ -272,7 +271,6 @@ def _add_train(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     train.add_argument(
         "--data", required=True, action="append", metavar="DIR", help="recordings (repeat to combine folders)"
     )
-    train.add_argument("--out", required=True, help="model file to write (e.g. model.pt)")
     train.add_argument(
         "--head",
         choices=["average", "flatten"],
@@ -293,7 +291,6 @@ def _add_train(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
         help="train (and calibrate) on the first L seconds of each trial instead, L from this to the longest trial: "
         "what an online recogniser sees, whatever the task (average head; replaces --min-prefix)",
     )
-    train.add_argument("--seed", type=at_least(0), default=0, help="seed (default 0)")
     train.add_argument("--validation-groups", default=None, help="comma-separated groups to validate on")
     train.add_argument(
         "--exclude-groups",
@@ -307,6 +304,7 @@ def _add_train(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None
     )
     train.add_argument("--onnx", default=None, help="also write the same as an ONNX model (needs the 'onnx' extra)")
     _add_channels_option(train, "the Gen3's 24 joint channels (a generated folder without them: all its columns)")
+    add_run_options(train, out_default=None, out_help="model file to write (e.g. model.pt)", seed_help="seed")
     _add_source_options(train)
     train.set_defaults(handler=_train)
 
@@ -323,7 +321,6 @@ def _add_evaluate(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> N
     evaluate.add_argument(
         "--data", required=True, action="append", metavar="DIR", help="recordings (repeat to combine folders)"
     )
-    evaluate.add_argument("--out", default="intent_evaluation", help="output folder (default intent_evaluation)")
     evaluate.add_argument(
         "--groups", default=None, help="comma-separated groups to evaluate on only (e.g. stretcher,shaky)"
     )
@@ -336,6 +333,7 @@ def _add_evaluate(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> N
     _add_channels_option(
         evaluate, "the model's own channels (the model file names them); given, they must be the model's"
     )
+    add_run_options(evaluate, out_default="intent_evaluation")
     _add_source_options(evaluate)
     evaluate.set_defaults(handler=_evaluate)
 
@@ -351,12 +349,11 @@ def _add_experiments(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -
         "confusion matrices.",
     )
     experiments.add_argument("--data", required=True, help="folder holding data1/, data2/, data3/")
-    experiments.add_argument("--out", required=True, help="output folder")
     experiments.add_argument("--experiments", default=None, help="comma-separated subset, e.g. E1,E5 (default all)")
     experiments.add_argument("--seeds", type=at_least(1), default=5, help="seeds per protocol (default 5)")
-    experiments.add_argument("--seed", type=at_least(0), default=0, help="first seed (default 0)")
     experiments.add_argument("--epochs", type=int, default=80, help="most epochs per training (default 80)")
     experiments.add_argument("--no-minirocket", action="store_true", help="skip MiniRocket even if aeon is installed")
+    add_run_options(experiments, out_default=None, seed_help="first seed")
     _add_source_options(experiments)
     experiments.set_defaults(handler=_experiments)
 

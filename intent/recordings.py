@@ -21,7 +21,7 @@ what is left besides ``task<N>`` and ``trial<N>`` names the operator (``task7_sh
 
 Samples on the 100 Hz grid (each within 5 % of a period of its slot, timing jitter included)
 are kept as they are; others (a recording at another rate, a few dropped samples) are
-interpolated onto it. A gap longer than :data:`MAX_SAMPLE_GAP_S` between two samples is refused
+interpolated onto it. A gap longer than :data:`~intent.recording.MAX_SAMPLE_GAP_S` between two samples is refused
 instead: a recording that stopped and went on, a rate of 4 Hz or less, or time not in seconds.
 """
 
@@ -57,7 +57,7 @@ def read_csv_recording(
     """One CSV trial: ``time_s`` and the given channels (label from the name unless given).
 
     The file is UTF-8 (with or without a byte-order mark); blank lines may end it. Samples off
-    the 100 Hz grid are resampled onto it; a gap of more than :data:`MAX_SAMPLE_GAP_S` is an error.
+    the 100 Hz grid are resampled onto it; a gap of more than :data:`~intent.recording.MAX_SAMPLE_GAP_S` is an error.
     """
     try:
         return _read_csv_recording(path, label=label, group=group, task=task, channels=channels)

@@ -2,9 +2,9 @@
 
 Markers (registered in pyproject.toml): ``slow`` tests run only with ``-m slow``; ``integration``
 tests run the simulation for many steps, train networks or policies, export them (torch.export,
-ONNX) or spawn processes. The
-default run takes every test but the slow ones; ``-m "not integration"`` is the quick check (a
-slow test counts as integration too, so that expression leaves it out as well).
+ONNX) or spawn processes. The default run takes every test but the slow ones;
+``-m "not integration"`` is the quick check (a slow test counts as integration too, so that
+expression leaves it out as well).
 """
 
 from __future__ import annotations

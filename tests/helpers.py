@@ -11,6 +11,16 @@ import sys
 
 import numpy as np
 
+from glovebox_env.action_layout import (
+    ACTION_CLUTCH,
+    ACTION_DEADMAN,
+    ACTION_GRIPPER,
+    ACTION_RATE,
+    ACTION_SIZE,
+    ACTION_VELOCITY,
+    gripper_command,
+)
+
 
 def operator_action(
     *,
@@ -27,12 +37,12 @@ def operator_action(
     ``velocity_m_s`` [m/s] and ``rate_rad_s`` [rad/s] are the master handle's; ``gripper`` is the
     closure in [0, 1].
     """
-    action = np.zeros(9)
-    action[0:3] = np.asarray(velocity_m_s) / max_speed_m_s
-    action[3:6] = np.asarray(rate_rad_s) / max_rate_rad_s
-    action[6] = 1.0 if clutch else -1.0
-    action[7] = 2.0 * gripper - 1.0
-    action[8] = 1.0 if deadman else -1.0
+    action = np.zeros(ACTION_SIZE)
+    action[ACTION_VELOCITY] = np.asarray(velocity_m_s) / max_speed_m_s
+    action[ACTION_RATE] = np.asarray(rate_rad_s) / max_rate_rad_s
+    action[ACTION_CLUTCH] = 1.0 if clutch else -1.0
+    action[ACTION_GRIPPER] = gripper_command(gripper)
+    action[ACTION_DEADMAN] = 1.0 if deadman else -1.0
     return action
 
 

@@ -9,7 +9,7 @@ import pytest
 
 import glovebox_env  # noqa: F401
 from agents.autocomplete.completer import DEFAULT_CONTACT_FORCE_CAP_N
-from agents.autocomplete.completion_plans import PLANNERS, plan_rest
+from agents.autocomplete.completion_plans import plan_rest
 from agents.autocomplete.handover import run_handover
 from agents.autocomplete.kinematics import ArmKinematics
 from agents.autocomplete.scene_state import SceneState
@@ -17,6 +17,7 @@ from agents.autocomplete.trajectory import TrajectoryLimits, TrajectoryPlanner, 
 from glovebox_env.errors import ConfigurationError
 from glovebox_env.operators import NAMED_PERSONAS
 from glovebox_env.tasks.plans import TOOL_DOWN_QUAT, Waypoint
+from glovebox_env.tasks.registry import TASK_PLANNERS
 
 
 @pytest.fixture(scope="module")
@@ -96,7 +97,7 @@ def test_plans_skip_what_is_done():
 
 
 @pytest.mark.integration
-@pytest.mark.parametrize("task", sorted(PLANNERS))
+@pytest.mark.parametrize("task", sorted(TASK_PLANNERS))
 def test_the_completer_finishes_each_task_after_a_handover(task, kinematics):
     result = run_handover(task=task, persona=NAMED_PERSONAS["brisk"], handover_s=2.5, seed=3, kinematics=kinematics)
     assert result.handed_over and result.failure is None
@@ -105,7 +106,7 @@ def test_the_completer_finishes_each_task_after_a_handover(task, kinematics):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("task", sorted(PLANNERS))
+@pytest.mark.parametrize("task", sorted(TASK_PLANNERS))
 def test_autonomous_success_from_handovers_across_operators_and_times(task, kinematics):
     """Every named operator, handing over at 1, 4 and 8 s: at least 98 % finish."""
     results = [

@@ -125,7 +125,7 @@ def test_the_loop_is_the_rollout_of_a_hand_written_loop():
 
 
 def test_the_resting_action_holds_the_handle_still():
-    action = resting_action(gripper=0.5)
+    action = resting_action(gripper_entry=0.5)
     assert action.shape == (ACTION_SIZE,)
     assert action[ACTION_CLUTCH] < 0.0 and action[ACTION_DEADMAN] >= 0.0 and action[ACTION_GRIPPER] == 0.5
     assert not np.any(action[:6])

@@ -18,7 +18,7 @@ import gymnasium as gym
 import pytest
 
 import glovebox_env  # noqa: F401
-from agents.autocomplete.completion_plans import PLANNERS, plan_rest
+from agents.autocomplete.completion_plans import plan_rest
 from agents.autocomplete.scene_state import SceneState
 from glovebox_env.tasks.plan_style import COMPLETER_STYLE, NOMINAL_STYLE, PlanStyle
 from glovebox_env.tasks.registry import PAPER_TASKS, TASK_PLANNERS
@@ -54,7 +54,6 @@ def _nominal_in(style, settings):
 
 def test_every_paper_task_has_one_planner_and_the_completer_uses_it():
     assert list(TASK_PLANNERS) == list(PAPER_TASKS)
-    assert PLANNERS is TASK_PLANNERS
     assert set(DIFFERENCES) == set(PAPER_TASKS)
     assert all(settings <= SETTINGS for settings in DIFFERENCES.values())
 

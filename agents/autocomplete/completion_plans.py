@@ -14,14 +14,11 @@ from glovebox_env.errors import ConfigurationError
 from glovebox_env.tasks.plan_scene import PlanScene
 from glovebox_env.tasks.plan_style import COMPLETER_STYLE
 from glovebox_env.tasks.plans import Waypoint
-from glovebox_env.tasks.registry import TASK_PLANNERS, TaskPlanner
-
-#: The tasks the completer can finish, with their planners.
-PLANNERS: dict[str, TaskPlanner] = TASK_PLANNERS
+from glovebox_env.tasks.registry import TASK_PLANNERS
 
 
 def plan_rest(task: str, state: PlanScene) -> list[Waypoint]:
     """Waypoints that finish ``task`` from ``state``; an unknown task lists the valid ones."""
-    if task not in PLANNERS:
-        raise ConfigurationError(f"no completer for task {task!r}; completers exist for {sorted(PLANNERS)}")
-    return PLANNERS[task](state, COMPLETER_STYLE)
+    if task not in TASK_PLANNERS:
+        raise ConfigurationError(f"no completer for task {task!r}; completers exist for {sorted(TASK_PLANNERS)}")
+    return TASK_PLANNERS[task](state, COMPLETER_STYLE)

@@ -14,7 +14,7 @@ from agents.episode.effort_episode import CONDITIONS, STUDY_CONDITIONS
 from glovebox_env.fidelity import FIDELITIES
 from glovebox_env.operators import HELD_OUT_PERSONAS
 from glovebox_env.tasks.registry import PAPER_TASKS
-from intent.arguments import at_least, unit_fraction
+from intent.arguments import add_run_options, at_least, unit_fraction
 from intent.output_paths import writable_file, writable_folder
 
 
@@ -172,10 +172,7 @@ def add_assist_commands(commands: argparse._SubParsersAction) -> None:
     evaluate.add_argument(
         "--seeds", type=at_least(1), default=3, help="episodes per task, persona and condition (default 3)"
     )
-    evaluate.add_argument("--seed", type=at_least(0), default=0, help="first seed (default 0)")
-    evaluate.add_argument("--workers", type=at_least(1), default=1, help="processes (default 1)")
-    evaluate.add_argument("--out", default="effort_study", help="output folder (default: effort_study)")
-    evaluate.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_run_options(evaluate, out_default="effort_study", seed_help="first seed", workers_default=1)
     evaluate.set_defaults(handler=_evaluate)
 
     tune = commands.add_parser(
@@ -186,13 +183,12 @@ def add_assist_commands(commands: argparse._SubParsersAction) -> None:
         "fastest within the wrong-engagement budget is written to OUT (JSON).",
     )
     tune.add_argument("--model", required=True, help="intent model (.pt)")
-    tune.add_argument("--out", required=True, help="JSON file to write")
     tune.add_argument("--personas", type=at_least(1), default=4, help="validation operators (default 4)")
     tune.add_argument("--seeds", type=at_least(1), default=1, help="episodes per task and operator (default 1)")
     tune.add_argument(
         "--max-wrong-rate", type=unit_fraction, default=0.01, help="wrong-engagement budget (default 0.01)"
     )
-    tune.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_run_options(tune, out_default=None, out_help="JSON file to write")
     tune.set_defaults(handler=_tune)
 
     train = commands.add_parser(
@@ -207,9 +203,7 @@ def add_assist_commands(commands: argparse._SubParsersAction) -> None:
     train.add_argument("--task", default="grid_survey", help="the operator's task (default grid_survey)")
     train.add_argument("--mode", choices=("residual", "direct"), default="residual", help="default residual")
     train.add_argument("--steps", type=int, default=100_000, help="env steps (assist decisions; default 100000)")
-    train.add_argument("--out", required=True, help="output folder")
     train.add_argument("--n-envs", type=int, default=1, help="parallel envs, SubprocVecEnv above 1 (default 1)")
-    train.add_argument("--seed", type=at_least(0), default=0, help="seed (default 0)")
     train.add_argument(
         "--eval-every", type=int, default=5_000, help="env steps between held-out evaluations (default 5000)"
     )
@@ -235,5 +229,5 @@ def add_assist_commands(commands: argparse._SubParsersAction) -> None:
         action="store_true",
         help="replace a run already in OUT (its outputs wait in OUT/.replaced_run until the new policy is saved)",
     )
-    train.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_run_options(train, out_default=None, seed_help="seed")
     train.set_defaults(handler=_train)

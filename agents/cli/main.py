@@ -16,7 +16,7 @@ from pathlib import Path
 
 from agents.cli.assist_commands import add_assist_commands
 from glovebox_env.fidelity import FIDELITIES
-from intent.arguments import at_least
+from intent.arguments import add_run_options
 from intent.cli import add_intent_commands
 from intent.output_paths import writable_folder
 
@@ -135,10 +135,7 @@ def build_parser() -> argparse.ArgumentParser:
         "write the full table OUT/summary.md, OUT/summary.csv, OUT/episodes.csv, OUT/effort.png "
         "and, where OpenGL works, OUT/assisted_place_floor.gif. Exit status 1 if an assisted episode failed.",
     )
-    demo.add_argument("--out", default="glovebox_demo", help="output folder (default: glovebox_demo)")
-    demo.add_argument("--seed", type=at_least(0), default=0, help="episode seed (default: 0)")
-    demo.add_argument("--workers", type=at_least(1), default=2, help="processes (default: 2)")
-    demo.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_run_options(demo, out_default="glovebox_demo", seed_help="episode seed", workers_default=2)
     demo.set_defaults(handler=_demo)
 
     teleop_demo = commands.add_parser(
@@ -148,9 +145,7 @@ def build_parser() -> argparse.ArgumentParser:
         "the port tray to the floor; print a summary, write OUT/teleop_episode.png and, where OpenGL "
         "works, OUT/front_camera.png. Exit status 1 if the episode failed.",
     )
-    teleop_demo.add_argument("--out", default="glovebox_demo", help="output folder (default: glovebox_demo)")
-    teleop_demo.add_argument("--seed", type=at_least(0), default=0, help="episode seed (default: 0)")
-    teleop_demo.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_run_options(teleop_demo, out_default="glovebox_demo", seed_help="episode seed")
     teleop_demo.set_defaults(handler=_teleop_demo)
 
     generate = commands.add_parser(
@@ -169,7 +164,6 @@ def build_parser() -> argparse.ArgumentParser:
     generate.add_argument(
         "--preset", required=True, choices=["data1", "data2", "data3", "operators", "sampled"], help="which data set"
     )
-    generate.add_argument("--out", required=True, help="output folder")
     generate.add_argument(
         "--trials",
         type=int,
@@ -177,8 +171,6 @@ def build_parser() -> argparse.ArgumentParser:
         help="trials per task (data3: per operator; operators: per operator and task; sampled: operators); "
         "default 20 (data1, data2), 4 (data3), 3 (operators), 12 (sampled)",
     )
-    generate.add_argument("--seed", type=at_least(0), default=0, help="base seed (default 0)")
-    generate.add_argument("--workers", type=at_least(1), default=1, help="processes (default 1)")
     generate.add_argument(
         "--fidelity",
         choices=list(FIDELITIES),
@@ -187,7 +179,7 @@ def build_parser() -> argparse.ArgumentParser:
         "objects asleep until touched; 2.5-4.3x as fast, validated against reference in "
         "docs/benchmarks.md); recorded per file in the manifest",
     )
-    generate.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_run_options(generate, out_default=None, seed_help="base seed", workers_default=1)
     generate.set_defaults(handler=_generate)
     add_intent_commands(commands)
     add_assist_commands(commands)

@@ -61,7 +61,7 @@ class AssistedOperator:
             self._noticed_s += self.env.dt
             if self._noticed_s >= self.persona.reaction_delay_s and not self._stalled(observation):
                 self.resting = True
-                return resting_action(gripper=self._trigger)
+                return resting_action(gripper_entry=self._trigger)
         else:
             self._noticed_s = 0.0
             self.distrusting = self.distrusting and assist_task == self.task

@@ -26,9 +26,11 @@ class IntentSource(Protocol):
 
     task_names: tuple[str, ...]
 
-    def reset(self) -> None: ...
+    def reset(self) -> None:
+        """A new episode: forget every frame seen."""
 
-    def update(self, joint_state: NDArray[np.floating]) -> NDArray[np.floating]: ...
+    def update(self, joint_state: NDArray[np.floating]) -> NDArray[np.floating]:
+        """The class probabilities (K,), in ``task_names`` order, after one frame of the 24 joint channels (24,)."""
 
 
 class RecognizerSource:
@@ -96,7 +98,8 @@ class AssistPolicy(Protocol):
     """An assist on the env's assist channel, deciding once per env step."""
 
     @property
-    def assist_task(self) -> str | None: ...
+    def assist_task(self) -> str | None:
+        """The task the assist shows the operator (None: not assisting)."""
 
     def command(
         self,
@@ -106,7 +109,12 @@ class AssistPolicy(Protocol):
         operator_action: NDArray[np.floating],
         contact_force_n: float,
         time_s: float,
-    ) -> AssistCommand | None: ...
+    ) -> AssistCommand | None:
+        """The command for the next env step (None: the operator alone).
+
+        ``probabilities`` (K,) after the last step, ``operator_action`` the last step's (9,), the
+        largest glovebox contact force of the last step [N] and the env's time [s].
+        """
 
 
 class AssistHook(EpisodeHook):

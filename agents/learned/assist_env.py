@@ -195,8 +195,7 @@ class GloveboxAssistEnv(gym.Env[np.ndarray, np.ndarray]):
             rng=np.random.default_rng(self._seed),
         )
         self.assist.reset(true_task=self.task_name)
-        self._recognizer = RecognizerHook(self.intent)
-        self._meter = MeterHook()
+        # The hooks start afresh in Episode's on_start (the recogniser reset, a new meter).
         self.episode = Episode(
             core,
             observation=observation,

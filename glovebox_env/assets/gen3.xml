@@ -6,7 +6,7 @@
   local +z; body frames sit at the joint origins, so each link's capsule runs from its joint to
   the next joint's origin.
 
-  Low-level control, as the Gen3 runs in torque mode (see glovebox_env/slave_controller.py): a
+  Low-level control, as the Gen3 runs in torque mode (see glovebox_env/haptics/slave_controller.py): a
   Cartesian impedance at the TCP towards the mocap body tcp_target (site-transmission servos,
   evaluated by MuJoCo every physics step), a posture torque projected into the task's null space
   (set by the controller each env step), and

@@ -13,7 +13,7 @@
   floor.
 
   Unsafe surfaces (a contact risks a breach in a real glovebox) are the geoms whose names start
-  with wall_, ceiling, panel, glove_ and port_ (sleeve and flange); see glovebox_env/contacts.py.
+  with wall_, ceiling, panel, glove_ and port_ (sleeve and flange); see glovebox_env/sim/contacts.py.
 -->
 <mujoco model="glovebox">
   <compiler angle="radian" autolimits="true"/>

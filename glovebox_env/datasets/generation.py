@@ -139,11 +139,16 @@ def _file_name(spec: TrialSpec, task: str) -> str:
     return f"task{label}_trial{spec.trial:02d}.csv"
 
 
+#: Env steps a data-1 waypoint may take before the next is commanded (10 s at 100 Hz).
+WAYPOINT_TIMEOUT_STEPS = 1000
+
+
 class _PlanFollower(EpisodeHook):
     """Drives the arm through a plan on the assist channel alone (data 1's autonomous runs).
 
-    Each waypoint is commanded once; the next follows when the TCP has stayed within the
-    waypoint's tolerance for its dwell, or after 1000 steps. The episode stops after the last.
+    Each waypoint is commanded once; the next follows once the TCP has been within the
+    waypoint's tolerance for more steps than its dwell lasts (counted, not necessarily in a
+    row), or after :data:`WAYPOINT_TIMEOUT_STEPS`. The episode stops after the last waypoint.
     """
 
     def __init__(self, plan: list[Waypoint]) -> None:
@@ -165,7 +170,7 @@ class _PlanFollower(EpisodeHook):
             if self._settled > round(waypoint.dwell_s / episode.core.dt):
                 self._advance(episode)
                 return
-        if self._steps >= 1000:
+        if self._steps >= WAYPOINT_TIMEOUT_STEPS:
             self._advance(episode)
 
     def _advance(self, episode: Episode) -> None:
@@ -199,6 +204,9 @@ class _Recorder(EpisodeHook):
         self.row = row
         self.next_operator = next_operator
         self.segments: list[tuple[str, list[np.ndarray], dict]] = []
+        self.current = ""
+        self.rows: list[np.ndarray] = []
+        self.start_clutch = 0
 
     def on_start(self, episode: Episode) -> None:
         self.current = episode.info["task"]

@@ -10,9 +10,9 @@ them together; :class:`~glovebox_env.haptics.teleop.TeleopLoop` packs the compon
 
 MuJoCo is stepped through its C API (:mod:`glovebox_env.sim.mujoco_c`: ``mj_step`` on the
 addresses of the Python bindings' ``MjModel`` and ``MjData``), so no tick returns to the
-interpreter. The compiled code is cached
-on disk next to this file (or in ``NUMBA_CACHE_DIR``): the first use on a machine compiles it,
-in about 15 s, and later processes load it.
+interpreter. The compiled code is cached on disk next to this file (or in
+``NUMBA_CACHE_DIR``): the first use on a machine compiles it, in about 15 s, and later processes
+load it.
 """
 
 from __future__ import annotations

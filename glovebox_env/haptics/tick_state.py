@@ -54,8 +54,11 @@ class StepInput(NamedTuple):
     follow_translation: bool
     follow_rotation: bool
     inhibited: bool
+    #: The operator's gripper closure, 0 open to 1 closed.
     operator_gripper: float
-    #: Whether an assist command is set, and its fields (see AssistCommand).
+    #: Whether an assist command is set, and its fields (see AssistCommand): blend weight [0, 1],
+    #: kind (ASSIST_*), twist world frame [m/s, rad/s], pose target world frame [m], gripper
+    #: closure [0, 1].
     assist_set: bool
     assist_weight: float
     assist_kind: int
@@ -69,7 +72,10 @@ class StepInput(NamedTuple):
 
 
 class HandleTick(NamedTuple):
-    """The hand and the handle (see :class:`~glovebox_env.haptics.master_handle.MasterHandle`)."""
+    """The hand and the handle, master frame [m] (see :class:`~glovebox_env.haptics.master_handle.MasterHandle`).
+
+    The master frame's axes are the world's, its origin the workspace centre.
+    """
 
     hand_position_m: Vec3
     hand_quat: Quat
@@ -92,8 +98,10 @@ class MasterTick(NamedTuple):
 class RenderTick(NamedTuple):
     """The rendered feedback (see :class:`~glovebox_env.haptics.force_rendering.FeedbackRenderer`)."""
 
+    #: The rendered wrench on the handle, master frame [N, N m], (6,).
     wrench_master: tuple[float, float, float, float, float, float]
     saturated: bool
+    #: The motors' heating estimates: running means of the squared force [N^2] and torque [(N m)^2].
     force_heat: float
     torque_heat: float
 
@@ -121,6 +129,7 @@ class SlaveTick(NamedTuple):
 
     commanded_position_world_m: Vec3
     commanded_quat_world: Quat
+    #: The gripper closure last sent to its actuator, 0 open to 1 closed.
     commanded_gripper: float
     braking: bool
     #: Set at the start of each step by the posture update (see update_posture).
@@ -163,9 +172,12 @@ class PhysicsArrays(NamedTuple):
 class ControllerArrays(NamedTuple):
     """The slave controller's per-step arrays (see :class:`~glovebox_env.haptics.slave_controller.SlaveController`)."""
 
+    #: TCP Jacobian (6, 7); posture target [rad] (7,); joint speed limits [rad/s] (7,).
     jacobian: FloatArray
     posture_rad: FloatArray
     speed_limits_rad_s: FloatArray
+    #: Joint rate per unit TCP twist as a fraction of each joint's limit (7, 6); the brake's
+    #: torque per joint rate [N m s/rad] (7,); posture and brake torques [N m] (7,).
     rate_map: FloatArray
     brake_gain: FloatArray
     posture_torque: FloatArray
@@ -175,6 +187,8 @@ class ControllerArrays(NamedTuple):
 class JointLimitArrays(NamedTuple):
     """The joint-limit resistance's arrays (see :class:`~glovebox_env.haptics.force_rendering.JointLimitResistance`)."""
 
+    #: The limited joints (n,), where their free range ends [rad] (n,), and the TCP force per
+    #: unit resisting torque at each [N / N m] (n, 3).
     joint_index: IntArray
     free_lower_rad: FloatArray
     free_upper_rad: FloatArray

@@ -257,7 +257,7 @@ class HumanOperator:
         """The action for this env step; ``feedback_wrench_master`` defaults to the observation's."""
         self._time_s += self.dt_s
         waypoint = self.waypoints[min(self.index, len(self.waypoints) - 1)]
-        action = resting_action(gripper=gripper_command(waypoint.gripper_closure))
+        action = resting_action(gripper_entry=gripper_command(waypoint.gripper_closure))
         if self.done:
             return action
         master_pose = tuple(observation["master_pose"].tolist())

@@ -71,9 +71,9 @@ class ScriptedMaster:
     def act(self, observation: dict[str, np.ndarray]) -> np.ndarray:
         """The action for this env step (see ``GloveboxEnv`` for its layout)."""
         if self.done:
-            return resting_action(gripper=gripper_command(self.waypoints[-1].gripper_closure))
+            return resting_action(gripper_entry=gripper_command(self.waypoints[-1].gripper_closure))
         waypoint = self.waypoints[self.index]
-        action = resting_action(gripper=gripper_command(waypoint.gripper_closure))
+        action = resting_action(gripper_entry=gripper_command(waypoint.gripper_closure))
         handle_position = observation["master_pose"][:3]
         handle_rotation: FloatArray = np.array(rotvec_from_quat(observation["master_pose"][3:]))
         if self._clutching:
