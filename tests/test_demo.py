@@ -1,6 +1,7 @@
 """The main job: the scripted teleoperation demo and the ``glovebox demo`` command."""
 
 import dataclasses
+import re
 
 import numpy as np
 import pytest
@@ -49,7 +50,9 @@ def test_the_main_demo_runs_the_study_subset_and_writes_its_outputs(tmp_path, ca
     output = capsys.readouterr().out
     assert status == 0
     for task in ("place_floor", "return_sensor", "grid_survey"):
-        assert f"| {task} | intent |" in output and f"| {task} | oracle |" in output
+        for condition in ("unassisted", "intent", "oracle"):
+            assert re.search(rf"^\| {task} +\| {condition} +\|", output, re.MULTILINE), (task, condition)
+    assert max(len(line) for line in output.splitlines() if line.startswith("|")) <= 100
     assert (tmp_path / "effort.png").exists() and (tmp_path / "summary.csv").exists()
     assert "assisted episode video" in output
 
