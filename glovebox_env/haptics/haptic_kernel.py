@@ -46,23 +46,17 @@ from glovebox_env.haptics.slave_controller import (
 from glovebox_env.haptics.tick_state import (
     ASSIST_POSE,
     ASSIST_TWIST,
-    AssistTick,
     ControllerArrays,
-    HandleTick,
     JointLimitArrays,
-    MasterTick,
     PhysicsArrays,
-    RenderTick,
-    SlaveTick,
     StepInput,
-    TargetTick,
     TickConstants,
     TickState,
 )
 from glovebox_env.haptics.workspace import clamp_to_workspace
 from glovebox_env.sim import compiled, mujoco_c, spatial
 from glovebox_env.sim import physics as physics_module
-from glovebox_env.sim.compiled import bind, drop_stale_cache, jitable
+from glovebox_env.sim.compiled import bind, drop_stale_cache, jitable, jitable_inline
 from glovebox_env.sim.mujoco_c import mj_jac_site, mj_solve_m, mj_step
 from glovebox_env.sim.physics import ReadoutArrays, arm_inertia, arm_jacobian, tared_wrist_wrench, write_readout
 from glovebox_env.sim.spatial import ZERO3, FloatArray, Quat, Vec3, clamp_norm, quat_multiply, quat_slerp, rotate_world
@@ -88,7 +82,7 @@ def slew_guidance(
     return (gx + dx, gy + dy, gz + dz)
 
 
-@jitable
+@jitable_inline
 def begin_step(
     model_address: int,
     data_address: int,
@@ -128,7 +122,7 @@ def begin_step(
     return safe_step_sq_m2
 
 
-@jitable
+@jitable_inline
 def feedback_wrench(
     views: ReadoutArrays,
     joint_limits: JointLimitArrays,
@@ -179,7 +173,7 @@ def feedback_wrench(
     )
 
 
-@jitable
+@jitable_inline
 def blend_assist(
     step: StepInput,
     weight: float,
@@ -219,7 +213,7 @@ def blend_assist(
     return assist_position_world_m, assist_quat_world, desired_position, desired_quat, gripper
 
 
-@jitable
+@jitable_inline
 def drive_slave(
     commanded_position_world_m: Vec3,
     commanded_quat_world: Quat,
@@ -285,12 +279,13 @@ def run_ticks(
     Returns the new state; the controller's and the joint-limit map's arrays and the physics
     read-outs (``physics.readout``) are updated in place.
     """
-    hand_position, hand_quat, deflection, handle_position, handle_quat = state.handle
-    offset_position, offset_quat, master_position, master_quat, excess, clamped = state.master
-    wrench, saturated, force_heat, torque_heat = state.render
-    delay_head, operator_position, desired_position, desired_quat = state.target
-    assist_position, assist_quat, assist_weight, guidance = state.assist
-    commanded_position, commanded_quat, commanded_gripper, braking, safe_step_sq_m2 = state.slave
+    # The state's groups (see TickState), unpacked by constant slices.
+    hand_position, hand_quat, deflection, handle_position, handle_quat = state[0:5]
+    offset_position, offset_quat, master_position, master_quat, excess, clamped = state[5:11]
+    wrench, saturated, force_heat, torque_heat = state[11:15]
+    delay_head, desired_position, desired_quat, operator_position = state[15:19]
+    assist_position, assist_quat, assist_weight, guidance = state[19:23]
+    commanded_position, commanded_quat, commanded_gripper, braking, safe_step_sq_m2 = state[23:28]
     safe_step_sq_m2 = begin_step(model_address, data_address, constants, physics, controller, joint_limits)
     braking = False
     for _ in range(n_ticks):
@@ -380,12 +375,34 @@ def run_ticks(
             mj_step(model_address, data_address)
     write_readout(physics.readout)
     return TickState(
-        HandleTick(hand_position, hand_quat, deflection, handle_position, handle_quat),
-        MasterTick(offset_position, offset_quat, master_position, master_quat, excess, clamped),
-        RenderTick(wrench, saturated, force_heat, torque_heat),
-        TargetTick(delay_head, operator_position, desired_position, desired_quat),
-        AssistTick(assist_position, assist_quat, assist_weight, guidance),
-        SlaveTick(commanded_position, commanded_quat, commanded_gripper, braking, safe_step_sq_m2),
+        hand_position,
+        hand_quat,
+        deflection,
+        handle_position,
+        handle_quat,
+        offset_position,
+        offset_quat,
+        master_position,
+        master_quat,
+        excess,
+        clamped,
+        wrench,
+        saturated,
+        force_heat,
+        torque_heat,
+        delay_head,
+        desired_position,
+        desired_quat,
+        operator_position,
+        assist_position,
+        assist_quat,
+        assist_weight,
+        guidance,
+        commanded_position,
+        commanded_quat,
+        commanded_gripper,
+        braking,
+        safe_step_sq_m2,
     )
 
 

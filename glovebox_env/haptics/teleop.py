@@ -30,16 +30,10 @@ from glovebox_env.haptics.tick_state import (
     ASSIST_GRIPPER_ONLY,
     ASSIST_POSE,
     ASSIST_TWIST,
-    AssistTick,
     ControllerArrays,
-    HandleTick,
     JointLimitArrays,
-    MasterTick,
     PhysicsArrays,
-    RenderTick,
-    SlaveTick,
     StepInput,
-    TargetTick,
     TickConstants,
     TickState,
 )
@@ -288,84 +282,71 @@ class TeleopLoop:
         offset_position, offset_quat = master.offsets
         force_heat, torque_heat = self.renderer.heat
         return TickState(
-            handle=HandleTick(
-                hand_position_m=handle.hand_position_m,
-                hand_quat=handle.hand_quat,
-                deflection=handle.deflection,
-                handle_position_m=handle.handle_position_m,
-                handle_quat=handle.handle_quat,
-            ),
-            master=MasterTick(
-                offset_position_world_m=offset_position,
-                offset_quat_world=offset_quat,
-                master_position_world_m=master.target_position_world_m,
-                master_quat_world=master.target_quat_world,
-                workspace_excess_world_m=master.workspace_excess_world_m,
-                workspace_clamped=master.workspace_clamped,
-            ),
-            render=RenderTick(
-                wrench_master=self.renderer.wrench_master,
-                saturated=self.renderer.saturated,
-                force_heat=force_heat,
-                torque_heat=torque_heat,
-            ),
-            target=TargetTick(
-                delay_head=self._delay.head,
-                operator_position_world_m=self._operator_position,
-                desired_position_world_m=self.desired_position_world_m,
-                desired_quat_world=self.desired_quat_world,
-            ),
-            assist=AssistTick(
-                assist_position_world_m=self._assist_position,
-                assist_quat_world=self._assist_quat,
-                applied_assist_weight=float(self.assist_weight),
-                guidance_force_world_n=self.guidance_force_world_n,
-            ),
-            slave=SlaveTick(
-                commanded_position_world_m=controller.commanded_position_world_m,
-                commanded_quat_world=controller.commanded_quat_world,
-                commanded_gripper=float(controller.gripper_closure),
-                braking=controller.braking,
-                safe_step_sq_m2=float(controller.safe_step_sq_m2),
-            ),
+            hand_position_m=handle.hand_position_m,
+            hand_quat=handle.hand_quat,
+            deflection=handle.deflection,
+            handle_position_m=handle.handle_position_m,
+            handle_quat=handle.handle_quat,
+            offset_position_world_m=offset_position,
+            offset_quat_world=offset_quat,
+            master_position_world_m=master.target_position_world_m,
+            master_quat_world=master.target_quat_world,
+            workspace_excess_world_m=master.workspace_excess_world_m,
+            workspace_clamped=master.workspace_clamped,
+            wrench_master=self.renderer.wrench_master,
+            saturated=self.renderer.saturated,
+            force_heat=force_heat,
+            torque_heat=torque_heat,
+            delay_head=self._delay.head,
+            desired_position_world_m=self.desired_position_world_m,
+            desired_quat_world=self.desired_quat_world,
+            operator_position_world_m=self._operator_position,
+            assist_position_world_m=self._assist_position,
+            assist_quat_world=self._assist_quat,
+            applied_assist_weight=float(self.assist_weight),
+            guidance_force_world_n=self.guidance_force_world_n,
+            commanded_position_world_m=controller.commanded_position_world_m,
+            commanded_quat_world=controller.commanded_quat_world,
+            commanded_gripper=float(controller.gripper_closure),
+            braking=controller.braking,
+            safe_step_sq_m2=float(controller.safe_step_sq_m2),
         )
 
     def _take_tick_state(self, state: TickState) -> None:
-        handle_state, master_state, render_state, target, assist, slave = state
         handle = self.handle
-        handle.hand_position_m = handle_state.hand_position_m
-        handle.hand_quat = handle_state.hand_quat
-        handle.deflection = handle_state.deflection
-        handle.handle_position_m = handle_state.handle_position_m
-        handle.handle_quat = handle_state.handle_quat
+        handle.hand_position_m = state.hand_position_m
+        handle.hand_quat = state.hand_quat
+        handle.deflection = state.deflection
+        handle.handle_position_m = state.handle_position_m
+        handle.handle_quat = state.handle_quat
         self.master.set_pose(
-            handle_position_m=handle_state.handle_position_m,
-            handle_quat=handle_state.handle_quat,
-            offset_position_world_m=master_state.offset_position_world_m,
-            offset_quat_world=master_state.offset_quat_world,
-            target_position_world_m=master_state.master_position_world_m,
-            target_quat_world=master_state.master_quat_world,
-            workspace_excess_world_m=master_state.workspace_excess_world_m,
-            workspace_clamped=master_state.workspace_clamped,
+            handle_position_m=state.handle_position_m,
+            handle_quat=state.handle_quat,
+            offset_position_world_m=state.offset_position_world_m,
+            offset_quat_world=state.offset_quat_world,
+            target_position_world_m=state.master_position_world_m,
+            target_quat_world=state.master_quat_world,
+            workspace_excess_world_m=state.workspace_excess_world_m,
+            workspace_clamped=state.workspace_clamped,
         )
         renderer = self.renderer
-        renderer.wrench_master = render_state.wrench_master
-        renderer.saturated = render_state.saturated
-        renderer.heat = (render_state.force_heat, render_state.torque_heat)
-        self._delay.head = target.delay_head
-        self._operator_position = target.operator_position_world_m
-        self.desired_position_world_m = target.desired_position_world_m
-        self.desired_quat_world = target.desired_quat_world
-        self._assist_position = assist.assist_position_world_m
-        self._assist_quat = assist.assist_quat_world
-        self.assist_weight = assist.applied_assist_weight
-        self.guidance_force_world_n = assist.guidance_force_world_n
+        renderer.wrench_master = state.wrench_master
+        renderer.saturated = state.saturated
+        renderer.heat = (state.force_heat, state.torque_heat)
+        self._delay.head = state.delay_head
+        self.desired_position_world_m = state.desired_position_world_m
+        self.desired_quat_world = state.desired_quat_world
+        self._operator_position = state.operator_position_world_m
+        self._assist_position = state.assist_position_world_m
+        self._assist_quat = state.assist_quat_world
+        self.assist_weight = state.applied_assist_weight
+        self.guidance_force_world_n = state.guidance_force_world_n
         controller = self.controller
-        controller.commanded_position_world_m = slave.commanded_position_world_m
-        controller.commanded_quat_world = slave.commanded_quat_world
-        controller.gripper_closure = slave.commanded_gripper
-        controller.braking = slave.braking
-        controller.safe_step_sq_m2 = slave.safe_step_sq_m2
+        controller.commanded_position_world_m = state.commanded_position_world_m
+        controller.commanded_quat_world = state.commanded_quat_world
+        controller.gripper_closure = state.commanded_gripper
+        controller.braking = state.braking
+        controller.safe_step_sq_m2 = state.safe_step_sq_m2
 
     def reanchor_operator(self) -> tuple[Vec3, Quat]:
         """Re-anchor the operator's mapping at the current desired target; the new operator target.

@@ -71,10 +71,15 @@ class StepInput(NamedTuple):
     assist_gripper: float
 
 
-class HandleTick(NamedTuple):
-    """The hand and the handle, master frame [m] (see :class:`~glovebox_env.haptics.master_handle.MasterHandle`).
+class TickState(NamedTuple):
+    """The haptic loop's state that the ticks change, grouped by the component that owns it.
 
-    The master frame's axes are the world's, its origin the workspace centre.
+    One flat named tuple: the compiled loop returns it every env step, and numba builds each
+    named tuple it returns through its Python class (a nested one would cost that per group).
+    The groups are, in order: the hand and handle (master frame [m]); the master's mapping; the
+    rendered feedback (wrench, master frame [N, N m], saturation, heating estimates [N^2],
+    [(N m)^2]); the delay line's head and the desired target; the assist's target, applied weight
+    and guidance force [N]; the slave's commanded target and gripper closure (0 open to 1).
     """
 
     hand_position_m: Vec3
@@ -82,69 +87,30 @@ class HandleTick(NamedTuple):
     deflection: Deflection
     handle_position_m: Vec3
     handle_quat: Quat
-
-
-class MasterTick(NamedTuple):
-    """The master's mapping (see :class:`~glovebox_env.haptics.master_device.MasterDevice`)."""
-
     offset_position_world_m: Vec3
     offset_quat_world: Quat
     master_position_world_m: Vec3
     master_quat_world: Quat
     workspace_excess_world_m: Vec3
     workspace_clamped: bool
-
-
-class RenderTick(NamedTuple):
-    """The rendered feedback (see :class:`~glovebox_env.haptics.force_rendering.FeedbackRenderer`)."""
-
-    #: The rendered wrench on the handle, master frame [N, N m], (6,).
     wrench_master: tuple[float, float, float, float, float, float]
     saturated: bool
-    #: The motors' heating estimates: running means of the squared force [N^2] and torque [(N m)^2].
     force_heat: float
     torque_heat: float
-
-
-class TargetTick(NamedTuple):
-    """The delay line's head, the operator's delayed target and the blended (desired) target."""
-
     delay_head: int
-    operator_position_world_m: Vec3
     desired_position_world_m: Vec3
     desired_quat_world: Quat
-
-
-class AssistTick(NamedTuple):
-    """The assist's own target, the weight it is applied with and the guidance force it renders."""
-
+    operator_position_world_m: Vec3
     assist_position_world_m: Vec3
     assist_quat_world: Quat
     applied_assist_weight: float
     guidance_force_world_n: Vec3
-
-
-class SlaveTick(NamedTuple):
-    """The slave's commanded target (see :class:`~glovebox_env.haptics.slave_controller.SlaveController`)."""
-
     commanded_position_world_m: Vec3
     commanded_quat_world: Quat
-    #: The gripper closure last sent to its actuator, 0 open to 1 closed.
     commanded_gripper: float
     braking: bool
     #: Set at the start of each step by the posture update (see update_posture).
     safe_step_sq_m2: float
-
-
-class TickState(NamedTuple):
-    """The haptic loop's state that the ticks change, one group per owning component."""
-
-    handle: HandleTick
-    master: MasterTick
-    render: RenderTick
-    target: TargetTick
-    assist: AssistTick
-    slave: SlaveTick
 
 
 class PhysicsArrays(NamedTuple):

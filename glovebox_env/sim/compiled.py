@@ -27,6 +27,16 @@ def jitable(function: F) -> F:
     return cast(F, register_jitable(function))
 
 
+def jitable_inline(function: F) -> F:
+    """Like :func:`jitable`, but inlined into its compiled caller at numba IR level.
+
+    For the parts of one compiled loop that take the loop's whole state, constants and MuJoCo
+    views: called as a function, each call would pass every field and take a reference to every
+    array in them, costing more per haptic tick than the arithmetic it does.
+    """
+    return cast(F, register_jitable(inline="always")(function))
+
+
 def drop_stale_cache(dispatcher: Any, *, sources: Sequence[ModuleType]) -> None:
     """Drop a cached compiled function when any of the modules it inlines has changed.
 
