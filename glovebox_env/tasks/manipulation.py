@@ -14,7 +14,7 @@ import numpy as np
 from glovebox_env.sim.physics import GloveboxPhysics
 from glovebox_env.sim.spatial import Vec3
 from glovebox_env.tasks.base import GloveboxTask
-from glovebox_env.tasks.plan_parts import LIFT_DWELL_S, grasp, place, rise_to, set_down, via
+from glovebox_env.tasks.plan_parts import grasp, pick_up, place, rise_to, set_down, via
 from glovebox_env.tasks.plan_scene import PlanScene, TaskDisplay
 from glovebox_env.tasks.plan_style import PlanStyle
 from glovebox_env.tasks.plans import Waypoint, tool_down
@@ -108,17 +108,13 @@ class PostInTask(GloveboxTask):
     @staticmethod
     def plan(scene: PlanScene, style: PlanStyle) -> list[Waypoint]:
         """Grasp the canister on the port tray and lift it to travel height."""
-        x, y, _ = scene.canister_position_world_m
-        if style.from_scene and scene.held == "canister":
-            return [tool_down((x, y, TRAVEL_HEIGHT_M), 1.0, dwell_s=POST_IN_HOLD_S)]
-        return grasp(
+        return pick_up(
             scene,
             style,
-            scene.canister_position_world_m,
+            "canister",
             grasp_height_m=CANISTER_GRASP_HEIGHT_M,
-            approach_z_m=TRAVEL_HEIGHT_M,
-            lift_z_m=TRAVEL_HEIGHT_M,
-            lift_dwell_s=POST_IN_HOLD_S if style.hold_lift else LIFT_DWELL_S,
+            travel_z_m=TRAVEL_HEIGHT_M,
+            hold_s=POST_IN_HOLD_S,
             setback_x_m=PORT_SETBACK_M if style.port_setback else 0.0,
         )
 
@@ -211,17 +207,13 @@ class GraspSensorTask(GloveboxTask):
     @staticmethod
     def plan(scene: PlanScene, style: PlanStyle) -> list[Waypoint]:
         """Grasp the probe in its holder and lift it out of the cup."""
-        x, y, _ = scene.probe_position_world_m
-        if style.from_scene and scene.held == "probe":
-            return [tool_down((x, y, PROBE_TRAVEL_HEIGHT_M), 1.0, dwell_s=GRASP_SENSOR_HOLD_S)]
-        return grasp(
+        return pick_up(
             scene,
             style,
-            scene.probe_position_world_m,
+            "probe",
             grasp_height_m=PROBE_GRASP_HEIGHT_M,
-            approach_z_m=PROBE_TRAVEL_HEIGHT_M,
-            lift_z_m=PROBE_TRAVEL_HEIGHT_M,
-            lift_dwell_s=GRASP_SENSOR_HOLD_S if style.hold_lift else LIFT_DWELL_S,
+            travel_z_m=PROBE_TRAVEL_HEIGHT_M,
+            hold_s=GRASP_SENSOR_HOLD_S,
         )
 
 

@@ -82,6 +82,38 @@ def grasp(
     return plan
 
 
+def pick_up(
+    scene: PlanScene,
+    style: PlanStyle,
+    body: str,
+    *,
+    grasp_height_m: float,
+    travel_z_m: float,
+    hold_s: float,
+    setback_x_m: float = 0.0,
+) -> list[Waypoint]:
+    """Grasp ``body`` (``"canister"`` or ``"probe"``) where it lies and lift it to ``travel_z_m`` [m].
+
+    From the scene with ``body`` already held, only the lift. ``hold_s`` is the hold after the
+    lift where the style holds it (:attr:`PlanStyle.hold_lift`), else :data:`LIFT_DWELL_S` [s];
+    ``setback_x_m`` as for :func:`grasp`.
+    """
+    position = scene.canister_position_world_m if body == "canister" else scene.probe_position_world_m
+    x, y, _ = position
+    if style.from_scene and scene.held == body:
+        return [tool_down((x, y, travel_z_m), 1.0, dwell_s=hold_s)]
+    return grasp(
+        scene,
+        style,
+        position,
+        grasp_height_m=grasp_height_m,
+        approach_z_m=travel_z_m,
+        lift_z_m=travel_z_m,
+        lift_dwell_s=hold_s if style.hold_lift else LIFT_DWELL_S,
+        setback_x_m=setback_x_m,
+    )
+
+
 def set_down(xy: tuple[float, float], z_m: float, *, tolerance_m: float = CONTACT_TOLERANCE_M) -> list[Waypoint]:
     """With the object held: down to the TCP height ``z_m`` over ``xy``, settle, let go [m]."""
     x, y = xy
