@@ -15,7 +15,9 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from agents.cli.assist_commands import add_assist_commands
+from agents.cli.operator_commands import add_operator_commands
 from glovebox_env.fidelity import FIDELITIES
+from glovebox_env.operators.variability import DEFAULT_VARIABILITY, MAX_VARIABILITY
 from intent.arguments import add_run_options
 from intent.cli import add_intent_commands
 from intent.output_paths import writable_folder
@@ -110,6 +112,7 @@ def _generate(args: argparse.Namespace) -> int:
         seed=args.seed,
         workers=args.workers,
         fidelity=args.fidelity,
+        variability=args.variability,
         progress=not args.quiet,
     )
     wall = time.perf_counter() - start
@@ -179,10 +182,20 @@ def build_parser() -> argparse.ArgumentParser:
         "objects asleep until touched; 2.5-4.3x as fast, validated against reference in "
         "docs/benchmarks.md); recorded per file in the manifest",
     )
+    generate.add_argument(
+        "--variability",
+        default=DEFAULT_VARIABILITY,
+        metavar="LEVEL",
+        help="how much the simulated operators vary from trial to trial, as people do (docs/operators.md): "
+        f"low (the regular operators, the regression data), realistic (the documented human ranges, the "
+        f"default) or high (stress tests), or a number from 0 (low) to {MAX_VARIABILITY:g}; recorded per file in "
+        "the manifest",
+    )
     add_run_options(generate, out_default=None, seed_help="base seed", workers_default=1)
     generate.set_defaults(handler=_generate)
     add_intent_commands(commands)
     add_assist_commands(commands)
+    add_operator_commands(commands)
     return parser
 
 

@@ -12,8 +12,9 @@ Presets after the paper's data sets:
 data2 and data3 record the 24 joint channels (position, velocity, effort of the 7 arm joints
 and the gripper) at 100 Hz. Files are named ``task{label}_trial{NN}.csv`` (data3:
 ``task7_{persona}_trial{NN}.csv``) with a ``time_s`` column first. ``manifest.csv`` lists
-label, task, persona, seed, duration, success, clutch count and the simulation's fidelity
-(:data:`~glovebox_env.fidelity.FIDELITIES`) per file. Every file is written to a temporary name
+label, task, persona, seed, duration, success, clutch count, the simulation's fidelity
+(:data:`~glovebox_env.fidelity.FIDELITIES`) and the operators' variability level
+(:mod:`~glovebox_env.operators.variability`) per file. Every file is written to a temporary name
 and renamed into place, so an interrupted run leaves only complete files; a rerun skips trials
 already in the manifest, and refuses to add trials of another fidelity to a folder.
 """
@@ -21,7 +22,7 @@ already in the manifest, and refuses to add trials of another fidelity to a fold
 from __future__ import annotations
 
 import csv
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, replace
 from multiprocessing import get_context
 from pathlib import Path
@@ -31,6 +32,7 @@ import gymnasium as gym
 import numpy as np
 from tqdm import tqdm
 
+from glovebox_env import MAX_EPISODE_STEPS
 from glovebox_env.action_layout import resting_action
 from glovebox_env.datasets.manifest import MANIFEST, read_manifest, write_atomic, write_manifest
 from glovebox_env.env import GloveboxEnv
@@ -39,6 +41,15 @@ from glovebox_env.errors import ConfigurationError
 from glovebox_env.fidelity import fidelity_named
 from glovebox_env.haptics.assist_channel import AssistCommand
 from glovebox_env.operators import NAMED_PERSONAS, HumanOperator, Persona, sample_persona
+from glovebox_env.operators.variability import (
+    DEFAULT_VARIABILITY,
+    TrialHabits,
+    draw_habits,
+    draw_series,
+    series_rng,
+    variability_level,
+    variability_name,
+)
 from glovebox_env.sim.physics import JOINT_STATE_CHANNELS
 from glovebox_env.tasks import TASK_CLASSES
 from glovebox_env.tasks.plans import Waypoint
@@ -60,7 +71,11 @@ DATA1_CHANNELS: tuple[str, ...] = (
 
 @dataclass(frozen=True)
 class TrialSpec:
-    """One trial to simulate: a preset, a trial number, the seed it runs with and its fidelity."""
+    """One trial to simulate: a preset, a trial number, the seed it runs with, its fidelity and variability.
+
+    ``variability`` is a level's name or number (:func:`~glovebox_env.operators.variability.variability_level`);
+    the trial number counts the person's practice over the series.
+    """
 
     preset: str
     trial: int
@@ -68,6 +83,7 @@ class TrialSpec:
     persona: str
     task: str
     fidelity: str = "reference"
+    variability: str = DEFAULT_VARIABILITY
 
 
 @dataclass(frozen=True)
@@ -90,9 +106,12 @@ def persona_named(name: str) -> Persona:
     raise ConfigurationError(f"unknown persona {name!r}; named personas: {sorted(NAMED_PERSONAS)}, or sampledNN")
 
 
-def trial_specs(preset: str, *, trials: int, seed: int, fidelity: str = "reference") -> list[TrialSpec]:
+def trial_specs(
+    preset: str, *, trials: int, seed: int, fidelity: str = "reference", variability: str = DEFAULT_VARIABILITY
+) -> list[TrialSpec]:
     """The trials a preset asks for, in a fixed order (seeds ``seed``, ``seed + 1``, ...)."""
     fidelity_named(fidelity)  # names an unknown fidelity before anything runs
+    variability = variability_name(variability)  # and an unknown or out-of-range level
     if preset not in PRESETS:
         raise ConfigurationError(f"unknown preset {preset!r}; valid presets: {list(PRESETS)}")
     if trials < 1:
@@ -129,7 +148,7 @@ def trial_specs(preset: str, *, trials: int, seed: int, fidelity: str = "referen
             specs.extend(
                 TrialSpec(preset, trial, seed + 100 * label + trial, "none", task) for trial in range(1, trials + 1)
             )
-    return [replace(spec, fidelity=fidelity) for spec in specs]
+    return [replace(spec, fidelity=fidelity, variability=variability) for spec in specs]
 
 
 def _file_name(spec: TrialSpec, task: str) -> str:
@@ -189,6 +208,27 @@ class _PlanFollower(EpisodeHook):
         episode.core.set_assist(self.command)
 
 
+class _GivenUp(EpisodeHook):
+    """A varied operator who has done all it planned without the task done stops the recording.
+
+    It stops ``delay_s`` later (the reach for the record button); the regular operator (level
+    ``low``) waits out the episode's time limit instead, as the regression recordings have it.
+    """
+
+    def __init__(self, operators: list[HumanOperator], delay_s: float) -> None:
+        self.operators = operators
+        self.delay_s = delay_s
+        self._idle_steps = 0
+
+    def before_step(self, episode: Episode) -> None:
+        if not self.operators[-1].done:
+            self._idle_steps = 0
+            return
+        self._idle_steps += 1
+        if self._idle_steps * episode.core.dt >= self.delay_s:
+            episode.stop("the operator gave up")
+
+
 class _Recorder(EpisodeHook):
     """One row per frame (the start state's, then each step's), cut into one segment per task.
 
@@ -201,6 +241,8 @@ class _Recorder(EpisodeHook):
         row: Callable[[dict[str, np.ndarray], float], np.ndarray],
         next_operator: Callable[[], Driver] | None = None,
     ) -> None:
+        #: Recovery events (see :data:`~glovebox_env.operators.human_operator.EVENTS`) per segment.
+        self.events: list[dict[str, int]] = []
         self.row = row
         self.next_operator = next_operator
         self.segments: list[tuple[str, list[np.ndarray], dict]] = []
@@ -222,16 +264,60 @@ class _Recorder(EpisodeHook):
             self.current, self.rows, self.start_clutch = episode.core.task.active_name, [], info["clutch_count"]
             episode.driver = self.next_operator()
 
+    def hold_on(self, episode: Episode, duration_s: float) -> None:
+        """Record ``duration_s`` more with the driver at rest: the person reaching to stop the recording.
+
+        The episode is over (the task done); its final ``info`` stays the one the manifest reads.
+        """
+        observation = episode.observation
+        for _ in range(round(duration_s / episode.core.dt)):
+            observation, _, _, _, info = episode.env.step(episode.driver(observation))
+            self.rows.append(self.row(observation, info["time_s"]))
+
     def finish(self, info: dict) -> list[tuple[str, list[np.ndarray], dict]]:
         """The segments, the last one closed with the episode's final ``info``."""
         return [*self.segments, (self.current, self.rows, {**info, "clutch_since": self.start_clutch})]
 
 
-def run_trial(spec: TrialSpec) -> list[RecordedFile]:
-    """Simulate one trial; the files it yields (several for a data-2 sequence)."""
+#: The events that a person's error and its recovery leave in a trial (the manifest's ``recoveries``).
+RECOVERY_EVENTS = ("overshoot", "bump", "early_closure", "slip", "regrasp")
+
+
+def recoveries(events: dict[str, int]) -> int:
+    """Errors recovered from in one recorded task: overshoots, bumps, early closures, slips, re-grasps."""
+    return sum(events.get(name, 0) for name in RECOVERY_EVENTS)
+
+
+def trial_habits(spec: TrialSpec) -> tuple[TrialHabits | None, np.random.Generator]:
+    """The trial's habits at its variability level (None at ``low``) and their own generator.
+
+    The generator is seeded from the trial's seed apart from the operator's, so the operator's
+    own draws are those of the regular operator at every level; the practice and fatigue curves
+    are the person's over the whole series (:func:`~glovebox_env.operators.variability.series_rng`).
+    """
+    level = variability_level(spec.variability)
+    habit_rng = np.random.default_rng([spec.seed, 1])
+    if level == 0.0:
+        return None, habit_rng
+    series = draw_series(level, series_rng(spec.persona, level))
+    return draw_habits(level, habit_rng, series=series, trial=spec.trial), habit_rng
+
+
+def run_trial(spec: TrialSpec, hooks: Sequence[EpisodeHook] = ()) -> list[RecordedFile]:
+    """Simulate one trial; the files it yields (several for a data-2 sequence).
+
+    ``hooks`` also watch the episode, after the recorder (the realism report's meter).
+    """
     # The env is this package's own, checked by its tests: no passive checker layer on every step.
+    # A sequence gets the time limit of each of its tasks (a varied operator takes longer than one
+    # task's limit over all six).
+    steps = MAX_EPISODE_STEPS * len(SEQUENCE_TASKS) if spec.task == "sequence" else MAX_EPISODE_STEPS
     env = gym.make(
-        "Glovebox-v0", task=spec.task, disable_env_checker=True, **fidelity_named(spec.fidelity).env_kwargs()
+        "Glovebox-v0",
+        task=spec.task,
+        disable_env_checker=True,
+        max_episode_steps=steps,
+        **fidelity_named(spec.fidelity).env_kwargs(),
     )
     core = cast(GloveboxEnv, env.unwrapped)
     observation, info = env.reset(seed=spec.seed)
@@ -249,24 +335,43 @@ def run_trial(spec: TrialSpec) -> list[RecordedFile]:
     if spec.preset == "data1":
         idle = resting_action()
         recorder = _Recorder(row)
-        hooks: list[EpisodeHook] = [recorder, _PlanFollower(core.task.nominal_plan(core.physics))]
-        episode = Episode(env, observation=observation, info=info, driver=lambda _: idle, hooks=hooks)
+        data1_hooks = [recorder, _PlanFollower(core.task.nominal_plan(core.physics)), *hooks]
+        episode = Episode(env, observation=observation, info=info, driver=lambda _: idle, hooks=data1_hooks)
     else:
         persona = persona_named(spec.persona)
+        habits, habit_rng = trial_habits(spec)
+        operators: list[HumanOperator] = []
 
         def operator() -> Driver:
-            return HumanOperator.for_env(core, persona=persona, rng=rng).act
+            later = bool(operators)
+            if habits is None:
+                pause_s = 0.0
+            else:  # the recording's onset before the first task, a thought before each later one
+                pause_s = habits.think_s * float(habit_rng.uniform(0.5, 1.5)) if later else habits.onset_s
+            person = HumanOperator.for_env(
+                core, persona=persona, rng=rng, habits=habits, habit_rng=habit_rng, start_pause_s=pause_s, park=later
+            )
+            if operators:
+                recorder.events.append(operators[-1].events)
+            operators.append(person)
+            return person.act
 
         recorder = _Recorder(row, operator)
-        episode = Episode(env, observation=observation, info=info, driver=operator(), hooks=[recorder])
+        stop = [] if habits is None else [_GivenUp(operators, habits.end_s)]
+        episode = Episode(env, observation=observation, info=info, driver=operator(), hooks=[recorder, *stop, *hooks])
     episode.run()
+    if spec.preset != "data1" and habits is not None and episode.terminated:
+        recorder.hold_on(episode, habits.end_s)
     env.close()
     segments = recorder.finish(episode.info)
+    if spec.preset != "data1":
+        recorder.events.append(operators[-1].events)
 
     files = []
-    for task, task_rows, end_info in segments:
+    for index, (task, task_rows, end_info) in enumerate(segments):
         if not task_rows:
             continue
+        events = recorder.events[index] if index < len(recorder.events) else {}
         data = np.asarray(task_rows)
         files.append(
             RecordedFile(
@@ -282,6 +387,8 @@ def run_trial(spec: TrialSpec) -> list[RecordedFile]:
                     "success": bool(end_info.get("task_success", end_info.get("success", False))),
                     "clutch_count": int(end_info["clutch_count"]) - int(end_info.get("clutch_since", 0)),
                     "fidelity": spec.fidelity,
+                    "variability": spec.variability,
+                    "recoveries": recoveries(events),
                 },
             )
         )
@@ -336,16 +443,24 @@ def generate(
     seed: int = 0,
     workers: int = 1,
     fidelity: str = "reference",
+    variability: str = DEFAULT_VARIABILITY,
     progress: bool = True,
 ) -> list[dict[str, str]]:
     """Simulate a preset into ``out`` (resuming what is there); returns the manifest rows.
 
-    ``fidelity`` names the simulation's fidelity (:data:`~glovebox_env.fidelity.FIDELITIES`); a
-    folder holds one fidelity, so resuming with another is refused before anything is written.
+    ``fidelity`` names the simulation's fidelity (:data:`~glovebox_env.fidelity.FIDELITIES`),
+    ``variability`` the operators' level (``low``, ``realistic``, ``high`` or a number, see
+    :mod:`~glovebox_env.operators.variability`); a folder holds one of each, so resuming with
+    another is refused before anything is written.
     """
     specs = trial_specs(
-        preset, trials=DEFAULT_TRIALS[preset] if trials is None else trials, seed=seed, fidelity=fidelity
+        preset,
+        trials=DEFAULT_TRIALS[preset] if trials is None else trials,
+        seed=seed,
+        fidelity=fidelity,
+        variability=variability,
     )
+    level = specs[0].variability
     if workers < 1:
         raise ConfigurationError(f"workers must be at least 1, got {workers}")
     existing = read_manifest(out) if out.is_dir() else []
@@ -354,6 +469,12 @@ def generate(
         raise ConfigurationError(
             f"{out / MANIFEST} holds trials simulated at fidelity {other}; "
             f"generate fidelity {fidelity!r} into another folder"
+        )
+    other = sorted({row["variability"] for row in existing} - {level})
+    if other:
+        raise ConfigurationError(
+            f"{out / MANIFEST} holds trials of operators at variability {other}; "
+            f"generate variability {level!r} into another folder"
         )
     _check_same_trials(existing, specs, path=out / MANIFEST)
     out.mkdir(parents=True, exist_ok=True)

@@ -2,7 +2,8 @@
 
 ``manifest.csv`` has one row per recorded file, with the columns of :data:`MANIFEST_COLUMNS`:
 the file name, the task's label (1-7) and name, the operator (persona), the trial's seed, its
-duration [s], whether the task succeeded, the clutch presses and the simulation's fidelity.
+duration [s], whether the task succeeded, the clutch presses, the simulation's fidelity, the
+operators' variability level and the errors the operator made and recovered from in the task.
 :mod:`intent.recordings` reads the same files (it imports nothing of the simulation, so it reads
 the columns it needs by name: ``file``, ``label``, ``task``, ``persona``, ``success``). Every
 write goes to a temporary file renamed into place.
@@ -19,9 +20,26 @@ from glovebox_env.errors import ConfigurationError
 
 MANIFEST = "manifest.csv"
 #: The manifest's columns, in file order.
-MANIFEST_COLUMNS = ("file", "label", "task", "persona", "seed", "duration_s", "success", "clutch_count", "fidelity")
-#: Manifests written before the fidelity column: their trials ran at the reference fidelity.
-_LEGACY_MANIFEST_COLUMNS = MANIFEST_COLUMNS[:-1]
+MANIFEST_COLUMNS = (
+    "file",
+    "label",
+    "task",
+    "persona",
+    "seed",
+    "duration_s",
+    "success",
+    "clutch_count",
+    "fidelity",
+    "variability",
+    "recoveries",
+)
+#: Manifests written before the variability columns (their operators were those of level
+#: ``low``), and before the fidelity column too (their trials ran at the reference fidelity):
+#: each with the values its rows read as.
+_LEGACY_MANIFESTS: dict[tuple[str, ...], dict[str, str]] = {
+    MANIFEST_COLUMNS[:-2]: {"variability": "low", "recoveries": "0"},
+    MANIFEST_COLUMNS[:-3]: {"fidelity": "reference", "variability": "low", "recoveries": "0"},
+}
 
 
 def write_atomic(path: Path, write: object) -> None:
@@ -40,7 +58,7 @@ def write_atomic(path: Path, write: object) -> None:
 
 
 #: Manifest columns that hold numbers, and how each must parse.
-_NUMERIC_COLUMNS = {"label": int, "seed": int, "duration_s": float, "clutch_count": int}
+_NUMERIC_COLUMNS = {"label": int, "seed": int, "duration_s": float, "clutch_count": int, "recoveries": int}
 
 
 def _check_manifest_row(row: dict, *, path: Path, line: int) -> None:
@@ -60,7 +78,10 @@ def _check_manifest_row(row: dict, *, path: Path, line: int) -> None:
 
 
 def read_manifest(directory: Path) -> list[dict[str, str]]:
-    """Rows of the manifest (empty if there is none yet); legacy rows read as fidelity "reference".
+    """Rows of the manifest (empty if there is none yet), with every column of :data:`MANIFEST_COLUMNS`.
+
+    Legacy rows read as variability "low" with no recoveries, and without a fidelity column as
+    fidelity "reference".
 
     A malformed manifest (not UTF-8, a row cut off or with extra fields, a number that does not
     parse) raises a ConfigurationError naming the file and the line.
@@ -73,11 +94,13 @@ def read_manifest(directory: Path) -> list[dict[str, str]]:
         with path.open(newline="", encoding="utf-8-sig") as stream:
             reader = csv.DictReader(stream)
             columns = None if reader.fieldnames is None else tuple(reader.fieldnames)
-            if columns not in (MANIFEST_COLUMNS, _LEGACY_MANIFEST_COLUMNS):
+            if columns != MANIFEST_COLUMNS and columns not in _LEGACY_MANIFESTS:
                 raise ConfigurationError(f"{path} is not a glovebox manifest (columns {reader.fieldnames})")
-            for row in reader:
+            legacy = _LEGACY_MANIFESTS.get(columns, {})  # type: ignore[arg-type]
+            for raw in reader:
+                row = {**legacy, **raw} if None not in raw else raw
                 _check_manifest_row(row, path=path, line=reader.line_num)
-                rows.append({"fidelity": "reference", **row})
+                rows.append({column: row[column] for column in MANIFEST_COLUMNS})
     except UnicodeDecodeError as error:
         raise ConfigurationError(f"{path} is not UTF-8 text: {error}") from None
     return rows

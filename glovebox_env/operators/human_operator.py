@@ -19,6 +19,14 @@ the arm. Per waypoint it
   object slipped out), it plans the task afresh from the scene as it now is and grasps again,
   up to :data:`MAX_REGRASPS` times (given a :class:`SceneView`; :meth:`HumanOperator.for_env`
   gives it the env's).
+
+Given :class:`~glovebox_env.operators.variability.TrialHabits` (a variability level above 0) it
+also varies as people do (docs/operators.md): its tempo, looks before a move, its own way through
+the plan (:mod:`~glovebox_env.operators.strategy`), overshoots and corrections, set-downs that
+bump the surface and back off, grips too light to hold, and three more clutch habits: re-indexing
+at rest before a long move, several small re-indexes, translation and rotation separately.
+:attr:`HumanOperator.events` counts each. Without habits it is the regular operator, draw for
+draw.
 """
 
 from __future__ import annotations
@@ -32,11 +40,13 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from glovebox_env.action_layout import ACTION_CLUTCH, ACTION_MOTION, gripper_command, resting_action
+from glovebox_env.action_layout import ACTION_CLUTCH, ACTION_GRIPPER, ACTION_MOTION, gripper_command, resting_action
 from glovebox_env.haptics.master_params import MasterParams
 from glovebox_env.operators.motion_kernel import Motion6, MotionConstants, motion_action, reach_motion
 from glovebox_env.operators.persona import Persona
 from glovebox_env.operators.reindexing import recentred
+from glovebox_env.operators.strategy import grasp_index, plan_style, set_down_index, vary_plan
+from glovebox_env.operators.variability import TrialHabits
 from glovebox_env.sim.compiled import bind
 from glovebox_env.sim.spatial import (
     ZERO3,
@@ -65,6 +75,32 @@ NOISE_TIME_CONSTANT_S = 0.08
 LOAD_ADAPTATION_S = 0.5
 #: Fresh attempts after dropping what it carried; then the person gives up.
 MAX_REGRASPS = 2
+#: A varied operator: moves shorter than this horizontally never overshoot [m], and an overshoot
+#: is at most this long [m]; turns smaller than this never overshoot [rad].
+OVERSHOOT_MIN_LENGTH_M = 0.1
+OVERSHOOT_MAX_M = 0.03
+OVERSHOOT_MIN_TURN_RAD = 0.5
+#: Only moves to keyframes this loose overshoot: points in free space (a via, where the tool
+#: turns down), not an approach above an object or the port [m].
+OVERSHOOT_MIN_TOLERANCE_M = 0.02
+#: A set-down that bumps comes down this much too far [m].
+BUMP_DEPTH_M = (0.005, 0.015)
+#: A grip too light lets go this far into the lift after the grasp [s].
+SLIP_START_S = (0.05, 0.15)
+#: A re-index that stops halfway lets go at this fraction of the clutch threshold [-].
+SMALL_REINDEX_RELEASE = (0.4, 0.6)
+#: The events :attr:`HumanOperator.events` counts.
+EVENTS = (
+    "look",
+    "overshoot",
+    "bump",
+    "early_closure",
+    "slip",
+    "regrasp",
+    "anticipatory_reindex",
+    "small_reindex",
+    "split_reindex",
+)
 
 
 @dataclass(frozen=True)
@@ -116,6 +152,12 @@ class HumanOperator:
         rng: the person's randomness (noise, hesitation, mistakes).
         scene: what the person sees of the objects, to notice a drop and grasp again; None:
             it follows ``waypoints`` whatever happens.
+        habits: how this trial varies (None: not at all, the regular operator).
+        habit_rng: the habits' own randomness (required with ``habits``; never ``rng``).
+        start_pause_s: a pause before the first move, besides the reaction [s] (the recording's
+            onset, or the thought before the next task of a sequence).
+        park_from_m: the plan starts a later task of a sequence with the TCP here, world frame
+            [m]: with habits, the person may park first (None: it does not).
     """
 
     def __init__(
@@ -127,9 +169,23 @@ class HumanOperator:
         dt_s: float,
         rng: np.random.Generator,
         scene: SceneView | None = None,
+        habits: TrialHabits | None = None,
+        habit_rng: np.random.Generator | None = None,
+        start_pause_s: float = 0.0,
+        park_from_m: Vec3 | None = None,
     ) -> None:
         if not waypoints:
             raise ValueError("at least one waypoint is needed")
+        if habits is not None and habit_rng is None:
+            raise ValueError("habits need their own habit_rng")
+        self.habits = habits
+        self.habit_rng = habit_rng if habit_rng is not None else rng
+        #: Times each of :data:`EVENTS` happened.
+        self.events = dict.fromkeys(EVENTS, 0)
+        if habits is not None:
+            waypoints, self.events["early_closure"] = vary_plan(
+                waypoints, habits, self.habit_rng, park_from_m=park_from_m
+            )
         self.scene = scene
         #: Fresh attempts made after a drop.
         self.regrasps = 0
@@ -141,7 +197,7 @@ class HumanOperator:
         self.index = 0
         self.clutch_count = 0
         self._mode = _Mode.WAIT
-        self._wait_s = self._reaction()
+        self._wait_s = self._reaction() + start_pause_s
         # The reach's per-step state, as floats for the compiled motion (motion_kernel).
         self._noise: Motion6 = (0.0,) * 6
         self._expected_force_n: Vec3 = ZERO3
@@ -172,6 +228,15 @@ class HumanOperator:
         self._reach: _Reach | None = None
         self._dwell_left_s = 0.0
         self._aim_off = True
+        # A varied operator's clutch: where it lets go, what it re-indexes now ("both", "trans",
+        # "rot"), whether rotation follows; the waypoint it last re-indexed at rest before.
+        self._release_fraction = persona.recentre_fraction
+        self._clutch_phase = "both"
+        self._rotation_next = False
+        self._anticipated_index = -1
+        self._erred_index = -1
+        # A grip too light: when into the current reach the gripper opens (and stays open) [s].
+        self._slip_opens_s: float | None = None
 
     @classmethod
     def for_env(
@@ -181,20 +246,31 @@ class HumanOperator:
         persona: Persona,
         rng: np.random.Generator,
         waypoints: list[Waypoint] | None = None,
+        habits: TrialHabits | None = None,
+        habit_rng: np.random.Generator | None = None,
+        start_pause_s: float = 0.0,
+        park: bool = False,
     ) -> HumanOperator:
         """A person at ``env`` (the unwrapped Glovebox-v0, reset).
 
         It uses the env's device and step, and the current task's nominal plan from the scene
-        unless ``waypoints`` are given; it sees the env's scene (what the gripper holds, the
-        task's plan from here) and so grasps again after a drop.
+        (in the person's own style, given ``habits``) unless ``waypoints`` are given; it sees the
+        env's scene (what the gripper holds, the task's plan from here) and so grasps again after
+        a drop. ``habits``, ``habit_rng``, ``start_pause_s``: as for the constructor; ``park``: the
+        task follows another of a sequence, so with habits the person may park first.
         """
+        style = plan_style(habits)
         return cls(
             persona=persona,
-            waypoints=env.task.nominal_plan(env.physics) if waypoints is None else waypoints,
+            waypoints=env.task.nominal_plan(env.physics, style) if waypoints is None else waypoints,
             master_params=env.master_params,
             dt_s=env.dt,
             rng=rng,
-            scene=SceneView(held_object=lambda: env.grasp.held, plan=lambda: env.task.nominal_plan(env.physics)),
+            scene=SceneView(held_object=lambda: env.grasp.held, plan=lambda: env.task.nominal_plan(env.physics, style)),
+            habits=habits,
+            habit_rng=habit_rng,
+            start_pause_s=start_pause_s,
+            park_from_m=vec3(env.physics.tcp_position_view) if park else None,
         )
 
     @property
@@ -206,6 +282,11 @@ class HumanOperator:
         delay = self.persona.reaction_delay_s * float(self.rng.uniform(0.8, 1.2))
         if self.rng.random() < self.persona.hesitation_probability:
             delay += self.persona.hesitation_s * float(self.rng.uniform(0.5, 1.5))
+        habits = self.habits
+        if habits is not None and self.habit_rng.random() < habits.look_probability:
+            # A look before the move: about one mental preparation (KLM's M).
+            delay += habits.think_s * float(self.habit_rng.uniform(0.5, 1.5))
+            self.events["look"] += 1
         return delay
 
     def _start_reach(self, observation: dict[str, np.ndarray], *, corrective: bool) -> None:
@@ -219,18 +300,106 @@ class HumanOperator:
             length = math.sqrt(dx * dx + dy * dy)
             mistake = self.persona.mistake_m
             gx, gy = gx + mistake * dx / length, gy + mistake * dy / length
+        self._slip_opens_s = None
+        turn_scale = 1.0
+        if self.habits is not None and not corrective and self._erred_index != self.index:
+            self._erred_index = self.index
+            (gx, gy, gz), turn_scale = self._human_error((gx, gy, gz), start, waypoint, start_quat)
         goal = (gx, gy, gz)
         distance = math.dist(goal, start)
-        rotation = quat_error_world(waypoint.quat_world, start_quat)
+        rx, ry, rz = quat_error_world(waypoint.quat_world, start_quat)
+        rotation = (rx * turn_scale, ry * turn_scale, rz * turn_scale)
         angle = math.sqrt(norm_sq(rotation))
         bits = math.log2(2.0 * distance / max(waypoint.tolerance_m, 1e-3) + 1.0)
         duration = self.persona.fitts_a_s + self.persona.fitts_b_s * bits
         # A minimum-jerk reach peaks at 1.875 D / T: no faster than the person's peak speed.
-        duration = max(duration, 1.875 * distance / self.persona.peak_speed_m_s, 1.875 * angle / PEAK_RATE_RAD_S, 0.2)
+        speed_limited = max(1.875 * distance / self.persona.peak_speed_m_s, 1.875 * angle / PEAK_RATE_RAD_S, 0.2)
+        if self.habits is None:
+            duration = max(duration, speed_limited)
+        else:  # a slower tempo slows every move; a faster one never beyond the peak speed
+            tempo = self.habits.tempo
+            duration = max(duration * tempo, speed_limited * max(1.0, tempo))
         self._reach = _Reach(
             start_m=start, goal_m=goal, start_quat=start_quat, rotation_rad=rotation, duration_s=duration
         )
         self._mode = _Mode.REACH
+
+    def _human_error(self, goal_m: Vec3, start_m: Vec3, waypoint: Waypoint, start_quat: Quat) -> tuple[Vec3, float]:
+        """A varied operator's aim for a new reach: an overshoot, a bump or a grip too light.
+
+        Returns the goal [m] and the factor on the turn (above 1: the turn overshoots).
+        """
+        habits, rng = self.habits, self.habit_rng
+        assert habits is not None
+        gx, gy, gz = goal_m
+        turn_scale = 1.0
+        turn = math.sqrt(norm_sq(quat_error_world(waypoint.quat_world, start_quat)))
+        if turn >= OVERSHOOT_MIN_TURN_RAD and rng.random() < habits.overshoot_probability:
+            # Turning the tool down, past it; the corrective sub-movement turns back.
+            turn_scale += habits.overshoot_fraction
+            self.events["overshoot"] += 1
+        dx, dy = gx - start_m[0], gy - start_m[1]
+        length = math.hypot(dx, dy)
+        if set_down_index(self.waypoints, self.index):
+            if rng.random() < habits.bump_probability:
+                # Down too far onto the surface: the force stops the hand, a correction backs off.
+                gz -= float(rng.uniform(*BUMP_DEPTH_M))
+                self.events["bump"] += 1
+        elif (
+            length >= OVERSHOOT_MIN_LENGTH_M
+            and waypoint.tolerance_m >= OVERSHOOT_MIN_TOLERANCE_M
+            and rng.random() < habits.overshoot_probability
+        ):
+            # The primary sub-movement lands beyond the goal; the corrective one comes back.
+            overshoot = min(OVERSHOOT_MAX_M, habits.overshoot_fraction * length)
+            gx, gy = gx + overshoot * dx / length, gy + overshoot * dy / length
+            self.events["overshoot"] += 1
+        if grasp_index(self.waypoints, self.index - 1) and rng.random() < habits.slip_probability:
+            # The lift after a grasp: a grip too light lets the object slip back out as it comes
+            # up; the hand opens and goes on up empty, then grasps again (``_plan_afresh``).
+            self._slip_opens_s = float(rng.uniform(*SLIP_START_S))
+            self.events["slip"] += 1
+        return (gx, gy, gz), turn_scale
+
+    def _reindex_habit(self) -> None:
+        """How a varied operator does the re-index it starts now: where it lets go, in what order."""
+        self._release_fraction = self.persona.recentre_fraction
+        self._clutch_phase = "both"
+        self._rotation_next = False
+        habits, rng = self.habits, self.habit_rng
+        if habits is None:
+            return
+        if rng.random() < habits.small_reindex_probability:
+            release = float(rng.uniform(*SMALL_REINDEX_RELEASE)) * self.persona.clutch_threshold
+            self._release_fraction = max(self._release_fraction, release)
+            self.events["small_reindex"] += 1
+        if rng.random() < habits.split_reindex_probability:
+            self._clutch_phase = "trans"
+            self._rotation_next = True
+            self.events["split_reindex"] += 1
+
+    def _anticipates(self, observation: dict[str, np.ndarray]) -> bool:
+        """A varied operator about to reach: re-index at rest first, since the move would run out of range."""
+        habits = self.habits
+        if habits is None or self._anticipated_index == self.index:
+            return False
+        self._anticipated_index = self.index
+        goal = self.waypoints[self.index].position_world_m
+        tcp = observation["ee_pose"][:3].tolist()
+        handle = observation["master_pose"][:3].tolist()
+        edge = self.persona.clutch_threshold * self.params.workspace_half_extent_m
+        scale = self.params.motion_scale
+        off_centre = max(abs(h) for h in handle) > self.persona.recentre_fraction * self.params.workspace_half_extent_m
+        runs_out = any(abs(h + (g - t) / scale) > edge for h, g, t in zip(handle, goal, tcp, strict=True))
+        if not (off_centre and runs_out and self.habit_rng.random() < habits.anticipatory_probability):
+            return False
+        self.events["anticipatory_reindex"] += 1
+        return True
+
+    def _start_clutch(self) -> None:
+        self._mode = _Mode.CLUTCH
+        self.clutch_count += 1
+        self._reindex_habit()
 
     def _dropped_what_it_carried(self) -> bool:
         """The waypoint just done carried something (the gripper closed since the one before), and nothing is held."""
@@ -250,8 +419,13 @@ class HumanOperator:
             self.index += 1
             return
         self.regrasps += 1
+        self.events["regrasp"] += 1
+        if self.habits is not None:
+            plan, early_closures = vary_plan(plan, self.habits, self.habit_rng)
+            self.events["early_closure"] += early_closures
         self.waypoints = plan
         self.index = 0
+        self._anticipated_index = self._erred_index = -1
 
     def act(self, observation: dict[str, np.ndarray], feedback_wrench_master: FloatArray | None = None) -> np.ndarray:
         """The action for this env step; ``feedback_wrench_master`` defaults to the observation's."""
@@ -263,27 +437,19 @@ class HumanOperator:
         master_pose = tuple(observation["master_pose"].tolist())
 
         if self._mode is _Mode.CLUTCH:
-            handle_position = vec3(master_pose[:3])
-            handle_rotation = rotvec_from_quat(master_pose[3:])
-            if recentred(
-                handle_position_m=handle_position,
-                handle_rotation_rad=handle_rotation,
-                fraction=self.persona.recentre_fraction,
-                params=self.params,
-            ):
-                self._mode = _Mode.WAIT
-                self._wait_s = 0.5 * self._reaction()
-                return action
-            action[ACTION_CLUTCH] = 1.0
-            hx, hy, hz = handle_position
-            rx, ry, rz = handle_rotation
-            velocity, rate = (-4.0 * hx, -4.0 * hy, -4.0 * hz), (-4.0 * rx, -4.0 * ry, -4.0 * rz)
-            action[ACTION_MOTION] = motion_action(velocity, rate, self._constants)
-            return action
+            return self._reindex(action, master_pose)
 
         if self._mode is _Mode.WAIT:
             self._wait_s -= self.dt_s
             if self._wait_s > 0.0:
+                return action
+            if self._rotation_next or self._anticipates(observation):
+                # Re-index at rest: the rotation after the translation, or before a long move.
+                rotation_only = self._rotation_next
+                self._start_clutch()
+                if rotation_only:
+                    self._clutch_phase = "rot"
+                action[ACTION_CLUTCH] = 1.0
                 return action
             self._start_reach(observation, corrective=False)
 
@@ -341,11 +507,48 @@ class HumanOperator:
             self._reach_motion = bind(reach_motion, *arguments)
         motion, clutch, self._noise, self._expected_force_n = self._reach_motion(*arguments)
         if clutch:
-            self._mode = _Mode.CLUTCH
-            self.clutch_count += 1
+            self._start_clutch()
             action[ACTION_CLUTCH] = 1.0
             # After re-indexing the person plans the rest of the reach afresh.
             self._aim_off = False
             return action
         action[ACTION_MOTION] = motion
+        opens = self._slip_opens_s
+        if opens is not None and reach.elapsed_s >= opens:
+            action[ACTION_GRIPPER] = gripper_command(0.0)
+        return action
+
+    def _reindex(self, action: np.ndarray, master_pose: tuple[float, ...]) -> np.ndarray:
+        """One step of a re-index: the hand back towards the centre with the clutch held, until recentred.
+
+        A varied operator may let go early (a small re-index) or do translation, then rotation
+        (``_clutch_phase``); the regular one recentres both to its persona's fraction.
+        """
+        handle_position = vec3(master_pose[:3])
+        handle_rotation = rotvec_from_quat(master_pose[3:])
+        phase = self._clutch_phase
+        if recentred(
+            handle_position_m=ZERO3 if phase == "rot" else handle_position,
+            handle_rotation_rad=ZERO3 if phase == "trans" else handle_rotation,
+            fraction=self._release_fraction,
+            params=self.params,
+        ):
+            self._mode = _Mode.WAIT
+            if phase == "trans" and self._rotation_next:
+                # The rotation only where it is off-centre too; a short let-go between the presses.
+                self._rotation_next = not recentred(
+                    handle_position_m=ZERO3,
+                    handle_rotation_rad=handle_rotation,
+                    fraction=self._release_fraction,
+                    params=self.params,
+                )
+            else:
+                self._rotation_next = False
+            self._wait_s = 0.5 * self._reaction()
+            return action
+        action[ACTION_CLUTCH] = 1.0
+        hx, hy, hz = (0.0, 0.0, 0.0) if phase == "rot" else handle_position
+        rx, ry, rz = (0.0, 0.0, 0.0) if phase == "trans" else handle_rotation
+        velocity, rate = (-4.0 * hx, -4.0 * hy, -4.0 * hz), (-4.0 * rx, -4.0 * ry, -4.0 * rz)
+        action[ACTION_MOTION] = motion_action(velocity, rate, self._constants)
         return action

@@ -55,7 +55,7 @@ class Task(abc.ABC):
         """The task being done now: the name, or a sequence's current task."""
         return self.name
 
-    def nominal_plan(self, physics: GloveboxPhysics) -> list[Waypoint]:
+    def nominal_plan(self, physics: GloveboxPhysics, style: PlanStyle = NOMINAL_STYLE) -> list[Waypoint]:
         """Task-space keyframes with gripper states that complete the task from its start."""
         return []
 
@@ -95,10 +95,14 @@ class GloveboxTask(Task):
         """What the task shows the operator: the floor place point, and the survey grid if any."""
         return TaskDisplay(place_xy_m=FLOOR_PLACE_XY_M)
 
-    def nominal_plan(self, physics: GloveboxPhysics) -> list[Waypoint]:
-        """:meth:`plan` in the nominal style on the scene in ``physics`` (the whole task, as from its start)."""
+    def nominal_plan(self, physics: GloveboxPhysics, style: PlanStyle = NOMINAL_STYLE) -> list[Waypoint]:
+        """:meth:`plan` in the nominal style on the scene in ``physics`` (the whole task, as from its start).
+
+        ``style``: the nominal style with a person's own choices in it (the survey's ring order),
+        as a varied operator plans (:mod:`glovebox_env.operators.strategy`).
+        """
         scene = PlanScene.from_physics(physics, held=self.start_held, facts=self.scene, display=self.display())
-        return self.plan(scene, NOMINAL_STYLE)
+        return self.plan(scene, style)
 
     @abc.abstractmethod
     def phase(self, physics: GloveboxPhysics, held: str | None) -> tuple[str, Vec3]:

@@ -45,6 +45,10 @@ class PlanStyle:
             the rings and park it there after them.
         sweep_grid_rows: grid_survey: sweep each row from end to end without stopping; False:
             stop over each cell for a full reading.
+        ring_direction: radiation_survey: +1 the first ring anticlockwise seen from above, -1
+            clockwise (a person's choice; both styles +1).
+        rings_bottom_up: radiation_survey: the lowest ring first (a person's choice).
+        ring_lift_m: radiation_survey: every ring this much higher [m] (a person's choice).
     """
 
     from_scene: bool
@@ -57,6 +61,9 @@ class PlanStyle:
     low_approach: bool
     survey_over_centre: bool
     sweep_grid_rows: bool
+    ring_direction: float = 1.0
+    rings_bottom_up: bool = False
+    ring_lift_m: float = 0.0
 
 
 #: The nominal plan (``Task.nominal_plan``): the whole task as from its start, at a person's

@@ -9,6 +9,7 @@ from glovebox_env.sim.physics import GloveboxPhysics
 from glovebox_env.sim.spatial import Vec3
 from glovebox_env.tasks.base import Task, TaskStep
 from glovebox_env.tasks.manipulation import GraspSensorTask, PlaceFloorTask, PostInTask, PostOutTask, ReturnSensorTask
+from glovebox_env.tasks.plan_style import NOMINAL_STYLE, PlanStyle
 from glovebox_env.tasks.plans import Waypoint
 from glovebox_env.tasks.surveys import RadiationSurveyTask
 
@@ -69,8 +70,8 @@ class SequenceTask(Task):
         }
         return TaskStep(reward_terms=outcome.reward_terms, terminated=done, info=info)
 
-    def nominal_plan(self, physics: GloveboxPhysics) -> list[Waypoint]:
-        return self.current.nominal_plan(physics)
+    def nominal_plan(self, physics: GloveboxPhysics, style: PlanStyle = NOMINAL_STYLE) -> list[Waypoint]:
+        return self.current.nominal_plan(physics, style)
 
     def record_reading(self, detector_position_world_m: Vec3, rate_cps: float) -> None:
         self.current.record_reading(detector_position_world_m, rate_cps)

@@ -151,8 +151,10 @@ class RadiationSurveyTask(GloveboxTask):
         plan.append(
             tool_down(scene.tcp_for_detector((x + ring * math.cos(start), y + ring * math.sin(start), over_top)), 1.0)
         )
-        angles = start + np.linspace(0.0, 2.0 * math.pi, SURVEY_STATIONS + 1)
-        for level, height in enumerate(SURVEY_RING_HEIGHTS_M):
+        angles = start + style.ring_direction * np.linspace(0.0, 2.0 * math.pi, SURVEY_STATIONS + 1)
+        heights = SURVEY_RING_HEIGHTS_M[::-1] if style.rings_bottom_up else SURVEY_RING_HEIGHTS_M
+        for level, ring_height in enumerate(heights):
+            height = ring_height + style.ring_lift_m
             for angle in angles if level % 2 == 0 else angles[::-1]:
                 detector = (x + ring * math.cos(angle), y + ring * math.sin(angle), height)
                 plan.append(tool_down(scene.tcp_for_detector(detector), 1.0, tolerance_m=STATION_TOLERANCE_M))
