@@ -139,10 +139,10 @@ def test_manifests_from_before_the_fidelity_column_read_as_reference(tmp_path):
     with path.open(newline="") as stream:
         rows = list(csv.DictReader(stream))
     with path.open("w", newline="") as stream:  # the manifest as it was written before
-        writer = csv.DictWriter(stream, fieldnames=MANIFEST_COLUMNS[:-1], extrasaction="ignore")
+        writer = csv.DictWriter(stream, fieldnames=MANIFEST_COLUMNS[:-3], extrasaction="ignore")
         writer.writeheader()
         writer.writerows(rows)
-    assert {row["fidelity"] for row in read_manifest(tmp_path)} == {"reference"}
+    assert {(row["fidelity"], row["variability"]) for row in read_manifest(tmp_path)} == {("reference", "low")}
     with pytest.raises(ConfigurationError, match=r"fidelity \['reference'\]"):
         generate(preset="data1", out=tmp_path, trials=1, seed=2, fidelity="fast", progress=False)
     # Resuming at the reference fidelity finds every trial done.
@@ -198,3 +198,31 @@ def test_a_damaged_manifest_names_its_line_before_anything_runs(tmp_path, damage
     manifest.write_bytes(b"\xff\xfe")
     with pytest.raises(ConfigurationError, match="is not UTF-8 text"):
         read_manifest(tmp_path)
+
+
+@pytest.mark.integration
+def test_a_folder_holds_one_variability_and_old_manifests_read_as_low(tmp_path):
+    rows = generate(preset="data3", out=tmp_path, trials=1, seed=5, fidelity="fast", progress=False)
+    assert {row["variability"] for row in rows} == {"realistic"}  # the default
+    assert all(int(row["recoveries"]) >= 0 for row in rows)
+    with pytest.raises(ConfigurationError, match=r"variability \['realistic'\].*another folder"):
+        generate(preset="data3", out=tmp_path, trials=1, seed=5, fidelity="fast", variability="low", progress=False)
+    path = tmp_path / "manifest.csv"
+    with path.open(newline="") as stream:
+        old = list(csv.DictReader(stream))
+    with path.open("w", newline="") as stream:  # as written before the variability columns
+        writer = csv.DictWriter(stream, fieldnames=MANIFEST_COLUMNS[:-2], extrasaction="ignore")
+        writer.writeheader()
+        writer.writerows(old)
+    assert {(row["variability"], row["recoveries"]) for row in read_manifest(tmp_path)} == {("low", "0")}
+
+
+def test_unknown_variability_is_refused_before_anything_runs(tmp_path, capsys):
+    with pytest.raises(ConfigurationError, match="unknown variability 'medium'"):
+        trial_specs("data3", trials=1, seed=0, variability="medium")
+    with pytest.raises(SystemExit) as stopped:
+        main(["generate", "--preset", "data3", "--out", str(tmp_path / "x"), "--variability", "-2"])
+    assert stopped.value.code == 2 and "variability must lie in" in capsys.readouterr().err
+    assert not (tmp_path / "x").exists()
+    # Data 1 has no operator to vary.
+    assert {spec.variability for spec in trial_specs("data1", trials=1, seed=0, variability="high")} == {"low"}

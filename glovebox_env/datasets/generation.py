@@ -148,6 +148,8 @@ def trial_specs(
             specs.extend(
                 TrialSpec(preset, trial, seed + 100 * label + trial, "none", task) for trial in range(1, trials + 1)
             )
+    # Data 1 has no operator: nothing in it varies, whatever the level asked for.
+    variability = "low" if preset == "data1" else variability
     return [replace(spec, fidelity=fidelity, variability=variability) for spec in specs]
 
 

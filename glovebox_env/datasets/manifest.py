@@ -96,7 +96,7 @@ def read_manifest(directory: Path) -> list[dict[str, str]]:
             columns = None if reader.fieldnames is None else tuple(reader.fieldnames)
             if columns != MANIFEST_COLUMNS and columns not in _LEGACY_MANIFESTS:
                 raise ConfigurationError(f"{path} is not a glovebox manifest (columns {reader.fieldnames})")
-            legacy = _LEGACY_MANIFESTS.get(columns, {})  # type: ignore[arg-type]
+            legacy = _LEGACY_MANIFESTS.get(columns, {})
             for raw in reader:
                 row = {**legacy, **raw} if None not in raw else raw
                 _check_manifest_row(row, path=path, line=reader.line_num)

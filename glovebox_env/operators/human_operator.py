@@ -229,7 +229,8 @@ class HumanOperator:
         self._dwell_left_s = 0.0
         self._aim_off = True
         # A varied operator's clutch: where it lets go, what it re-indexes now ("both", "trans",
-        # "rot"), whether rotation follows; the waypoint it last re-indexed at rest before.
+        # "rot"), whether a press for the rotation comes next; the waypoint it last re-indexed at
+        # rest before.
         self._release_fraction = persona.recentre_fraction
         self._clutch_phase = "both"
         self._rotation_next = False
@@ -365,7 +366,6 @@ class HumanOperator:
         """How a varied operator does the re-index it starts now: where it lets go, in what order."""
         self._release_fraction = self.persona.recentre_fraction
         self._clutch_phase = "both"
-        self._rotation_next = False
         habits, rng = self.habits, self.habit_rng
         if habits is None:
             return
@@ -375,7 +375,6 @@ class HumanOperator:
             self.events["small_reindex"] += 1
         if rng.random() < habits.split_reindex_probability:
             self._clutch_phase = "trans"
-            self._rotation_next = True
             self.events["split_reindex"] += 1
 
     def _anticipates(self, observation: dict[str, np.ndarray]) -> bool:
@@ -443,12 +442,15 @@ class HumanOperator:
             self._wait_s -= self.dt_s
             if self._wait_s > 0.0:
                 return action
-            if self._rotation_next or self._anticipates(observation):
-                # Re-index at rest: the rotation after the translation, or before a long move.
-                rotation_only = self._rotation_next
+            if self._rotation_next:  # the second press of a split re-index: the rotation
+                self._mode = _Mode.CLUTCH
+                self.clutch_count += 1
+                self._clutch_phase = "rot"
+                self._rotation_next = False
+                action[ACTION_CLUTCH] = 1.0
+                return action
+            if self._anticipates(observation):  # re-index at rest before a long move
                 self._start_clutch()
-                if rotation_only:
-                    self._clutch_phase = "rot"
                 action[ACTION_CLUTCH] = 1.0
                 return action
             self._start_reach(observation, corrective=False)
@@ -534,16 +536,14 @@ class HumanOperator:
             params=self.params,
         ):
             self._mode = _Mode.WAIT
-            if phase == "trans" and self._rotation_next:
-                # The rotation only where it is off-centre too; a short let-go between the presses.
-                self._rotation_next = not recentred(
-                    handle_position_m=ZERO3,
-                    handle_rotation_rad=handle_rotation,
-                    fraction=self._release_fraction,
-                    params=self.params,
-                )
-            else:
-                self._rotation_next = False
+            # After the translation of a split re-index, a second press for the rotation where it
+            # is off-centre too, after a let-go as long as half a reaction.
+            self._rotation_next = phase == "trans" and not recentred(
+                handle_position_m=ZERO3,
+                handle_rotation_rad=handle_rotation,
+                fraction=self._release_fraction,
+                params=self.params,
+            )
             self._wait_s = 0.5 * self._reaction()
             return action
         action[ACTION_CLUTCH] = 1.0
