@@ -8,9 +8,11 @@ once, at its first trial, not per trial). Each preset's trials run ``--rounds`` 
 fastest round counts (as timeit does: this shared machine's load only ever slows a round). For
 scale
 it also times raw ``mj_step`` at each fidelity's physics timestep on the same model (the
-ceiling any generator on this model and timestep has).
+ceiling any generator on this model and timestep has), and gives each preset's rate as a ratio
+to it. The operators run at each ``--variability`` level (data 1 has no operator: one level).
 
 Usage: python benchmarks/generation_speed.py [--trials 2] [--rounds 3] [--fidelity reference,fast]
+       [--variability low,realistic]
 """
 
 from __future__ import annotations
@@ -38,10 +40,12 @@ def raw_real_time_factor(fidelity: Fidelity, *, steps: int = 20000) -> float:
     return steps * timestep_s / (time.perf_counter() - start)
 
 
-def preset_real_time_factor(preset: str, *, trials: int, fidelity: str, rounds: int) -> tuple[int, float, float]:
+def preset_real_time_factor(
+    preset: str, *, trials: int, fidelity: str, rounds: int, variability: str = "low"
+) -> tuple[int, float, float]:
     """(trials, simulated s, wall s of the fastest round) of whole trials of ``preset`` at ``fidelity``."""
-    specs = trial_specs(preset, trials=trials, seed=0, fidelity=fidelity)[: max(trials, 2)]
-    run_trial(trial_specs(preset, trials=1, seed=1, fidelity=fidelity)[0])  # warm-up, untimed
+    specs = trial_specs(preset, trials=trials, seed=0, fidelity=fidelity, variability=variability)[: max(trials, 2)]
+    run_trial(trial_specs(preset, trials=1, seed=1, fidelity=fidelity, variability=variability)[0])  # warm-up
     simulated, best_wall = 0.0, float("inf")
     for _ in range(rounds):
         simulated = 0.0
@@ -58,9 +62,11 @@ def main() -> None:
     parser.add_argument("--trials", type=int, default=2, help="trials per preset (default 2)")
     parser.add_argument("--rounds", type=int, default=3, help="rounds per preset, the fastest counts (default 3)")
     parser.add_argument("--fidelity", default="reference,fast", help="comma-separated fidelities")
+    parser.add_argument("--variability", default="low,realistic", help="comma-separated operator variability levels")
     args = parser.parse_args()
     fidelities = args.fidelity.split(",")
-    table: dict[str, list[str]] = {}
+    levels = args.variability.split(",")
+    table: dict[tuple[str, str], list[str]] = {}
     for fidelity in fidelities:
         settings = fidelity_named(fidelity)
         raw = raw_real_time_factor(settings)
@@ -68,20 +74,25 @@ def main() -> None:
             f"{fidelity}: raw mj_step at {settings.clocks.physics_timestep_s * 1e3:g} ms "
             f"(sleeping bodies: {settings.sleep_resting_bodies}): {raw:.1f} simulated s per wall s"
         )
-        table[fidelity] = [f"{raw:.1f}x"]
-        for preset in PRESETS:
-            count, simulated, wall = preset_real_time_factor(
-                preset, trials=args.trials, fidelity=fidelity, rounds=args.rounds
-            )
-            print(
-                f"{fidelity}: {preset}: {count} trials, {simulated:.0f} s simulated in {wall:.1f} s wall: "
-                f"{simulated / wall:.1f}x real time per core"
-            )
-            table[fidelity].append(f"{simulated / wall:.1f}x")
-    print("\n| fidelity | raw mj_step | " + " | ".join(PRESETS) + " |")
-    print("|---" * (len(PRESETS) + 2) + "|")
-    for fidelity, cells in table.items():
-        print(f"| {fidelity} | " + " | ".join(cells) + " |")
+        for level in levels:
+            table[fidelity, level] = [f"{raw:.1f}x"]
+            for preset in PRESETS:
+                if preset == "data1" and level != levels[0]:  # no operator: the first level's figure stands
+                    table[fidelity, level].append(table[fidelity, levels[0]][1])
+                    continue
+                count, simulated, wall = preset_real_time_factor(
+                    preset, trials=args.trials, fidelity=fidelity, rounds=args.rounds, variability=level
+                )
+                rate = simulated / wall
+                print(
+                    f"{fidelity}, {level}: {preset}: {count} trials, {simulated:.0f} s simulated in {wall:.1f} s wall: "
+                    f"{rate:.1f}x real time per core, {rate / raw:.2f} of raw mj_step"
+                )
+                table[fidelity, level].append(f"{rate:.1f}x ({rate / raw:.2f})")
+    print("\n| fidelity | variability | raw mj_step | " + " | ".join(PRESETS) + " (ratio to raw) |")
+    print("|---" * (len(PRESETS) + 3) + "|")
+    for (fidelity, level), cells in table.items():
+        print(f"| {fidelity} | {level} | " + " | ".join(cells) + " |")
 
 
 if __name__ == "__main__":

@@ -399,3 +399,35 @@ def test_level_low_reproduces_the_regression_recordings_bit_for_bit():
     # The same trials at realistic record other rows: the level is not a no-op.
     varied = replace(chosen[0], variability="realistic")
     assert digests.digest_line(varied, run_trial(varied)[0]) not in expected
+
+
+# --- the benchmark no longer leaks the duration as it did ------------------------------------
+
+
+def _e5_duration_only(folder):
+    from intent.experiments import EXPERIMENTS, GROUPED, run_experiment, summary_rows
+    from intent.recordings import load_recordings
+
+    sources = {"data2": load_recordings(folder, successful_only=True)}
+    results = run_experiment(EXPERIMENTS["E5"], sources, protocols=(GROUPED,), methods=("duration_only",))
+    return summary_rows(results)[0]["macro_f1_mean"]
+
+
+@pytest.mark.slow
+def test_realistic_data2_leaks_far_less_of_the_task_through_its_duration(tmp_path):
+    """E5 (six tasks of one operator) from the trial's duration alone, grouped protocol, 5 seeds.
+
+    At ``low`` one person repeats each task almost exactly and the duration names the task; at
+    ``realistic`` the person's tempo, pauses, strategy and errors spread it (docs/intent.md).
+    """
+    from glovebox_env.datasets.generation import generate
+
+    scores = {}
+    for level in ("low", "realistic"):
+        folder = tmp_path / level
+        generate(
+            preset="data2", out=folder, trials=10, seed=0, workers=2, fidelity="fast", variability=level, progress=False
+        )
+        scores[level] = _e5_duration_only(folder)
+    assert scores["low"] >= 0.85, scores
+    assert scores["realistic"] <= 0.75 and scores["realistic"] <= scores["low"] - 0.15, scores

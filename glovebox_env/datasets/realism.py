@@ -202,7 +202,15 @@ def _cv(values: Sequence[float]) -> float:
 def summary_rows(measures: Sequence[TrialMeasures]) -> list[dict[str, object]]:
     """One row per (level, task): the measures of the module docstring, averaged over its trials."""
     rows = []
-    keys = sorted({(m.level, m.task) for m in measures}, key=lambda key: (key[0], key[1]))
+    # Levels in the order measured, tasks in the paper's order.
+    levels = list(dict.fromkeys(m.level for m in measures))
+    tasks = list(dict.fromkeys(m.task for m in measures))
+    keys = [
+        (level, task)
+        for level in levels
+        for task in tasks
+        if any(m.level == level and m.task == task for m in measures)
+    ]
     for level, task in keys:
         group = [m for m in measures if m.level == level and m.task == task]
         personas = sorted({m.persona for m in group})
@@ -274,7 +282,7 @@ def _plot_durations(measures: Sequence[TrialMeasures], path: Path) -> Path:
 
     tasks = list(dict.fromkeys(m.task for m in measures))
     levels = list(dict.fromkeys(m.level for m in measures))
-    figure, axis = plt.subplots(figsize=(max(6.0, 1.3 * len(tasks) * len(levels)), 4.0))
+    figure, axis = plt.subplots(figsize=(max(6.0, 1.6 * len(tasks)), 4.0))
     width = 0.8 / len(levels)
     for offset, level in enumerate(levels):
         data = [[m.duration_s for m in measures if m.task == task and m.level == level] for task in tasks]
