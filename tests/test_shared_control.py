@@ -161,3 +161,27 @@ def test_evaluate_rejects_unknown_personas_and_conditions(tmp_path, capsys):
     with pytest.raises(SystemExit):
         main(["evaluate", "--conditions", "telepathy", "--out", str(tmp_path)])
     assert "unknown conditions" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["evaluate", "--variability", "wild", "--out", str(tmp_path)])
+    assert "unknown variability 'wild'" in capsys.readouterr().err
+
+
+@pytest.mark.integration
+def test_the_study_meets_the_same_varied_person_under_every_condition(kinematics):
+    """At realistic the operator's habits follow the seed, not the condition; at low there are none."""
+
+    def unassisted(variability, seed):
+        return run_episode(
+            task="place_floor",
+            persona=NAMED_PERSONAS["steady"],
+            condition="unassisted",
+            seed=seed,
+            kinematics=kinematics,
+            variability=variability,
+        )
+
+    low, varied, again = unassisted("low", 3), unassisted("realistic", 3), unassisted("realistic", 3)
+    assert varied == again  # the same person for the same seed
+    assert (
+        varied.success and varied.completion_time_s > low.completion_time_s
+    )  # the realistic person pauses and starts late

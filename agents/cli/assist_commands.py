@@ -48,6 +48,7 @@ def _evaluate(args: argparse.Namespace) -> int:
         model_path=Path(args.model) if args.model else SHIPPED_MODEL_PATH,
         arbiter=arbiter,
         assist_path=Path(args.assist) if args.assist else None,
+        variability=args.variability,
     )
     results = run_study(plan, workers=args.workers, progress=not args.quiet)
     out = Path(args.out)
@@ -171,6 +172,13 @@ def add_assist_commands(commands: argparse._SubParsersAction) -> None:
     )
     evaluate.add_argument(
         "--seeds", type=at_least(1), default=3, help="episodes per task, persona and condition (default 3)"
+    )
+    evaluate.add_argument(
+        "--variability",
+        default="low",
+        metavar="LEVEL",
+        help="how much the operators vary, as for generate (docs/operators.md): low (the default, the level the "
+        "shipped model and thresholds were tuned at), realistic, high or a number",
     )
     add_run_options(evaluate, out_default="effort_study", seed_help="first seed", workers_default=1)
     evaluate.set_defaults(handler=_evaluate)

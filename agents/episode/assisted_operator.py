@@ -24,6 +24,7 @@ from glovebox_env.action_layout import ACTION_GRIPPER, resting_action
 from glovebox_env.env import GloveboxEnv
 from glovebox_env.operators import HumanOperator
 from glovebox_env.operators.persona import Persona
+from glovebox_env.operators.variability import TrialHabits
 
 #: How long a resting operator watches an arm that does not move before taking over [s].
 STALL_PATIENCE_S = 3.0
@@ -39,14 +40,31 @@ class AssistedOperator:
         env: the env, reset to the episode's start.
         task: the task this person is doing.
         rng: the person's randomness.
+        habits: how this person varies in this episode (None: the regular operator), with
+            ``habit_rng`` their own randomness and ``start_pause_s`` the pause before the first
+            move (see :class:`~glovebox_env.operators.HumanOperator`).
     """
 
-    def __init__(self, *, persona: Persona, env: GloveboxEnv, task: str, rng: np.random.Generator) -> None:
+    def __init__(
+        self,
+        *,
+        persona: Persona,
+        env: GloveboxEnv,
+        task: str,
+        rng: np.random.Generator,
+        habits: TrialHabits | None = None,
+        habit_rng: np.random.Generator | None = None,
+        start_pause_s: float = 0.0,
+    ) -> None:
         self.persona = persona
         self.env = env
         self.task = task
         self.rng = rng
-        self.person = HumanOperator.for_env(env, persona=persona, rng=rng)
+        self.habits = habits
+        self.habit_rng = habit_rng
+        self.person = HumanOperator.for_env(
+            env, persona=persona, rng=rng, habits=habits, habit_rng=habit_rng, start_pause_s=start_pause_s
+        )
         self.resting = False
         #: The operator took over from a standing assist and waits for the display to change.
         self.distrusting = False
@@ -94,4 +112,6 @@ class AssistedOperator:
             persona=self.persona,
             rng=self.rng,
             waypoints=plan_rest(self.task, SceneState.from_env(self.env)),
+            habits=self.habits,
+            habit_rng=self.habit_rng,
         )

@@ -26,6 +26,7 @@ from glovebox_env.env import GloveboxEnv
 from glovebox_env.episode import Episode, EpisodeHook
 from glovebox_env.errors import ConfigurationError
 from glovebox_env.operators.persona import Persona
+from glovebox_env.operators.variability import trial_habits
 
 #: The rule-based study's conditions; ``learned`` (a trained assist, :mod:`agents.learned.policy`)
 #: joins them where a policy is given.
@@ -81,12 +82,16 @@ def run_episode(
     limit_s: float = EPISODE_LIMIT_S,
     frames_out: list[np.ndarray] | None = None,
     frame_every: int = 10,
+    variability: str = "low",
 ) -> EpisodeMetrics:
     """Run one episode.
 
     ``intent`` is required for the ``intent`` condition (and gives the class names for
     ``oracle``); ``kinematics`` is built from the env when not given. With ``frames_out`` the
     front camera's frames (every ``frame_every`` steps, 320 x 240 RGB) are appended to it.
+    ``variability``: the operator's level (:mod:`glovebox_env.operators.variability`); the
+    episode is the person's first trial of the task, and its habits depend on ``seed`` alone,
+    so every condition meets the same person.
     """
     if condition not in STUDY_CONDITIONS:
         raise ConfigurationError(
@@ -99,7 +104,16 @@ def run_episode(
     core = env.unwrapped
     assert isinstance(core, GloveboxEnv)
     observation, info = env.reset(seed=seed)
-    operator = AssistedOperator(persona=persona, env=core, task=task, rng=np.random.default_rng(seed))
+    habits, habit_rng = trial_habits(variability, persona=persona.name, seed=seed, trial=1)
+    operator = AssistedOperator(
+        persona=persona,
+        env=core,
+        task=task,
+        rng=np.random.default_rng(seed),
+        habits=habits,
+        habit_rng=habit_rng,
+        start_pause_s=0.0 if habits is None else habits.onset_s,
+    )
     source: IntentSource | None = None
     if condition == "intent":
         if intent is None:

@@ -29,6 +29,7 @@ from agents.learned.policy import LearnedAssistPolicy, run_learned_episode
 from glovebox_env.errors import ConfigurationError
 from glovebox_env.operators import NAMED_PERSONAS
 from glovebox_env.operators.persona import Persona
+from glovebox_env.operators.variability import variability_level
 from glovebox_env.sim.physics import GloveboxPhysics
 from intent.metrics import mean_interval
 from intent.model import IntentModel
@@ -88,6 +89,8 @@ class StudyPlan:
         model_path: the intent model (needed for ``intent``; its class names for ``oracle``).
         arbiter: the arbiter's parameters.
         assist_path: a ``train-assist`` folder (needed for ``learned``).
+        variability: the operators' level (:mod:`glovebox_env.operators.variability`; the
+            learned condition only at ``low``, the level its policies were trained against).
     """
 
     tasks: tuple[str, ...]
@@ -97,8 +100,12 @@ class StudyPlan:
     model_path: Path | None
     arbiter: ArbiterParams
     assist_path: Path | None = None
+    variability: str = "low"
 
     def __post_init__(self) -> None:
+        variability_level(self.variability)  # an unknown level is named before anything runs
+        if "learned" in self.conditions and variability_level(self.variability) != 0.0:
+            raise ConfigurationError("the learned condition runs at variability low only (its training operators)")
         unknown = [name for name in self.personas if name not in NAMED_PERSONAS]
         if unknown:
             raise ConfigurationError(f"unknown personas {unknown}; named personas: {sorted(NAMED_PERSONAS)}")
@@ -125,7 +132,9 @@ class StudyPlan:
 _WORKER: dict[str, object] = {}
 
 
-def _init_worker(model_path: Path | None, arbiter: ArbiterParams, assist_path: Path | None = None) -> None:
+def _init_worker(
+    model_path: Path | None, arbiter: ArbiterParams, assist_path: Path | None = None, variability: str = "low"
+) -> None:
     import torch
 
     torch.set_num_threads(1)
@@ -133,6 +142,7 @@ def _init_worker(model_path: Path | None, arbiter: ArbiterParams, assist_path: P
     _WORKER["intent"] = None if model_path is None else RecognizerSource(OnlineRecognizer(IntentModel.load(model_path)))
     _WORKER["arbiter"] = arbiter
     _WORKER["assist"] = None if assist_path is None else LearnedAssistPolicy.load(assist_path)
+    _WORKER["variability"] = variability
 
 
 def _run_job(job: tuple[str, str, str, int]) -> EpisodeMetrics:
@@ -150,6 +160,7 @@ def _run_job(job: tuple[str, str, str, int]) -> EpisodeMetrics:
         kinematics=_WORKER["kinematics"],  # type: ignore[arg-type]
         intent=_WORKER["intent"],  # type: ignore[arg-type]
         arbiter_params=_WORKER["arbiter"],  # type: ignore[arg-type]
+        variability=str(_WORKER["variability"]),
     )
 
 
@@ -170,13 +181,13 @@ def run_study(plan: StudyPlan, *, workers: int = 1, progress: bool = True) -> li
     bar = tqdm(total=len(jobs), desc="effort study", unit="episode", disable=not progress)
     results: list[EpisodeMetrics] = []
     if workers <= 1:
-        _init_worker(plan.model_path, plan.arbiter, plan.assist_path)
+        _init_worker(plan.model_path, plan.arbiter, plan.assist_path, plan.variability)
         for job in jobs:
             results.append(_run_job(job))
             bar.update()
     else:
         with get_context("spawn").Pool(
-            workers, _init_worker, (plan.model_path, plan.arbiter, plan.assist_path)
+            workers, _init_worker, (plan.model_path, plan.arbiter, plan.assist_path, plan.variability)
         ) as pool:
             for metrics in pool.imap(_run_job, jobs):
                 results.append(metrics)

@@ -44,12 +44,9 @@ from glovebox_env.operators import NAMED_PERSONAS, HumanOperator, Persona, sampl
 from glovebox_env.operators.variability import (
     DEFAULT_VARIABILITY,
     TrialHabits,
-    draw_habits,
-    draw_series,
-    series_rng,
-    variability_level,
     variability_name,
 )
+from glovebox_env.operators.variability import trial_habits as person_habits
 from glovebox_env.sim.physics import JOINT_STATE_CHANNELS
 from glovebox_env.tasks import TASK_CLASSES
 from glovebox_env.tasks.plans import Waypoint
@@ -291,18 +288,8 @@ def recoveries(events: dict[str, int]) -> int:
 
 
 def trial_habits(spec: TrialSpec) -> tuple[TrialHabits | None, np.random.Generator]:
-    """The trial's habits at its variability level (None at ``low``) and their own generator.
-
-    The generator is seeded from the trial's seed apart from the operator's, so the operator's
-    own draws are those of the regular operator at every level; the practice and fatigue curves
-    are the person's over the whole series (:func:`~glovebox_env.operators.variability.series_rng`).
-    """
-    level = variability_level(spec.variability)
-    habit_rng = np.random.default_rng([spec.seed, 1])
-    if level == 0.0:
-        return None, habit_rng
-    series = draw_series(level, series_rng(spec.persona, level))
-    return draw_habits(level, habit_rng, series=series, trial=spec.trial), habit_rng
+    """The trial's habits at its variability level (None at ``low``) and their own generator."""
+    return person_habits(spec.variability, persona=spec.persona, seed=spec.seed, trial=spec.trial)
 
 
 def run_trial(spec: TrialSpec, hooks: Sequence[EpisodeHook] = ()) -> list[RecordedFile]:

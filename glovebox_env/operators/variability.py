@@ -304,3 +304,21 @@ def draw_habits(level: float, rng: np.random.Generator, *, series: SeriesHabits,
         ring_reverse=bool(rng.random() < _probability("ring_reverse_probability", level, rng)),
         ring_lift_m=min(0.04, level * float(rng.uniform(lift.low, lift.high))),
     )
+
+
+def trial_habits(
+    variability: str | float, *, persona: str, seed: int, trial: int
+) -> tuple[TrialHabits | None, np.random.Generator]:
+    """The habits of ``persona``'s ``trial``-th trial (1-based) at ``variability``, and their generator.
+
+    None at ``low``. The generator is seeded from the trial's ``seed`` apart from the operator's
+    (``default_rng(seed)``), so the operator's own draws are those of the regular operator at
+    every level; the practice and fatigue curves are the person's over the whole series
+    (:func:`series_rng`).
+    """
+    level = variability_level(variability)
+    habit_rng = np.random.default_rng([seed, 1])
+    if level == 0.0:
+        return None, habit_rng
+    series = draw_series(level, series_rng(persona, level))
+    return draw_habits(level, habit_rng, series=series, trial=trial), habit_rng
