@@ -2,9 +2,11 @@
 
 Each (task, persona, seed) episode runs the task's nominal plan through the master with a
 :class:`~glovebox_env.operators.HumanOperator`; the table gives success rate, mean and range of
-durations, mean clutch count, and episodes with unsafe contacts.
+durations, mean clutch count, and episodes with unsafe contacts. ``--variability`` sets the
+operators' level (docs/operators.md; each episode is the person's first trial of the task).
 
 Usage: python benchmarks/operator_success.py [--seeds 5] [--workers 2] [--fidelity reference|fast]
+       [--variability low|realistic|high|X]
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ import glovebox_env  # noqa: F401  (registers Glovebox-v0)
 from glovebox_env.episode import Episode, EpisodeHook
 from glovebox_env.fidelity import FIDELITIES, fidelity_named
 from glovebox_env.operators import NAMED_PERSONAS, HumanOperator
+from glovebox_env.operators.variability import trial_habits
 from glovebox_env.tasks.registry import PAPER_TASKS
 
 TASKS = PAPER_TASKS
@@ -35,12 +38,20 @@ class UnsafeContacts(EpisodeHook):
         self.seen |= bool(episode.info["unsafe_contact_count"])
 
 
-def episode(job: tuple[str, str, int, str]) -> tuple[str, str, bool, float, int, bool]:
-    task, persona, seed, fidelity = job
+def episode(job: tuple[str, str, int, str, str]) -> tuple[str, str, bool, float, int, bool]:
+    task, persona, seed, fidelity, variability = job
     env = gym.make("Glovebox-v0", task=task, **fidelity_named(fidelity).env_kwargs())
     observation, info = env.reset(seed=seed)
     core = env.unwrapped
-    operator = HumanOperator.for_env(core, persona=NAMED_PERSONAS[persona], rng=np.random.default_rng(seed))
+    habits, habit_rng = trial_habits(variability, persona=persona, seed=seed, trial=1)
+    operator = HumanOperator.for_env(
+        core,
+        persona=NAMED_PERSONAS[persona],
+        rng=np.random.default_rng(seed),
+        habits=habits,
+        habit_rng=habit_rng,
+        start_pause_s=0.0 if habits is None else habits.onset_s,
+    )
     contacts = UnsafeContacts()
     info = Episode(env, observation=observation, info=info, driver=operator.act, hooks=[contacts]).run().info
     env.close()
@@ -53,9 +64,10 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, default=5, help="episodes per task and persona (default 5)")
     parser.add_argument("--workers", type=int, default=2, help="processes (default 2)")
     parser.add_argument("--fidelity", choices=list(FIDELITIES), default="reference", help="simulation fidelity")
+    parser.add_argument("--variability", default="low", help="the operators' variability level (default low)")
     args = parser.parse_args()
     jobs = [
-        (task, persona, seed, args.fidelity)
+        (task, persona, seed, args.fidelity, args.variability)
         for task in TASKS
         for persona in sorted(NAMED_PERSONAS)
         for seed in range(args.seeds)
