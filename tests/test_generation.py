@@ -171,7 +171,7 @@ def test_resuming_with_another_preset_or_seed_is_refused_and_writes_nothing(tmp_
     ("damage", "message"),
     [
         (lambda lines: [*lines[:-1], lines[-1][:30]], r"line 7: no value for \[.*\] \(a cut-off row\?\)"),
-        (lambda lines: [*lines[:-1], lines[-1] + ",extra"], "line 7: more fields than the header's 9"),
+        (lambda lines: [*lines[:-1], lines[-1] + ",extra"], "line 7: more fields than the header's 11"),
         (
             lambda lines: [
                 *lines[:2],

@@ -459,13 +459,13 @@ def generate(
             f"{out / MANIFEST} holds trials simulated at fidelity {other}; "
             f"generate fidelity {fidelity!r} into another folder"
         )
+    _check_same_trials(existing, specs, path=out / MANIFEST)
     other = sorted({row["variability"] for row in existing} - {level})
     if other:
         raise ConfigurationError(
             f"{out / MANIFEST} holds trials of operators at variability {other}; "
             f"generate variability {level!r} into another folder"
         )
-    _check_same_trials(existing, specs, path=out / MANIFEST)
     out.mkdir(parents=True, exist_ok=True)
     for stale in out.glob(".*.tmp"):  # left by an interrupted run
         stale.unlink()
