@@ -37,10 +37,14 @@ def env():
 
 @pytest.fixture(scope="session")
 def small_data2(tmp_path_factory):
-    """A small generated data 2 (one operator, tasks 1-6 in succession, 4 trials) and its recordings."""
+    """A small generated data 2 (one operator, tasks 1-6 in succession, 4 trials) and its recordings.
+
+    At variability ``low``, the regular operator, so that every trial holds all six tasks (the
+    tests split it by trial); the varied operators' success is measured in docs/operators.md.
+    """
     from glovebox_env.datasets.generation import generate
     from intent.recordings import load_recordings
 
     folder = tmp_path_factory.mktemp("data2")
-    generate(preset="data2", out=folder, trials=4, seed=11, workers=2, progress=False)
+    generate(preset="data2", out=folder, trials=4, seed=11, workers=2, variability="low", progress=False)
     return folder, load_recordings(folder, successful_only=True)

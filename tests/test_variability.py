@@ -21,6 +21,7 @@ from glovebox_env.action_layout import decode_action
 from glovebox_env.datasets.generation import run_trial
 from glovebox_env.haptics.master_params import MasterParams
 from glovebox_env.operators import NAMED_PERSONAS, HumanOperator
+from glovebox_env.operators.human_operator import GIVE_UP_S
 from glovebox_env.operators.strategy import PARK_BOX_M, vary_plan
 from glovebox_env.operators.variability import (
     HUMAN_RANGES,
@@ -358,6 +359,28 @@ def test_split_reindexes_move_translation_then_rotation():
     assert 0 < rotation_only <= translation_only
     _, regular_rig = reindex_runs(QUIET)
     assert all(translation > 0.0 for translation, _ in presses(regular_rig))
+
+
+def test_a_varied_operator_gives_up_a_keyframe_out_of_reach():
+    class Stuck(KinematicRig):
+        def step(self, action):
+            tcp = self.tcp.copy()
+            super().step(action)
+            self.tcp = tcp  # the arm does not follow: the goal stays out of reach
+
+    operator = make_operator(free_moves(3), QUIET)
+    rig = Stuck()
+    steps = 0
+    while not operator.done:
+        rig.step(operator.act(rig.observation()))
+        steps += 1
+    assert operator.events["gave_up"] == 1
+    assert GIVE_UP_S <= steps * DT_S <= GIVE_UP_S + 1.0
+    # The regular operator keeps trying (the regression recordings run to the time limit).
+    regular = make_operator(free_moves(3), None)
+    for _ in range(round(2 * GIVE_UP_S / DT_S)):
+        rig.step(regular.act(rig.observation()))
+    assert not regular.done
 
 
 def test_without_habits_the_operator_draws_as_before():

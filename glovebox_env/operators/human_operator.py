@@ -87,6 +87,9 @@ OVERSHOOT_MIN_TOLERANCE_M = 0.02
 BUMP_DEPTH_M = (0.005, 0.015)
 #: A grip too light lets go this far into the lift after the grasp [s].
 SLIP_START_S = (0.05, 0.15)
+#: A varied operator gives up a keyframe it has not reached in this long (the object it went for
+#: lies out of reach), and with it the task [s].
+GIVE_UP_S = 45.0
 #: A re-index that stops halfway lets go at this fraction of the clutch threshold [-].
 SMALL_REINDEX_RELEASE = (0.4, 0.6)
 #: The events :attr:`HumanOperator.events` counts.
@@ -100,6 +103,7 @@ EVENTS = (
     "anticipatory_reindex",
     "small_reindex",
     "split_reindex",
+    "gave_up",
 )
 
 
@@ -238,6 +242,9 @@ class HumanOperator:
         self._erred_index = -1
         # A grip too light: when into the current reach the gripper opens (and stays open) [s].
         self._slip_opens_s: float | None = None
+        # The waypoint being worked on, and since when [s] (a varied operator gives up on it).
+        self._working_index = 0
+        self._working_since_s = 0.0
 
     @classmethod
     def for_env(
@@ -425,6 +432,7 @@ class HumanOperator:
         self.waypoints = plan
         self.index = 0
         self._anticipated_index = self._erred_index = -1
+        self._working_since_s = self._time_s
 
     def act(self, observation: dict[str, np.ndarray], feedback_wrench_master: FloatArray | None = None) -> np.ndarray:
         """The action for this env step; ``feedback_wrench_master`` defaults to the observation's."""
@@ -434,6 +442,8 @@ class HumanOperator:
         if self.done:
             return action
         master_pose = tuple(observation["master_pose"].tolist())
+        if self.habits is not None and self._gives_up():
+            return action
 
         if self._mode is _Mode.CLUTCH:
             return self._reindex(action, master_pose)
@@ -519,6 +529,17 @@ class HumanOperator:
         if opens is not None and reach.elapsed_s >= opens:
             action[ACTION_GRIPPER] = gripper_command(0.0)
         return action
+
+    def _gives_up(self) -> bool:
+        """Whether a varied operator gives the task up now: one keyframe unreached for :data:`GIVE_UP_S`."""
+        if self.index != self._working_index:
+            self._working_index, self._working_since_s = self.index, self._time_s
+            return False
+        if self._time_s - self._working_since_s < GIVE_UP_S:
+            return False
+        self.index = len(self.waypoints)
+        self.events["gave_up"] += 1
+        return True
 
     def _reindex(self, action: np.ndarray, master_pose: tuple[float, ...]) -> np.ndarray:
         """One step of a re-index: the hand back towards the centre with the clutch held, until recentred.
