@@ -41,12 +41,7 @@ from glovebox_env.errors import ConfigurationError
 from glovebox_env.fidelity import fidelity_named
 from glovebox_env.haptics.assist_channel import AssistCommand
 from glovebox_env.operators import NAMED_PERSONAS, HumanOperator, Persona, sample_persona
-from glovebox_env.operators.variability import (
-    DEFAULT_VARIABILITY,
-    TrialHabits,
-    variability_name,
-)
-from glovebox_env.operators.variability import trial_habits as person_habits
+from glovebox_env.operators.variability import DEFAULT_VARIABILITY, trial_habits, variability_name
 from glovebox_env.sim.physics import JOINT_STATE_CHANNELS
 from glovebox_env.tasks import TASK_CLASSES
 from glovebox_env.tasks.plans import Waypoint
@@ -287,11 +282,6 @@ def recoveries(events: dict[str, int]) -> int:
     return sum(events.get(name, 0) for name in RECOVERY_EVENTS)
 
 
-def trial_habits(spec: TrialSpec) -> tuple[TrialHabits | None, np.random.Generator]:
-    """The trial's habits at its variability level (None at ``low``) and their own generator."""
-    return person_habits(spec.variability, persona=spec.persona, seed=spec.seed, trial=spec.trial)
-
-
 def run_trial(spec: TrialSpec, hooks: Sequence[EpisodeHook] = ()) -> list[RecordedFile]:
     """Simulate one trial; the files it yields (several for a data-2 sequence).
 
@@ -328,7 +318,7 @@ def run_trial(spec: TrialSpec, hooks: Sequence[EpisodeHook] = ()) -> list[Record
         episode = Episode(env, observation=observation, info=info, driver=lambda _: idle, hooks=data1_hooks)
     else:
         persona = persona_named(spec.persona)
-        habits, habit_rng = trial_habits(spec)
+        habits, habit_rng = trial_habits(spec.variability, persona=spec.persona, seed=spec.seed, trial=spec.trial)
         operators: list[HumanOperator] = []
 
         def operator() -> Driver:
