@@ -3,8 +3,9 @@
 The task's nominal plan is the way a regular operator goes (:mod:`glovebox_env.tasks.plan_style`).
 A varied one (:class:`~glovebox_env.operators.variability.TrialHabits`) goes its own way through
 the same keyframes: it holds the tool at its own yaw about vertical (the objects are round, any
-yaw grasps them), takes long transfers through a via point of its own, may park the arm
-elsewhere before the next task of a sequence, surveys the rings in its own order and height, and now and then closes a grasp too
+yaw grasps them; a canister lying on its side it grasps square to its axis, as planned), takes
+long transfers through a via point of its own, may park the arm elsewhere before the next task of
+a sequence, surveys the rings in its own order and height, and now and then closes a grasp too
 early, above the object, and opens again before coming down the rest of the way. Every change
 keeps the keyframes that touch an object where the plan has them.
 """
@@ -20,7 +21,7 @@ from glovebox_env.operators.variability import TrialHabits
 from glovebox_env.sim.spatial import Vec3, quat, quat_from_rotvec, quat_multiply
 from glovebox_env.tasks.plan_parts import VIA_TOLERANCE_M
 from glovebox_env.tasks.plan_style import NOMINAL_STYLE, PlanStyle
-from glovebox_env.tasks.plans import Waypoint
+from glovebox_env.tasks.plans import TOOL_DOWN_QUAT, Waypoint
 
 #: Transfers at least this long horizontally, at or above this height, may go through a via [m].
 VIA_MIN_LENGTH_M = 0.2
@@ -63,6 +64,10 @@ def set_down_index(plan: list[Waypoint], index: int) -> bool:
 
 
 def _yawed(waypoint: Waypoint, yaw_quat: tuple[float, float, float, float]) -> Waypoint:
+    # A keyframe the plan already turns (the side grasp of a fallen canister) is aligned with its
+    # object: the person keeps that yaw.
+    if waypoint.quat_world != TOOL_DOWN_QUAT:
+        return waypoint
     return replace(waypoint, quat_world=quat(quat_multiply(yaw_quat, waypoint.quat_world)))
 
 

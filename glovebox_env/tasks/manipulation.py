@@ -8,18 +8,36 @@ for its nominal plan and the completer's.
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
 from glovebox_env.sim.physics import GloveboxPhysics
-from glovebox_env.sim.spatial import Vec3
+from glovebox_env.sim.spatial import Quat, Vec3
 from glovebox_env.tasks.base import GloveboxTask
-from glovebox_env.tasks.plan_parts import grasp, pick_up, place, rise_to, set_down, via
+from glovebox_env.tasks.plan_parts import (
+    CANISTER_SET_DOWN_CLEARANCE_M,
+    CONTACT_TOLERANCE_M,
+    SIDE_GRASP_FROM_TILT_RAD,
+    CanisterTurn,
+    canister_grasp,
+    grasp,
+    held_canister_turn,
+    lay_down_and_regrip,
+    lying_canister_turn,
+    pick_up,
+    place,
+    rise_to,
+    set_down,
+    turned,
+    via,
+)
 from glovebox_env.tasks.plan_scene import PlanScene, TaskDisplay
 from glovebox_env.tasks.plan_style import PlanStyle
-from glovebox_env.tasks.plans import Waypoint, tool_down
+from glovebox_env.tasks.plans import TOOL_DOWN_QUAT, Waypoint, tool_down
 from glovebox_env.tasks.scene import (
     CANISTER_GRASP_HEIGHT_M,
+    CANISTER_HEIGHT_M,
     CANISTER_RADIUS_M,
     FLOOR_PLACE_XY_M,
     FRONT_VIA_M,
@@ -46,8 +64,6 @@ PORT_SETBACK_M = 0.05
 #: Hold of the lifted object that ends post_in and grasp_sensor, before the task is done [s].
 POST_IN_HOLD_S = 0.5
 GRASP_SENSOR_HOLD_S = 0.3
-#: The canister is set down with its base this much above the surface it goes on [m].
-CANISTER_SET_DOWN_CLEARANCE_M = 0.005
 #: The probe lowered into its holder this much above its seat [m].
 PROBE_INSERT_CLEARANCE_M = 0.004
 #: place_floor: TCP height after letting go (and the approach from the scene) [m]; a person comes
@@ -77,6 +93,45 @@ def _tilt_rad(physics: GloveboxPhysics, name: str) -> float:
     return math.acos(max(-1.0, min(1.0, z_axis_z)))
 
 
+def _canister_bottom_z_m(physics: GloveboxPhysics) -> float:
+    """The height the canister is lifted by: its base's, or where it lies tilted (a side grasp), its lowest point's [m]."""
+    position, rotation = physics.body_pose_views("canister")
+    axis_z = float(rotation[8])
+    if math.acos(max(-1.0, min(1.0, axis_z))) <= SIDE_GRASP_FROM_TILT_RAD:
+        return float(position[2])
+    middle_z = float(position[2]) + 0.5 * CANISTER_HEIGHT_M * axis_z
+    return middle_z - 0.5 * CANISTER_HEIGHT_M * abs(axis_z) - CANISTER_RADIUS_M * math.sqrt(max(0.0, 1.0 - axis_z**2))
+
+
+#: A canister stood up in the grip slides in it by up to a centimetre or two as it turns and
+#: touches down, so it is let go from this high above the surface, planned from its hold before
+#: the turn, and the TCP counts as there within a looser tolerance: the person lowers it until it
+#: touches, then lets go [m].
+STOOD_SET_DOWN_CLEARANCE_M = 0.015
+STOOD_SET_DOWN_TOLERANCE_M = 0.045
+
+
+class _SetDown(NamedTuple):
+    xy_m: tuple[float, float]
+    z_m: float
+    quat_world: Quat
+    tolerance_m: float
+
+
+def _set_down_held_canister(turn: CanisterTurn | None, base_xy_m: tuple[float, float], surface_z_m: float) -> _SetDown:
+    """Where the TCP sets the held canister's base down at ``base_xy_m`` on a surface [m], the tool's orientation, the tolerance [m].
+
+    Held upright (``turn`` None) from the top grasp; held lying, once stood up by ``turn``, a
+    little higher and more loosely (:data:`STOOD_SET_DOWN_CLEARANCE_M`).
+    """
+    if turn is None:
+        z_m = surface_z_m + CANISTER_GRASP_HEIGHT_M + CANISTER_SET_DOWN_CLEARANCE_M
+        return _SetDown(base_xy_m, z_m, TOOL_DOWN_QUAT, CONTACT_TOLERANCE_M)
+    bx, by, bz = turn.base_from_tcp_m
+    xy = (base_xy_m[0] - bx, base_xy_m[1] - by)
+    return _SetDown(xy, surface_z_m - bz + STOOD_SET_DOWN_CLEARANCE_M, turn.quat_world, STOOD_SET_DOWN_TOLERANCE_M)
+
+
 def _resting_on(physics: GloveboxPhysics, name: str, surface_z_m: float, held: str | None) -> bool:
     z = _body_position(physics, name)[2]
     return held != name and abs(z - surface_z_m) < 0.01 and _tilt_rad(physics, name) < UPRIGHT_TILT_RAD
@@ -103,7 +158,7 @@ class PostInTask(GloveboxTask):
         return "lift", (x, y, self.scene.tray_top_z_m + CANISTER_GRASP_HEIGHT_M + LIFT_M)
 
     def succeeded(self, physics: GloveboxPhysics, held: str | None) -> bool:
-        return held == "canister" and _body_position(physics, "canister")[2] >= self.scene.tray_top_z_m + LIFT_M
+        return held == "canister" and _canister_bottom_z_m(physics) >= self.scene.tray_top_z_m + LIFT_M
 
     @staticmethod
     def plan(scene: PlanScene, style: PlanStyle) -> list[Waypoint]:
@@ -158,25 +213,29 @@ class PlaceFloorTask(GloveboxTask):
 
     @staticmethod
     def plan(scene: PlanScene, style: PlanStyle) -> list[Waypoint]:
-        """Set the canister down upright at the place point and let go (from the scene: re-grasping it if dropped)."""
+        """Set the canister down upright at the place point and let go (from the scene: re-grasping it if dropped).
+
+        A canister held lying (or, from the scene, lying, to be grasped from its side) is stood up
+        in the air on the way and set down with the tool pointing sideways.
+        """
         regrasp: list[Waypoint] = []
+        turn = held_canister_turn(scene)
         if style.from_scene and scene.held != "canister":
-            regrasp = grasp(
-                scene,
-                style,
-                scene.canister_position_world_m,
-                grasp_height_m=CANISTER_GRASP_HEIGHT_M,
-                approach_z_m=FLOOR_APPROACH_Z_M,
-                lift_z_m=FLOOR_APPROACH_Z_M,
-            )
+            regrasp = canister_grasp(scene, style, approach_z_m=FLOOR_APPROACH_Z_M, lift_z_m=FLOOR_APPROACH_Z_M)
+            turn = lying_canister_turn(scene)
+        elif turn is not None and not turn.stands_clear:
+            regrasp, turn = lay_down_and_regrip(scene, style, down_xy_m=scene.place_xy_m, clear_z_m=FLOOR_APPROACH_Z_M)
+        down = _set_down_held_canister(turn, scene.place_xy_m, 0.0)
         set_down_there = place(
             style,
-            scene.place_xy_m,
-            place_z_m=CANISTER_GRASP_HEIGHT_M + CANISTER_SET_DOWN_CLEARANCE_M,
+            down.xy_m,
+            place_z_m=down.z_m,
             retreat_z_m=PLACE_FLOOR_RETREAT_Z_M,
             approach_z_m=PLACE_FLOOR_LOW_APPROACH_Z_M if style.low_approach else PLACE_FLOOR_RETREAT_Z_M,
             approach_dwell_s=style.pause_s,
+            tolerance_m=down.tolerance_m,
             start_m=None if regrasp else scene.tcp_position_world_m,
+            quat_world=down.quat_world,
         )
         return regrasp + set_down_there
 
@@ -316,22 +375,24 @@ class PostOutTask(GloveboxTask):
     def plan(scene: PlanScene, style: PlanStyle) -> list[Waypoint]:
         """Pick the canister up (from the scene: unless held), carry it to the port mouth, set it on the tray."""
         plan: list[Waypoint] = []
+        turn = held_canister_turn(scene)
         if not (style.from_scene and scene.held == "canister"):
-            plan = grasp(
+            plan = canister_grasp(
                 scene,
                 style,
-                scene.canister_position_world_m,
-                grasp_height_m=CANISTER_GRASP_HEIGHT_M,
                 approach_z_m=FLOOR_APPROACH_Z_M if style.low_approach else POST_OUT_LIFT_Z_M,
                 lift_z_m=POST_OUT_LIFT_Z_M,
             )
-        mx, my = PORT_MOUTH_XY_M
+            turn = lying_canister_turn(scene)
+        elif turn is not None and not turn.stands_clear:
+            # Held lying near its base: laid down on the floor and grasped again across its middle.
+            plan, turn = lay_down_and_regrip(scene, style, down_xy_m=FLOOR_PLACE_XY_M, clear_z_m=POST_OUT_LIFT_Z_M)
+        down = _set_down_held_canister(turn, PORT_MOUTH_XY_M, scene.facts.tray_top_z_m)
         # The last approach and retreat keep to the port mouth's stand-off, as an operator does.
-        standoff = (mx - PORT_SETBACK_M, my, TRAVEL_HEIGHT_M)
-        place_z = scene.facts.tray_top_z_m + CANISTER_GRASP_HEIGHT_M + CANISTER_SET_DOWN_CLEARANCE_M
+        standoff = (down.xy_m[0] - PORT_SETBACK_M, down.xy_m[1], TRAVEL_HEIGHT_M)
         return [
             *plan,
-            tool_down(standoff, 1.0, dwell_s=style.pause_s),
-            *set_down((mx, my), place_z),
-            tool_down(standoff, 0.0, dwell_s=style.pause_s),
+            *turned([tool_down(standoff, 1.0, dwell_s=style.pause_s)], down.quat_world),
+            *set_down(down.xy_m, down.z_m, tolerance_m=down.tolerance_m, quat_world=down.quat_world),
+            *turned([tool_down(standoff, 0.0, dwell_s=style.pause_s)], down.quat_world),
         ]

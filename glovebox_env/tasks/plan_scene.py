@@ -49,6 +49,7 @@ class PlanScene:
         tcp_quat_world: TCP orientation (w, x, y, z).
         held: the body in the gripper ("canister", "probe") or None.
         canister_position_world_m: canister base centre [m].
+        canister_axis_world: the canister's own axis, base to top, as a world unit vector (3,).
         probe_position_world_m: probe origin (top of its head) [m].
         detector_offset_m: TCP minus the probe's detector [m] as the probe hangs now.
         facts: fixed scene positions (tray, holder, grid region).
@@ -67,6 +68,7 @@ class PlanScene:
     place_xy_m: tuple[float, float]
     grid_cell_centers_m: tuple[np.ndarray, np.ndarray] | None = None
     grid_visited: np.ndarray | None = None
+    canister_axis_world: Vec3 = (0.0, 0.0, 1.0)
 
     @classmethod
     def from_physics(
@@ -77,6 +79,7 @@ class PlanScene:
         tcp = vec3(physics.tcp_position_view)
         detector = vec3(data.site("probe_detector").xpos)
         place = display.place_xy_m
+        canister_rotation = data.body("canister").xmat  # row-major 3x3: the z axis is its third column
         return cls(
             tcp_position_world_m=tcp,
             tcp_quat_world=quat(physics.tcp_quat_view),
@@ -88,6 +91,7 @@ class PlanScene:
             place_xy_m=(float(place[0]), float(place[1])),
             grid_cell_centers_m=display.grid_cell_centers_m,
             grid_visited=display.grid_visited,
+            canister_axis_world=(float(canister_rotation[2]), float(canister_rotation[5]), float(canister_rotation[8])),
         )
 
     @property
@@ -95,6 +99,11 @@ class PlanScene:
         """The TCP points down within :data:`TOOL_DOWN_WITHIN_RAD` (ready for a top grasp)."""
         cos_half = abs(quat_dot(self.tcp_quat_world, TOOL_DOWN_QUAT))
         return 2.0 * math.acos(min(1.0, cos_half)) < TOOL_DOWN_WITHIN_RAD
+
+    @property
+    def canister_tilt_rad(self) -> float:
+        """The canister's axis from vertical: 0 upright, pi/2 lying on its side [rad]."""
+        return math.acos(max(-1.0, min(1.0, self.canister_axis_world[2])))
 
     def horizontal_distance_m(self, xy: tuple[float, float] | Vec3) -> float:
         """TCP's horizontal distance to a point [m]."""
