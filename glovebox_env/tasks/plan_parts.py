@@ -1,9 +1,11 @@
 """The pieces the tasks' planners share: turning the tool down, a grasp, a set-down, a rise.
 
-All keyframes keep the tool pointing down (:func:`~glovebox_env.tasks.plans.tool_down`); moves go
+Keyframes keep the tool pointing down (:func:`~glovebox_env.tasks.plans.tool_down`); moves go
 through the scene's safe heights, and grasps and set-downs come down vertically. A canister
 standing up is grasped from the top at any yaw; one lying on its side (:func:`canister_grasp`)
-across its middle, the fingers closing square to its axis. Each piece takes the task's
+across its middle, the tool turned about vertical so the fingers close square to its axis, and
+held so, it is stood up in the air with the tool turned to point sideways
+(:class:`CanisterTurn`) before it is set down. Each piece takes the task's
 :class:`~glovebox_env.tasks.plan_style.PlanStyle`: from the scene, it leaves out what is already
 done.
 """
