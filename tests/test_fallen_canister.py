@@ -9,6 +9,7 @@ The episodes run the regular simulated operator on a canister laid on its side.
 """
 
 import math
+from dataclasses import replace
 
 import gymnasium as gym
 import numpy as np
@@ -35,7 +36,9 @@ from glovebox_env.tasks.plans import TOOL_DOWN_QUAT
 from glovebox_env.tasks.registry import TASK_PLANNERS
 from glovebox_env.tasks.scene import CANISTER_HEIGHT_M, CANISTER_RADIUS_M, SceneFacts
 
-FACTS = SceneFacts(tray_top_z_m=0.22, holder_slot_m=(-0.45, 0.15, 0.2), grid_x_range_m=(-0.3, 0.1), grid_y_range_m=(-0.15, 0.08))
+FACTS = SceneFacts(
+    tray_top_z_m=0.22, holder_slot_m=(-0.45, 0.15, 0.2), grid_x_range_m=(-0.3, 0.1), grid_y_range_m=(-0.15, 0.08)
+)
 
 
 def _lying_scene(middle_m, heading_rad, *, held=None, tcp_m=(0.15, -0.15, 0.4), tcp_quat=TOOL_DOWN_QUAT):
@@ -70,7 +73,7 @@ def test_a_lying_canister_is_grasped_across_its_middle_square_to_its_axis(headin
     assert CANISTER_RADIUS_M - 0.03 < z - middle[2] < 0.027
     assert abs(yaw) <= math.pi / 2 + 1e-12
     plan = canister_grasp(scene, NOMINAL_STYLE, approach_z_m=0.3, lift_z_m=0.3)
-    closing = [w for w in plan if w.gripper_closure >= 0.5][0]
+    closing = next(w for w in plan if w.gripper_closure >= 0.5)
     axis = np.array(scene.canister_axis_world)
     assert abs(float(_closing_direction(closing.quat_world) @ axis)) < 1e-9
     assert closing.position_world_m == pytest.approx((x, y, z))
@@ -80,12 +83,12 @@ def test_a_standing_or_leaning_canister_keeps_the_top_grasp():
     scene = _lying_scene((0.2, -0.03, CANISTER_RADIUS_M), 0.3)
     tilt = SIDE_GRASP_FROM_TILT_RAD - 0.05
     axis = (math.sin(tilt), 0.0, math.cos(tilt))
-    leaning = PlanScene(**{**scene.__dict__, "canister_axis_world": axis})
-    standing = PlanScene(**{**scene.__dict__, "canister_axis_world": (0.0, 0.0, 1.0)})
+    leaning = replace(scene, canister_axis_world=axis)
+    standing = replace(scene, canister_axis_world=(0.0, 0.0, 1.0))
     for each in (leaning, standing):
         plan = canister_grasp(each, NOMINAL_STYLE, approach_z_m=0.3, lift_z_m=0.3)
         assert all(w.quat_world == TOOL_DOWN_QUAT for w in plan)
-        closing = [w for w in plan if w.gripper_closure >= 0.5][0]
+        closing = next(w for w in plan if w.gripper_closure >= 0.5)
         assert closing.position_world_m[:2] == pytest.approx(each.canister_position_world_m[:2])
 
 
@@ -107,17 +110,19 @@ def test_the_turn_stands_the_held_canister_up_base_down_and_points_the_tool_side
     scene = _lying_scene(middle, heading)
     tcp, yaw = side_grasp_pose(scene)
     tool = quat_multiply(quat_from_rotvec((0.0, 0.0, yaw)), TOOL_DOWN_QUAT)
-    held = PlanScene(**{**scene.__dict__, "held": "canister", "tcp_position_world_m": tcp, "tcp_quat_world": tool})
+    held = replace(scene, held="canister", tcp_position_world_m=tcp, tcp_quat_world=tool)
     turn = held_canister_turn(held)
     assert turn is not None and turn.stands_clear
     # The rotation the turn applies to the tool carries the canister's axis to vertical.
     rotation = quat_to_matrix(turn.quat_world) @ quat_to_matrix(tool).T
     assert rotation @ np.array(scene.canister_axis_world) == pytest.approx([0.0, 0.0, 1.0], abs=1e-9)
     pointing = quat_to_matrix(turn.quat_world)[:, 2]
-    assert pointing == pytest.approx([math.cos(STOOD_TOOL_HEADING_RAD), math.sin(STOOD_TOOL_HEADING_RAD), 0.0], abs=1e-9)
+    assert pointing == pytest.approx(
+        [math.cos(STOOD_TOOL_HEADING_RAD), math.sin(STOOD_TOOL_HEADING_RAD), 0.0], abs=1e-9
+    )
     # Held across its middle: its base half its length below the TCP.
     assert -turn.base_from_tcp_m[2] == pytest.approx(CANISTER_HEIGHT_M / 2, abs=1e-9)
-    upright = PlanScene(**{**held.__dict__, "canister_axis_world": (0.0, 0.0, 1.0)})
+    upright = replace(held, canister_axis_world=(0.0, 0.0, 1.0))
     assert held_canister_turn(upright) is None
 
 
@@ -126,7 +131,7 @@ def test_a_canister_held_lying_near_its_base_is_laid_down_and_grasped_again_befo
     scene = _lying_scene(middle, 0.0)
     base = scene.canister_position_world_m
     tcp = (base[0] + SIDE_GRASP_END_MARGIN_M, base[1], middle[2] + 0.01)
-    held = PlanScene(**{**scene.__dict__, "held": "canister", "tcp_position_world_m": tcp})
+    held = replace(scene, held="canister", tcp_position_world_m=tcp)
     assert not held_canister_turn(held).stands_clear
     plan = TASK_PLANNERS["place_floor"](held, NOMINAL_STYLE)
     closures = [w.gripper_closure for w in plan]
