@@ -96,9 +96,9 @@ def _tilt_rad(physics: GloveboxPhysics, name: str) -> float:
 def _canister_bottom_z_m(physics: GloveboxPhysics) -> float:
     """The height the canister is lifted by: its base's, or where it lies tilted (a side grasp), its lowest point's [m]."""
     position, rotation = physics.body_pose_views("canister")
-    axis_z = float(rotation[8])
-    if math.acos(max(-1.0, min(1.0, axis_z))) <= SIDE_GRASP_FROM_TILT_RAD:
+    if _tilt_rad(physics, "canister") <= SIDE_GRASP_FROM_TILT_RAD:
         return float(position[2])
+    axis_z = float(rotation[8])
     middle_z = float(position[2]) + 0.5 * CANISTER_HEIGHT_M * axis_z
     return middle_z - 0.5 * CANISTER_HEIGHT_M * abs(axis_z) - CANISTER_RADIUS_M * math.sqrt(max(0.0, 1.0 - axis_z**2))
 
