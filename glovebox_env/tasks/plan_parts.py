@@ -282,25 +282,19 @@ def canister_grasp(
     top over its base, :data:`~glovebox_env.tasks.scene.CANISTER_GRASP_HEIGHT_M` up [m].
     """
     if scene.canister_tilt_rad <= SIDE_GRASP_FROM_TILT_RAD:
-        return grasp(
-            scene,
-            style,
-            scene.canister_position_world_m,
-            grasp_height_m=CANISTER_GRASP_HEIGHT_M,
-            approach_z_m=approach_z_m,
-            lift_z_m=lift_z_m,
-            lift_dwell_s=lift_dwell_s,
-            setback_x_m=setback_x_m,
-        )
-    tcp, yaw = side_grasp_pose(scene)
+        position, height_m, yaw = scene.canister_position_world_m, CANISTER_GRASP_HEIGHT_M, 0.0
+    else:
+        tcp, yaw = side_grasp_pose(scene)
+        position, height_m, setback_x_m = (tcp[0], tcp[1], 0.0), tcp[2], 0.0
     return grasp(
         scene,
         style,
-        (tcp[0], tcp[1], 0.0),
-        grasp_height_m=tcp[2],
+        position,
+        grasp_height_m=height_m,
         approach_z_m=approach_z_m,
         lift_z_m=lift_z_m,
         lift_dwell_s=lift_dwell_s,
+        setback_x_m=setback_x_m,
         yaw_rad=yaw,
     )
 
