@@ -66,6 +66,9 @@ class IntentModel:
         channels: channel names in input order, (C,).
         sample_rate_hz: the frame rate the model was trained at [Hz].
         temperature: softmax temperature (1 until calibrated on validation data).
+        min_prefix_frames: the shortest causal prefix the network was trained on [frames]; an
+            online recogniser reports nothing before it (0: no limit, e.g. a file that predates
+            the field).
     """
 
     net: IntentNet
@@ -74,6 +77,7 @@ class IntentModel:
     channels: tuple[str, ...]
     sample_rate_hz: float = SAMPLE_RATE_HZ
     temperature: float = 1.0
+    min_prefix_frames: int = 0
 
     @property
     def config(self) -> IntentNetConfig:
@@ -131,6 +135,7 @@ class IntentModel:
                     "channels": list(self.channels),
                     "sample_rate_hz": self.sample_rate_hz,
                     "temperature": self.temperature,
+                    "min_prefix_frames": self.min_prefix_frames,
                 }
             ),
             "state_dict": {key: value.detach().cpu() for key, value in self.net.state_dict().items()},
@@ -172,6 +177,7 @@ class IntentModel:
                 channels=tuple(meta["channels"]),
                 sample_rate_hz=float(meta["sample_rate_hz"]),
                 temperature=float(meta["temperature"]),
+                min_prefix_frames=int(meta.get("min_prefix_frames", 0)),
             )
         except (KeyError, TypeError, ValueError, RuntimeError) as error:
             raise ModelFileError(f"{source}: damaged model file ({type(error).__name__}: {error})") from None
@@ -179,6 +185,8 @@ class IntentModel:
             raise ModelFileError(f"{source}: channel count disagrees between network, standardiser and names")
         if not (math.isfinite(model.temperature) and model.temperature > 0.0):
             raise ModelFileError(f"{source}: calibration temperature {model.temperature} is not positive")
+        if model.min_prefix_frames < 0:
+            raise ModelFileError(f"{source}: shortest trained prefix {model.min_prefix_frames} frames is negative")
         if model.sample_rate_hz != SAMPLE_RATE_HZ:
             raise ModelFileError(
                 f"{source}: trained on {model.sample_rate_hz:g} Hz signals; recordings load at {SAMPLE_RATE_HZ:g} Hz"

@@ -7,7 +7,9 @@ small matrix-vector product at layer 1 and, every 2, 4, 8 frames, one at layers 
 first complete feature (16 frames) on, the result equals the batch network on the same prefix
 (to float32 rounding), with no future frame and no padding to a full length. Before it the
 recogniser reports uniform probabilities, where the batch network would pad the short prefix
-(:class:`intent.network.IntentNet`). Probabilities are temperature-scaled; below the confidence
+(:class:`intent.network.IntentNet`); so it does before the shortest prefix the network was
+trained on (:attr:`IntentModel.min_prefix_frames`), where its output is an extrapolation from
+inputs it never saw. Probabilities are temperature-scaled; below the confidence
 threshold the recogniser reports "not sure" (``label`` None).
 """
 
@@ -31,7 +33,8 @@ class OnlineEstimate:
     """What the recogniser believes after a frame.
 
     Attributes:
-        probabilities: calibrated class probabilities, (K,); uniform before the first feature.
+        probabilities: calibrated class probabilities, (K,); uniform before the first feature
+            and before the model's shortest trained prefix.
         label: the task label when sure, else None ("not sure").
         name: that task's name, else None.
         frames_seen: frames received since reset.
@@ -142,8 +145,15 @@ class OnlineRecognizer:
         if column is not None:
             self._feature_sum += column
             self._feature_count += 1
+        # The head refreshes with each new feature, and once at the shortest trained prefix.
+        if self._informed and (column is not None or self._frames == self.model.min_prefix_frames):
             self._probabilities = self._head()
         return self._estimate()
+
+    @property
+    def _informed(self) -> bool:
+        """Whether the prefix so far is one the network can speak to (a feature, and the trained length)."""
+        return self._feature_count > 0 and self._frames >= self.model.min_prefix_frames
 
     def _head(self) -> NDArray[np.float32]:
         hidden = (self._feature_sum / self._feature_count).astype(np.float32) * self._norm_scale + self._norm_shift
@@ -157,7 +167,7 @@ class OnlineRecognizer:
 
     def _estimate(self) -> OnlineEstimate:
         best = int(self._probabilities.argmax())
-        sure = self._feature_count > 0 and float(self._probabilities[best]) >= self.confidence
+        sure = self._informed and float(self._probabilities[best]) >= self.confidence
         return OnlineEstimate(
             probabilities=self._probabilities.copy(),
             label=self.model.label_map.labels[best] if sure else None,

@@ -133,6 +133,9 @@ def train_intent_model(
     prefixes = net_config.head == "average" and (timed or training.min_prefix_fraction < 1.0)
     validation_set = _validation_batches(model, validation, prefixes=prefixes, timed=timed)
     longest_frames = max(len(t) for t in train_frames)
+    model.min_prefix_frames = _shortest_prefix_frames(
+        train_frames, training, timed=timed, prefixes=prefixes, min_frames=per_feature
+    )
     counts = np.bincount(train_targets, minlength=len(label_map.labels)).astype(np.float64)
     # Inverse-frequency class weights: E7 / E8 pit 120 trials against 24.
     weights = torch.tensor(counts.sum() / np.maximum(counts, 1.0) / len(counts), dtype=torch.float32)
@@ -194,6 +197,19 @@ def _sized_net_config(
     if net_config.num_classes != classes or net_config.in_channels != channels:
         raise ValueError("net_config's classes or channels do not match the data")
     return net_config
+
+
+def _shortest_prefix_frames(
+    trials: Sequence[np.ndarray], training: TrainingConfig, *, timed: bool, prefixes: bool, min_frames: int
+) -> int:
+    """The shortest input :func:`_sample_prefixes` can give from ``trials`` [frames] (a prefix never outlasts its trial)."""
+    if timed:
+        assert training.min_prefix_s is not None
+        floor = max(min_frames, math.ceil(training.min_prefix_s * SAMPLE_RATE_HZ))
+        return min(floor, *(len(t) for t in trials))
+    if prefixes:
+        return min(min(len(t), max(min_frames, math.ceil(training.min_prefix_fraction * len(t)))) for t in trials)
+    return min(len(t) for t in trials)
 
 
 def _sample_prefixes(

@@ -1,6 +1,7 @@
 """The saved intent model: one file, round trip, refused when mismatched, corrupt or unsafe."""
 
 import dataclasses
+import json
 
 import numpy as np
 import pytest
@@ -14,12 +15,13 @@ from intent.recording import JOINT_CHANNELS
 @pytest.mark.parametrize("head", ["average", "flatten"])
 def test_the_artifact_round_trips_to_identical_probabilities(tmp_path, head):
     model = random_model(head=head, classes=4, seed=2)
+    model.min_prefix_frames = 50
     recordings = [random_recording(300 + 40 * i, seed=i) for i in range(3)]
     path = model.save(tmp_path / "model.pt")
     loaded = IntentModel.load(path)
     assert loaded.label_map == model.label_map and loaded.channels == model.channels
     assert loaded.temperature == model.temperature and loaded.sample_rate_hz == 100.0
-    assert loaded.config == model.config
+    assert loaded.config == model.config and loaded.min_prefix_frames == 50
     np.testing.assert_array_equal(loaded.predict_proba(recordings), model.predict_proba(recordings))
 
 
@@ -68,6 +70,7 @@ def test_corrupt_foreign_and_unsafe_files_are_refused(tmp_path, capsys):
     for field, value, message in (
         ("temperature", -1.0, "calibration temperature -1.0 is not positive"),
         ("sample_rate_hz", 50.0, "trained on 50 Hz signals; recordings load at 100 Hz"),
+        ("min_prefix_frames", -1, "shortest trained prefix -1 frames is negative"),
     ):
         odd = random_model()
         setattr(odd, field, value)
@@ -118,3 +121,13 @@ def test_the_onnx_export_runs_in_onnxruntime_like_the_model(tmp_path, head):
         recording = random_recording(length, seed=index)
         (probabilities,) = session.run(None, {"frames": recording.data.T[None].copy()})
         np.testing.assert_allclose(probabilities, model.predict_proba([recording]), atol=1e-5)
+
+
+def test_a_file_without_the_shortest_trained_prefix_loads_with_no_limit(tmp_path):
+    path = random_model().save(tmp_path / "model.pt")
+    payload = torch.load(path, weights_only=True)
+    metadata = json.loads(payload["metadata"])
+    del metadata["min_prefix_frames"]
+    payload["metadata"] = json.dumps(metadata)
+    torch.save(payload, tmp_path / "older.pt")
+    assert IntentModel.load(tmp_path / "older.pt").min_prefix_frames == 0

@@ -32,6 +32,21 @@ def test_it_is_not_sure_before_its_first_feature_and_uses_the_temperature():
     assert recogniser.update(recording.data[0]).frames_seen == 1
 
 
+def test_it_reports_nothing_before_the_shortest_prefix_it_was_trained_on():
+    model = random_model(classes=3, seed=1)
+    model.min_prefix_frames = 40  # between two features (every 16 frames): the head refreshes at 40 itself
+    recording = random_recording(120, seed=2)
+    recogniser = OnlineRecognizer(model, confidence=0.34)
+    estimates = [recogniser.update(frame) for frame in recording.data]
+    assert all(not e.sure and np.allclose(e.probabilities, 1 / 3) for e in estimates[:39])
+    for seen in (40, 47, 48, 120):
+        batch = model.predict_proba([prefix_recording(recording, seen / 120)])[0]
+        np.testing.assert_allclose(estimates[seen - 1].probabilities, batch, atol=2e-5)
+    # At 40 frames the head holds two features (32 frames); the next refresh is at 48.
+    np.testing.assert_allclose(estimates[39].probabilities, estimates[46].probabilities)
+    assert estimates[39].sure
+
+
 def test_a_high_threshold_reports_not_sure():
     model = random_model(classes=3, seed=4)
     model.temperature = 100.0  # nearly uniform probabilities

@@ -131,6 +131,7 @@ def test_a_model_trained_on_timed_prefixes_learns_and_is_calibrated_on_them(smal
     )
     scores = score(targets_of(model, test), model.predict_proba(test).argmax(axis=1), model.label_map.names)
     assert scores.macro_f1 >= 0.8
+    assert model.min_prefix_frames == 50  # 0.5 s at 100 Hz: the online recogniser's first trusted frame
     prefixes = [prefix_recording_s(r, seconds, 16) for seconds in PREFIX_TIMES_S for r in validation]
     logits, true = model.logits(prefixes), targets_of(model, prefixes)
     assert calibrate(model, validation, times_s=PREFIX_TIMES_S) == pytest.approx(fit_temperature(logits, true))
@@ -159,6 +160,7 @@ def test_the_average_head_trains_and_predicts_on_trials_shorter_than_one_feature
         train, validation, training=TrainingConfig(epochs=30, patience=30, seed=0), progress=False
     )
     assert history.train_loss[-1] < history.train_loss[0]
+    assert model.min_prefix_frames == min(r.data.shape[0] for r in train)  # a prefix never outlasts its trial
     probabilities = model.predict_proba(test)
     assert probabilities.shape == (20, 2) and np.allclose(probabilities.sum(axis=1), 1.0, atol=1e-5)
     assert (probabilities.argmax(axis=1) == targets_of(model, test)).mean() >= 0.9
