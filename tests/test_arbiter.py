@@ -139,3 +139,23 @@ def test_threshold_sweep_prefers_fast_settings_without_wrong_engagements():
     assert replay(60) == [(99, 0)]
     chosen = choose(sweep(streams, task_names=NAMES), max_wrong_rate=0.0)
     assert chosen.wrong_rate == 0.0 and chosen.consecutive > 40
+
+
+@pytest.mark.integration
+def test_validation_streams_come_from_the_varied_person_of_the_study():
+    from agents.autocomplete.shipped import SHIPPED_MODEL_PATH
+    from agents.study.threshold_tuning import record_stream, tune_thresholds, validation_personas
+    from intent.model import IntentModel
+
+    model = IntentModel.load(SHIPPED_MODEL_PATH)
+    persona = validation_personas(1)[0]
+
+    def stream(variability):
+        return record_stream(model=model, task="place_floor", persona=persona, seed=3, variability=variability)
+
+    low, varied, again = stream("low"), stream("realistic"), stream("realistic")
+    np.testing.assert_array_equal(varied.probabilities, again.probabilities)  # one person per seed
+    # The realistic person waits before moving (motion onset after the recording starts).
+    assert len(varied.probabilities) > len(low.probabilities)
+    with pytest.raises(ConfigurationError, match="unknown variability 'wild'"):
+        tune_thresholds(model=model, tasks=("place_floor",), personas=[persona], seeds=(0,), variability="wild")

@@ -13,6 +13,7 @@ from pathlib import Path
 from agents.episode.effort_episode import CONDITIONS, STUDY_CONDITIONS
 from glovebox_env.fidelity import FIDELITIES
 from glovebox_env.operators import HELD_OUT_PERSONAS
+from glovebox_env.operators.variability import DEFAULT_VARIABILITY
 from glovebox_env.tasks.registry import PAPER_TASKS
 from intent.arguments import add_run_options, at_least, unit_fraction
 from intent.output_paths import writable_file, writable_folder
@@ -48,7 +49,7 @@ def _evaluate(args: argparse.Namespace) -> int:
         model_path=Path(args.model) if args.model else SHIPPED_MODEL_PATH,
         arbiter=arbiter,
         assist_path=Path(args.assist) if args.assist else None,
-        variability=args.variability,
+        variability=args.variability or ("low" if args.assist else DEFAULT_VARIABILITY),
     )
     results = run_study(plan, workers=args.workers, progress=not args.quiet)
     out = Path(args.out)
@@ -93,11 +94,13 @@ def _tune(args: argparse.Namespace) -> int:
         personas=personas,
         seeds=tuple(range(args.seeds)),
         max_wrong_rate=args.max_wrong_rate,
+        variability=args.variability,
         progress=not args.quiet,
     )
     provenance = {
         "model": str(args.model),
         "validation_personas": [persona.name for persona in personas],
+        "variability": args.variability,
         "seeds": args.seeds,
         "max_wrong_rate": args.max_wrong_rate,
         "chosen": {
@@ -175,10 +178,10 @@ def add_assist_commands(commands: argparse._SubParsersAction) -> None:
     )
     evaluate.add_argument(
         "--variability",
-        default="low",
         metavar="LEVEL",
-        help="how much the operators vary, as for generate (docs/operators.md): low (the default, the level the "
-        "shipped model and thresholds were tuned at), realistic, high or a number",
+        help="how much the operators vary, as for generate (docs/operators.md): low, realistic (the default, the "
+        "level the shipped model and thresholds were tuned at), high or a number; with --assist the default is "
+        "low, the level the learned assists were trained at",
     )
     add_run_options(evaluate, out_default="effort_study", seed_help="first seed", workers_default=1)
     evaluate.set_defaults(handler=_evaluate)
@@ -195,6 +198,12 @@ def add_assist_commands(commands: argparse._SubParsersAction) -> None:
     tune.add_argument("--seeds", type=at_least(1), default=1, help="episodes per task and operator (default 1)")
     tune.add_argument(
         "--max-wrong-rate", type=unit_fraction, default=0.01, help="wrong-engagement budget (default 0.01)"
+    )
+    tune.add_argument(
+        "--variability",
+        default=DEFAULT_VARIABILITY,
+        metavar="LEVEL",
+        help=f"how much the validation operators vary, as for generate (default {DEFAULT_VARIABILITY})",
     )
     add_run_options(tune, out_default=None, out_help="JSON file to write")
     tune.set_defaults(handler=_tune)

@@ -29,7 +29,7 @@ from agents.learned.policy import LearnedAssistPolicy, run_learned_episode
 from glovebox_env.errors import ConfigurationError
 from glovebox_env.operators import NAMED_PERSONAS
 from glovebox_env.operators.persona import Persona
-from glovebox_env.operators.variability import variability_level
+from glovebox_env.operators.variability import DEFAULT_VARIABILITY, variability_level
 from glovebox_env.sim.physics import GloveboxPhysics
 from intent.metrics import mean_interval
 from intent.model import IntentModel
@@ -100,12 +100,10 @@ class StudyPlan:
     model_path: Path | None
     arbiter: ArbiterParams
     assist_path: Path | None = None
-    variability: str = "low"
+    variability: str = DEFAULT_VARIABILITY
 
     def __post_init__(self) -> None:
         variability_level(self.variability)  # an unknown level is named before anything runs
-        if "learned" in self.conditions and variability_level(self.variability) != 0.0:
-            raise ConfigurationError("the learned condition runs at variability low only (its training operators)")
         unknown = [name for name in self.personas if name not in NAMED_PERSONAS]
         if unknown:
             raise ConfigurationError(f"unknown personas {unknown}; named personas: {sorted(NAMED_PERSONAS)}")
@@ -116,6 +114,10 @@ class StudyPlan:
             raise ConfigurationError("the intent condition needs --model")
         if "learned" in self.conditions and self.assist_path is None:
             raise ConfigurationError("the learned condition needs --assist (a train-assist folder)")
+        if "learned" in self.conditions and variability_level(self.variability) != 0.0:
+            raise ConfigurationError(
+                f"the learned condition runs at variability low only (its training operators); got {self.variability!r}"
+            )
         if not (self.tasks and self.personas and self.conditions and self.seeds):
             raise ConfigurationError("the study needs at least one task, persona, condition and seed")
 

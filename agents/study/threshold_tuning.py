@@ -32,6 +32,7 @@ from glovebox_env.episode import Episode
 from glovebox_env.errors import ConfigurationError
 from glovebox_env.operators import HumanOperator, sample_persona
 from glovebox_env.operators.persona import Persona
+from glovebox_env.operators.variability import trial_habits, variability_level
 from intent.model import IntentModel
 from intent.online import OnlineRecognizer
 
@@ -68,8 +69,13 @@ class ProbabilityStream:
     dt_s: float
 
 
-def record_stream(*, model: IntentModel, task: str, persona: Persona, seed: int) -> ProbabilityStream:
-    """Run ``persona`` through ``task`` unassisted, recording the recogniser's output."""
+def record_stream(
+    *, model: IntentModel, task: str, persona: Persona, seed: int, variability: str = "realistic"
+) -> ProbabilityStream:
+    """Run ``persona`` through ``task`` unassisted at ``variability``, recording the recogniser's output.
+
+    The episode is the person's first trial of the task, as in the effort study.
+    """
     names = tuple(model.label_map.names)
     if task not in names:
         raise ConfigurationError(f"task {task!r} is not one of the model's classes {names}")
@@ -77,7 +83,15 @@ def record_stream(*, model: IntentModel, task: str, persona: Persona, seed: int)
     core = env.unwrapped
     assert isinstance(core, GloveboxEnv)
     observation, info = env.reset(seed=seed)
-    operator = HumanOperator.for_env(core, persona=persona, rng=np.random.default_rng(seed))
+    habits, habit_rng = trial_habits(variability, persona=persona.name, seed=seed, trial=1)
+    operator = HumanOperator.for_env(
+        core,
+        persona=persona,
+        rng=np.random.default_rng(seed),
+        habits=habits,
+        habit_rng=habit_rng,
+        start_pause_s=0.0 if habits is None else habits.onset_s,
+    )
     recognizer = RecognizerHook(RecognizerSource(OnlineRecognizer(model)), include_start=False, keep=True)
     Episode(env, observation=observation, info=info, driver=operator.act, hooks=[recognizer]).run()
     env.close()
@@ -163,12 +177,14 @@ def tune_thresholds(
     personas: Sequence[Persona],
     seeds: Sequence[int],
     max_wrong_rate: float = 0.01,
+    variability: str = "realistic",
     progress: bool = True,
 ) -> tuple[ArbiterParams, list[SweepRow], SweepRow]:
-    """Record the validation streams, sweep, and return the chosen ArbiterParams."""
+    """Record the validation streams at ``variability``, sweep, and return the chosen ArbiterParams."""
+    variability_level(variability)  # an unknown level is named before anything runs
     jobs = [(task, persona, seed) for task in tasks for persona in personas for seed in seeds]
     streams = [
-        record_stream(model=model, task=task, persona=persona, seed=seed)
+        record_stream(model=model, task=task, persona=persona, seed=seed, variability=variability)
         for task, persona, seed in tqdm(jobs, desc="validation episodes", disable=not progress)
     ]
     rows = sweep(streams, task_names=tuple(model.label_map.names))
