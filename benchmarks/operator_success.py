@@ -16,13 +16,11 @@ import statistics
 from multiprocessing import get_context
 
 import gymnasium as gym
-import numpy as np
 
 import glovebox_env  # noqa: F401  (registers Glovebox-v0)
 from glovebox_env.episode import Episode, EpisodeHook
 from glovebox_env.fidelity import FIDELITIES, fidelity_named
 from glovebox_env.operators import NAMED_PERSONAS, HumanOperator
-from glovebox_env.operators.variability import trial_habits
 from glovebox_env.tasks.registry import PAPER_TASKS
 
 TASKS = PAPER_TASKS
@@ -43,15 +41,7 @@ def episode(job: tuple[str, str, int, str, str]) -> tuple[str, str, bool, float,
     env = gym.make("Glovebox-v0", task=task, **fidelity_named(fidelity).env_kwargs())
     observation, info = env.reset(seed=seed)
     core = env.unwrapped
-    habits, habit_rng = trial_habits(variability, persona=persona, seed=seed, trial=1)
-    operator = HumanOperator.for_env(
-        core,
-        persona=NAMED_PERSONAS[persona],
-        rng=np.random.default_rng(seed),
-        habits=habits,
-        habit_rng=habit_rng,
-        start_pause_s=0.0 if habits is None else habits.onset_s,
-    )
+    operator = HumanOperator.first_trial(core, persona=NAMED_PERSONAS[persona], seed=seed, variability=variability)
     contacts = UnsafeContacts()
     info = Episode(env, observation=observation, info=info, driver=operator.act, hooks=[contacts]).run().info
     env.close()

@@ -32,7 +32,7 @@ from glovebox_env.episode import Episode
 from glovebox_env.errors import ConfigurationError
 from glovebox_env.operators import HumanOperator, sample_persona
 from glovebox_env.operators.persona import Persona
-from glovebox_env.operators.variability import trial_habits, variability_level
+from glovebox_env.operators.variability import variability_level
 from intent.model import IntentModel
 from intent.online import OnlineRecognizer
 
@@ -83,15 +83,7 @@ def record_stream(
     core = env.unwrapped
     assert isinstance(core, GloveboxEnv)
     observation, info = env.reset(seed=seed)
-    habits, habit_rng = trial_habits(variability, persona=persona.name, seed=seed, trial=1)
-    operator = HumanOperator.for_env(
-        core,
-        persona=persona,
-        rng=np.random.default_rng(seed),
-        habits=habits,
-        habit_rng=habit_rng,
-        start_pause_s=0.0 if habits is None else habits.onset_s,
-    )
+    operator = HumanOperator.first_trial(core, persona=persona, seed=seed, variability=variability)
     recognizer = RecognizerHook(RecognizerSource(OnlineRecognizer(model)), include_start=False, keep=True)
     Episode(env, observation=observation, info=info, driver=operator.act, hooks=[recognizer]).run()
     env.close()

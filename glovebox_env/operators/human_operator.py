@@ -46,7 +46,7 @@ from glovebox_env.operators.motion_kernel import Motion6, MotionConstants, motio
 from glovebox_env.operators.persona import Persona
 from glovebox_env.operators.reindexing import recentred
 from glovebox_env.operators.strategy import grasp_index, plan_style, set_down_index, vary_plan
-from glovebox_env.operators.variability import TrialHabits
+from glovebox_env.operators.variability import TrialHabits, trial_habits
 from glovebox_env.sim.compiled import bind
 from glovebox_env.sim.spatial import (
     ZERO3,
@@ -279,6 +279,24 @@ class HumanOperator:
             habit_rng=habit_rng,
             start_pause_s=start_pause_s,
             park_from_m=vec3(env.physics.tcp_position_view) if park else None,
+        )
+
+    @classmethod
+    def first_trial(cls, env: GloveboxEnv, *, persona: Persona, seed: int, variability: str | float) -> HumanOperator:
+        """``persona``'s first trial of the env's task at ``variability``, as the effort study meets it.
+
+        The operator's own draws come from ``default_rng(seed)``, its habits from
+        :func:`~glovebox_env.operators.variability.trial_habits`, and it starts moving after the
+        habits' onset delay.
+        """
+        habits, habit_rng = trial_habits(variability, persona=persona.name, seed=seed, trial=1)
+        return cls.for_env(
+            env,
+            persona=persona,
+            rng=np.random.default_rng(seed),
+            habits=habits,
+            habit_rng=habit_rng,
+            start_pause_s=0.0 if habits is None else habits.onset_s,
         )
 
     @property
