@@ -23,11 +23,9 @@ from glovebox_env.sim.spatial import quat_from_rotvec, quat_multiply, quat_to_ma
 from glovebox_env.tasks.plan_parts import (
     SIDE_GRASP_END_MARGIN_M,
     SIDE_GRASP_FROM_TILT_RAD,
-    SIDE_GRASP_LOW_APPROACH_M,
     SIDE_GRASP_WALL_MARGIN_M,
     STAND_UP_MIN_TCP_ABOVE_BASE_M,
     STOOD_TOOL_HEADING_RAD,
-    TOOL_DOWN_TRAVEL_REACH_X_M,
     canister_grasp,
     held_canister_turn,
     side_grasp_pose,
@@ -185,28 +183,3 @@ def test_the_regular_operator_posts_out_a_canister_lying_on_the_floor_standing_u
     episode, core = _episode_with_a_lying_canister("post_out", heading, (0.2, -0.03, CANISTER_RADIUS_M))
     assert episode.info["success"]
     assert core.physics.data.body("canister").xmat[8] > math.cos(math.radians(15.0))
-
-
-def test_a_side_grasp_beyond_the_wrists_reach_comes_down_and_lifts_low():
-    # Lying into the sleeve (its base 5 cm inside the wall): the grasp is beyond the reach of a
-    # tool-down wrist at travel height, so the approach and the lift stay low over it.
-    port = _lying_scene((0.606, 0.0, 0.22 + CANISTER_RADIUS_M), 0.15)
-    plan = canister_grasp(port, NOMINAL_STYLE, approach_z_m=0.4, lift_z_m=0.4)
-    (x, y, grasp_z), _ = side_grasp_pose(port)
-    assert x > TOOL_DOWN_TRAVEL_REACH_X_M
-    over = [w for w in plan if math.dist(w.position_world_m[:2], (x, y)) < 0.02]
-    heights = [w.position_world_m[2] for w in over]
-    assert max(heights) == pytest.approx(grasp_z + SIDE_GRASP_LOW_APPROACH_M, abs=1e-3)
-    assert min(heights) == pytest.approx(grasp_z)
-    # In the open the same grasp comes down from, and lifts to, the height asked for.
-    open_floor = _lying_scene((0.2, -0.03, CANISTER_RADIUS_M), 0.15)
-    in_the_open = canister_grasp(open_floor, NOMINAL_STYLE, approach_z_m=0.4, lift_z_m=0.4)
-    assert max(w.position_world_m[2] for w in in_the_open) == 0.4
-
-
-@pytest.mark.integration
-def test_the_regular_operator_draws_a_canister_out_of_the_ports_sleeve():
-    # Its inner end 5 cm inside the wall: grasped there, beyond the tool-down wrist's travel reach.
-    episode, core = _episode_with_a_lying_canister("post_in", 0.15, (0.61, 0.0, 0.22 + CANISTER_RADIUS_M))
-    assert episode.info["success"]
-    assert core.grasp.held == "canister"

@@ -64,14 +64,6 @@ _PALM_HALF_LENGTH_M = 0.02
 #: canister lying half in the posting port is grasped nearer its inner end [m].
 SIDE_GRASP_END_MARGIN_M = 0.015
 SIDE_GRASP_WALL_MARGIN_M = 0.05
-#: Beyond this x, towards the posting port, the Gen3's wrist cannot hold the tool down at travel
-#: height: joint 6 comes within the 0.2 rad margin where the haptic rendering resists its limit
-#: (Pinocchio IK, tool down at z 0.40: x 0.52 reached with joint 6 at -1.88 rad, x 0.53 not; at
-#: z 0.345, x 0.56 is reached with -1.79 rad) [m].
-TOOL_DOWN_TRAVEL_REACH_X_M = 0.52
-#: A side grasp beyond that reach comes down from, and lifts to, only this far above where it
-#: closes: a short descent the wrist can make, which lifts a lying canister well clear [m].
-SIDE_GRASP_LOW_APPROACH_M = 0.07
 #: A canister stood up in the grip is set down only with the TCP this far above its base: the
 #: gripper, pointing sideways, is 4 cm in radius. Held lower (near its base, as a canister lying
 #: half in the posting port can only be held), it is first laid down in the open and grasped
@@ -286,19 +278,14 @@ def canister_grasp(
     """:func:`grasp` of the canister as it stands: from the top, or from its side where it lies.
 
     A canister tilted beyond :data:`SIDE_GRASP_FROM_TILT_RAD` (fallen over) is grasped across its
-    middle (:func:`side_grasp_pose`), from straight above, with no setback; beyond
-    :data:`TOOL_DOWN_TRAVEL_REACH_X_M` from and to :data:`SIDE_GRASP_LOW_APPROACH_M` above the
-    grasp. Otherwise from the top over its base,
-    :data:`~glovebox_env.tasks.scene.CANISTER_GRASP_HEIGHT_M` up [m].
+    middle (:func:`side_grasp_pose`), from straight above, with no setback; otherwise from the
+    top over its base, :data:`~glovebox_env.tasks.scene.CANISTER_GRASP_HEIGHT_M` up [m].
     """
     if scene.canister_tilt_rad <= SIDE_GRASP_FROM_TILT_RAD:
         position, height_m, yaw = scene.canister_position_world_m, CANISTER_GRASP_HEIGHT_M, 0.0
     else:
         tcp, yaw = side_grasp_pose(scene)
         position, height_m, setback_x_m = (tcp[0], tcp[1], 0.0), tcp[2], 0.0
-        if tcp[0] > TOOL_DOWN_TRAVEL_REACH_X_M:
-            low_z_m = tcp[2] + SIDE_GRASP_LOW_APPROACH_M
-            approach_z_m, lift_z_m = min(approach_z_m, low_z_m), min(lift_z_m, low_z_m)
     return grasp(
         scene,
         style,
