@@ -1,6 +1,6 @@
 """The intent model and arbiter parameters shipped with the package (used by default).
 
-Reproduce them (docs/assist.md)::
+Reproduce them (docs/assist.md; operators at variability ``realistic``, the default)::
 
     glovebox generate --preset operators --out data/operators --workers 2
     glovebox generate --preset sampled --trials 48 --out data/sampled --workers 2
@@ -14,8 +14,8 @@ from __future__ import annotations
 from pathlib import Path
 
 DATA_DIR = Path(__file__).resolve().parent / "data"
-#: The intent CNN trained on the training personas and 48 sampled operators (the held-out
-#: personas stretcher and shaky excluded), on timed prefixes from 0.5 s.
+#: The intent CNN trained on the training personas and 48 sampled operators at variability
+#: ``realistic`` (the held-out personas stretcher and shaky excluded), on timed prefixes from 0.5 s.
 SHIPPED_MODEL_PATH = DATA_DIR / "intent_model.pt"
-#: Arbiter thresholds chosen for that model on sampled validation operators.
+#: Arbiter thresholds chosen for that model on sampled validation operators at ``realistic``.
 SHIPPED_ARBITER_PATH = DATA_DIR / "arbiter.json"
