@@ -32,7 +32,7 @@ from glovebox_env.episode import Episode
 from glovebox_env.errors import ConfigurationError
 from glovebox_env.operators import HumanOperator, sample_persona
 from glovebox_env.operators.persona import Persona
-from glovebox_env.operators.variability import variability_level
+from glovebox_env.operators.variability import DEFAULT_VARIABILITY, variability_level
 from intent.model import IntentModel
 from intent.online import OnlineRecognizer
 
@@ -70,7 +70,7 @@ class ProbabilityStream:
 
 
 def record_stream(
-    *, model: IntentModel, task: str, persona: Persona, seed: int, variability: str = "realistic"
+    *, model: IntentModel, task: str, persona: Persona, seed: int, variability: str = DEFAULT_VARIABILITY
 ) -> ProbabilityStream:
     """Run ``persona`` through ``task`` unassisted at ``variability``, recording the recogniser's output.
 
@@ -169,7 +169,7 @@ def tune_thresholds(
     personas: Sequence[Persona],
     seeds: Sequence[int],
     max_wrong_rate: float = 0.01,
-    variability: str = "realistic",
+    variability: str = DEFAULT_VARIABILITY,
     progress: bool = True,
 ) -> tuple[ArbiterParams, list[SweepRow], SweepRow]:
     """Record the validation streams at ``variability``, sweep, and return the chosen ArbiterParams."""
