@@ -199,14 +199,18 @@ def _sized_net_config(
     return net_config
 
 
+def _timed_floor_frames(training: TrainingConfig, min_frames: int) -> int:
+    """The shortest timed prefix training draws: ``min_prefix_s``, and at least ``min_frames`` [frames]."""
+    assert training.min_prefix_s is not None
+    return max(min_frames, math.ceil(training.min_prefix_s * SAMPLE_RATE_HZ))
+
+
 def _shortest_prefix_frames(
     trials: Sequence[np.ndarray], training: TrainingConfig, *, timed: bool, prefixes: bool, min_frames: int
 ) -> int:
     """The shortest input :func:`_sample_prefixes` can give from ``trials`` [frames] (a prefix never outlasts its trial)."""
     if timed:
-        assert training.min_prefix_s is not None
-        floor = max(min_frames, math.ceil(training.min_prefix_s * SAMPLE_RATE_HZ))
-        return min(floor, *(len(t) for t in trials))
+        return min(_timed_floor_frames(training, min_frames), *(len(t) for t in trials))
     if prefixes:
         return min(min(len(t), max(min_frames, math.ceil(training.min_prefix_fraction * len(t)))) for t in trials)
     return min(len(t) for t in trials)
@@ -228,8 +232,7 @@ def _sample_prefixes(
     from ``min_prefix_fraction`` to 1.
     """
     if timed:
-        assert training.min_prefix_s is not None
-        shortest = max(min_frames, math.ceil(training.min_prefix_s * SAMPLE_RATE_HZ))
+        shortest = _timed_floor_frames(training, min_frames)
         lengths = rng.integers(shortest, max(shortest, longest_frames) + 1, size=len(trials))
         return [t[:keep] for t, keep in zip(trials, lengths, strict=True)]
     fractions = rng.uniform(training.min_prefix_fraction, 1.0, size=len(trials))
