@@ -21,7 +21,7 @@ from glovebox_env.action_layout import decode_action
 from glovebox_env.datasets.generation import run_trial
 from glovebox_env.haptics.master_params import MasterParams
 from glovebox_env.operators import NAMED_PERSONAS, HumanOperator
-from glovebox_env.operators.human_operator import GIVE_UP_S
+from glovebox_env.operators.human_operator import GIVE_UP_S, RIM_BACK_OFF_M, RIM_FORCE_N, RIM_MAX_BACK_OFFS
 from glovebox_env.operators.strategy import PARK_BOX_M, vary_plan
 from glovebox_env.operators.variability import (
     HUMAN_RANGES,
@@ -280,6 +280,71 @@ def test_bumps_come_down_below_the_set_down_point_and_back_off():
     drive(operator, rig)
     assert_rate(operator.events["bump"], 60, 0.4)
     assert min(tcp[2] for tcp, *_ in rig.log) < 0.1 - 0.004
+
+
+class RimRig(KinematicRig):
+    """A kinematic rig with an object's rim under the grasp point at (0, 0).
+
+    A TCP lower than ``rim_z_m`` more than ``clearance_m`` off the object's axis has a finger on
+    the rim: it is held at that height and the handle is pushed up (twice :data:`RIM_FORCE_N`).
+    """
+
+    def __init__(self, tcp_m, *, rim_z_m=0.35, clearance_m=0.008):
+        super().__init__(tcp_m=tcp_m)
+        self.rim_z_m, self.clearance_m = rim_z_m, clearance_m
+        self.on_rim = []  # per step: (TCP [m], on the rim)
+
+    def _touching(self):
+        return math.hypot(self.tcp[0], self.tcp[1]) > self.clearance_m and self.tcp[2] <= self.rim_z_m + 1e-9
+
+    def observation(self):
+        observation = super().observation()
+        if self._touching():
+            observation["feedback_wrench"][2] = 2.0 * RIM_FORCE_N
+        return observation
+
+    def step(self, action):
+        super().step(action)
+        if math.hypot(self.tcp[0], self.tcp[1]) > self.clearance_m and self.tcp[2] < self.rim_z_m:
+            self.tcp[2] = self.rim_z_m
+        self.on_rim.append((self.tcp.copy(), self._touching()))
+
+
+def rim_descent_plan():
+    """The grasp plan, its approach 2 cm to the side and low: the descent comes in slanted, onto the rim."""
+    approach, *rest = grasp_plan()
+    return [replace(approach, position_world_m=(0.0, 0.02, 0.37), dwell_s=0.0), *rest]
+
+
+def test_a_finger_landing_on_the_rim_backs_off_and_comes_down_again_over_the_grasp_point():
+    operator = make_operator(rim_descent_plan(), QUIET)
+    rig = RimRig(tcp_m=(0.0, 0.02, 0.37))
+    drive(operator, rig)
+    assert 1 <= operator.events["rim_back_off"] < RIM_MAX_BACK_OFFS
+    touching = [index for index, (_, on_rim) in enumerate(rig.on_rim) if on_rim]
+    first, last = touching[0], touching[-1]
+    # Off the rim within a reaction and a reach, up by the back-off, before any slide across it.
+    rim_xy = rig.on_rim[first][0][:2]
+    assert max(tcp[2] for tcp, _ in rig.on_rim[first:]) > rig.rim_z_m + 0.8 * RIM_BACK_OFF_M
+    assert max(math.dist(tcp[:2], rim_xy) for tcp, _ in rig.on_rim[first : last + 1]) < 0.004
+    # Then down over the grasp point, clear of the rim, and the grasp closes there.
+    closing = next(index for index, (_, _, grip, *_) in enumerate(rig.log) if grip > 0.5)
+    assert closing > last
+    assert math.hypot(*rig.log[closing][0][:2]) < rig.clearance_m
+    assert rig.log[closing][0][2] < 0.32 + 0.005
+
+
+def test_the_regular_operator_slides_across_the_rim_and_back_offs_are_bounded():
+    regular = make_operator(rim_descent_plan(), None)
+    rig = RimRig(tcp_m=(0.0, 0.02, 0.37))
+    drive(regular, rig)
+    assert regular.events["rim_back_off"] == 0
+    on_rim = [tcp for tcp, touching in rig.on_rim if touching]
+    assert on_rim and math.dist(on_rim[0][:2], on_rim[-1][:2]) > 0.003  # slid on, pushing down
+    # A rim that every descent lands on (no clearance): the person backs off so often, then pushes on.
+    varied = make_operator(rim_descent_plan(), QUIET)
+    drive(varied, RimRig(tcp_m=(0.0, 0.02, 0.37), clearance_m=0.0))
+    assert varied.events["rim_back_off"] == RIM_MAX_BACK_OFFS
 
 
 def test_a_light_grip_opens_during_the_lift():

@@ -274,11 +274,11 @@ class _Recorder(EpisodeHook):
 
 
 #: The events that a person's error and its recovery leave in a trial (the manifest's ``recoveries``).
-RECOVERY_EVENTS = ("overshoot", "bump", "early_closure", "slip", "regrasp")
+RECOVERY_EVENTS = ("overshoot", "bump", "early_closure", "slip", "regrasp", "rim_back_off")
 
 
 def recoveries(events: dict[str, int]) -> int:
-    """Errors recovered from in one recorded task: overshoots, bumps, early closures, slips, re-grasps."""
+    """Errors recovered from in one recorded task: overshoots, bumps, early closures, slips, re-grasps, back-offs from a rim."""
     return sum(events.get(name, 0) for name in RECOVERY_EVENTS)
 
 

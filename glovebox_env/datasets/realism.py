@@ -11,7 +11,8 @@ named operator, ``trials`` times each) with a meter on the episode, and gives pe
 * the path ratio: the handle's travel (master path, clutch strokes included) over the straight
   line through the task's keyframes from where the TCP starts;
 * the peak TCP speed;
-* recovery events per trial (overshoots, bumps, early closures, slips, re-grasps);
+* recovery events per trial (overshoots, bumps, early closures, slips, re-grasps, back-offs from a
+  rim);
 * the success rate.
 
 :data:`REFERENCES` puts each beside the human range it should fall in, with its source (or

@@ -35,7 +35,7 @@ import enum
 import itertools
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -92,6 +92,17 @@ SLIP_START_S = (0.05, 0.15)
 GIVE_UP_S = 45.0
 #: A re-index that stops halfway lets go at this fraction of the clutch threshold [-].
 SMALL_REINDEX_RELEASE = (0.4, 0.6)
+#: A varied operator coming down onto a grasp point who feels the handle pushed up by more than
+#: this has landed a finger on the object's rim: it backs off this far up, re-aims over the
+#: grasp point and comes down again, at most this many times per descent [N, m, -]. The force is
+#: well above the rendering's level in free motion (about 0.1 N) and above what the hand notices
+#: on a held handle (a fraction of a newton); without the back-off the hand, getting used to the
+#: load, pushes on and slides the fingers across the rim, tipping the object.
+RIM_FORCE_N = 1.5
+RIM_BACK_OFF_M = 0.03
+RIM_MAX_BACK_OFFS = 3
+#: The back-off's rise counts as done within this [m].
+RIM_BACK_OFF_TOLERANCE_M = 0.01
 #: The events :attr:`HumanOperator.events` counts.
 EVENTS = (
     "look",
@@ -104,6 +115,7 @@ EVENTS = (
     "small_reindex",
     "split_reindex",
     "gave_up",
+    "rim_back_off",
 )
 
 
@@ -240,6 +252,9 @@ class HumanOperator:
         self._rotation_next = False
         self._anticipated_index = -1
         self._erred_index = -1
+        # The descent onto a grasp point last backed off from an object's rim, and how often.
+        self._rim_descent: Waypoint | None = None
+        self._rim_back_offs = 0
         # A grip too light: when into the current reach the gripper opens (and stays open) [s].
         self._slip_opens_s: float | None = None
         # The waypoint being worked on, and since when [s] (a varied operator gives up on it).
@@ -515,6 +530,9 @@ class HumanOperator:
 
         # This step still follows the reach it started with (``reach``).
         feedback = observation["feedback_wrench"] if feedback_wrench_master is None else feedback_wrench_master
+        if self.habits is not None and self._lands_on_rim(pose[:3], float(feedback[2])):
+            self._back_off(pose[:3])
+            return action
         draw = tuple(self.rng.normal(size=6).tolist())
         arguments = (
             reach.start_m,
@@ -547,6 +565,35 @@ class HumanOperator:
         if opens is not None and reach.elapsed_s >= opens:
             action[ACTION_GRIPPER] = gripper_command(0.0)
         return action
+
+    def _lands_on_rim(self, tcp_world_m: tuple[float, ...], upward_force_n: float) -> bool:
+        """Coming down onto a grasp point, still above it, the handle pushed up past :data:`RIM_FORCE_N`."""
+        if upward_force_n <= RIM_FORCE_N or self.index + 1 >= len(self.waypoints):
+            return False
+        if not grasp_index(self.waypoints, self.index + 1):
+            return False
+        descent = self.waypoints[self.index]
+        if descent is self._rim_descent and self._rim_back_offs >= RIM_MAX_BACK_OFFS:
+            return False
+        return tcp_world_m[2] > descent.position_world_m[2] + descent.tolerance_m
+
+    def _back_off(self, tcp_world_m: tuple[float, ...]) -> None:
+        """Up :data:`RIM_BACK_OFF_M` from the rim, over the grasp point, then the descent again, after a reaction."""
+        descent = self.waypoints[self.index]
+        x, y, z = tcp_world_m
+        gx, gy, _ = descent.position_world_m
+        up = (x, y, z + RIM_BACK_OFF_M)
+        self.waypoints[self.index : self.index] = [
+            replace(descent, position_world_m=up, dwell_s=0.0, tolerance_m=RIM_BACK_OFF_TOLERANCE_M),
+            replace(descent, position_world_m=(gx, gy, up[2]), dwell_s=0.0),
+        ]
+        if descent is not self._rim_descent:
+            self._rim_descent, self._rim_back_offs = descent, 0
+        self._rim_back_offs += 1
+        self.events["rim_back_off"] += 1
+        self._erred_index = self.index  # the back-off is itself the correction: no error on it
+        self._mode = _Mode.WAIT
+        self._wait_s = self._reaction()
 
     def _gives_up(self) -> bool:
         """Whether a varied operator gives the task up now: one keyframe unreached for :data:`GIVE_UP_S`."""
