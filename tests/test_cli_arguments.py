@@ -70,10 +70,11 @@ def test_the_output_path_helpers(tmp_path):
 
 @pytest.mark.integration
 def test_evaluate_leaves_no_goal_file_of_an_earlier_run(tmp_path, capsys):
-    for name in ("goal.json", "goal_learned.json"):
+    names = ("goal.json", "goal_belief.json", "goal_learned.json")
+    for name in names:
         (tmp_path / name).write_text('{"met": true}')
     command = ["evaluate", "--tasks", "place_floor", "--personas", "stretcher", "--conditions", "unassisted"]
     assert main([*command, "--seeds", "1", "--out", str(tmp_path), "--quiet"]) == 0
     assert (tmp_path / "summary.md").exists()
     # Unassisted alone has nothing to compare against: no goal check, and none left from before.
-    assert not (tmp_path / "goal.json").exists() and not (tmp_path / "goal_learned.json").exists()
+    assert not any((tmp_path / name).exists() for name in names)

@@ -50,7 +50,7 @@ def test_the_main_demo_runs_the_study_subset_and_writes_its_outputs(tmp_path, ca
     output = capsys.readouterr().out
     assert status == 0
     for task in ("place_floor", "return_sensor", "grid_survey"):
-        for condition in ("unassisted", "intent", "oracle"):
+        for condition in STUDY_CONDITIONS:
             assert re.search(rf"^\| {task} +\| {condition} +\|", output, re.MULTILINE), (task, condition)
     assert max(len(line) for line in output.splitlines() if line.startswith("|")) <= 100
     assert (tmp_path / "effort.png").exists() and (tmp_path / "summary.csv").exists()
@@ -108,7 +108,7 @@ def test_the_demo_prints_a_compact_table_that_fits_100_columns(tmp_path, capsys,
     assert "n/a" in unassisted and "100.0" in unassisted
     # One episode a cell: no intervals; the change against unassisted is in the footer.
     rows = [line for line in table.splitlines() if line.startswith("|")]
-    assert len(rows) == 2 + 9 and not any("[" in line or "±" in line for line in rows)
+    assert len(rows) == 2 + 3 * len(STUDY_CONDITIONS) and not any("[" in line or "±" in line for line in rows)
     assert "intent vs unassisted, mean change over 3 tasks: time -45 %, path -77 %, clutches -75 %." in table
     # The full table, every metric, is in summary.md (wider than a terminal), and has no intervals either.
     full = (tmp_path / "summary.md").read_text()

@@ -147,11 +147,13 @@ def test_glovebox_evaluate_writes_the_table_and_plot(tmp_path, capsys):
     )
     assert status == 0
     text = (out / "summary.md").read_text()
-    for condition in ("unassisted", "intent", "oracle"):
+    for condition in ("unassisted", "intent", "belief", "oracle"):
         assert f"| place_floor | {condition} | 1 |" in text
     assert (out / "effort.png").stat().st_size > 10_000
-    assert "master path" in capsys.readouterr().out
-    assert len((out / "episodes.csv").read_text().splitlines()) == 4
+    output = capsys.readouterr().out
+    assert "master path" in output and "belief + autocompletion vs unassisted" in output
+    assert (out / "goal_belief.json").exists()
+    assert len((out / "episodes.csv").read_text().splitlines()) == 5
 
 
 def test_evaluate_rejects_unknown_personas_and_conditions(tmp_path, capsys):

@@ -219,7 +219,7 @@ class Arbiter:
             self.weight = max(0.0, self.weight - p.ramp_down_per_s * self.dt_s)
             return Decision(self.weight, self.task if self.weight > 0.0 else None, ArbiterEvent.NONE)
 
-        if self._opposes(np.asarray(operator_velocity_world_m_s, float), np.asarray(assist_heading_world_m, float)):
+        if self.opposes(np.asarray(operator_velocity_world_m_s, float), np.asarray(assist_heading_world_m, float)):
             self._blocked = self._engaged_class
             self._unblock_streak = 0
             return self._release(ArbiterEvent.OVERRIDE, immediate=True)
@@ -250,7 +250,12 @@ class Arbiter:
         if self._unblock_streak >= self.params.consecutive:
             self._blocked = None
 
-    def _opposes(self, operator: NDArray[np.float64], heading: NDArray[np.float64]) -> bool:
+    def opposes(self, operator: NDArray[np.float64], heading: NDArray[np.float64]) -> bool:
+        """One step of the override test: the hand has opposed ``heading`` for ``override_steps`` steps.
+
+        ``operator``: the hand's velocity at slave scale [m/s], (3,); ``heading``: from the TCP to
+        the assist's waypoint [m], (3,).
+        """
         p = self.params
         speed = float(np.linalg.norm(operator))
         distance = float(np.linalg.norm(heading))

@@ -26,6 +26,7 @@ from agents.autocomplete.trajectory import Leg, TrajectoryLimits, TrajectoryPlan
 from glovebox_env.env import GloveboxEnv
 from glovebox_env.haptics.assist_channel import AssistCommand
 from glovebox_env.sim.spatial import Quat, Vec3, quat, vec3
+from glovebox_env.tasks.plans import Waypoint
 
 #: Contacts with the glovebox above this stop the assist [N].
 DEFAULT_CONTACT_FORCE_CAP_N = 20.0
@@ -84,11 +85,15 @@ class TaskCompleter:
         ``from_pose`` defaults to the slave's commanded target, where the assist's blend starts,
         so the first leg begins exactly where the arm is being driven (no jump at engage).
         """
-        state = SceneState.from_env(env)
+        self.start_plan(env, task, plan_rest(task, SceneState.from_env(env)), from_pose=from_pose)
+
+    def start_plan(
+        self, env: GloveboxEnv, task: str, waypoints: list[Waypoint], *, from_pose: tuple[Vec3, Quat] | None = None
+    ) -> None:
+        """Drive ``waypoints`` (a plan or part of one, labelled ``task``); legs start as for :meth:`start`."""
         controller = env.teleop.controller
         if from_pose is None:
             from_pose = (controller.commanded_position_world_m, controller.commanded_quat_world)
-        waypoints = plan_rest(task, state)
         self.legs = self.planner.plan(
             waypoints,
             start_position_world_m=vec3(from_pose[0]),

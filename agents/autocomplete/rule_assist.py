@@ -45,6 +45,8 @@ class RuleAssist:
         self.true_task = true_task
         #: The task the assist shows the operator (None: not assisting).
         self.assist_task: str | None = None
+        #: Tasks whose shared motion the assist shows (the rule drives none; see BeliefAssist).
+        self.shared_tasks: tuple[str, ...] = ()
         self.engagements = self.wrong_takeovers = self.overrides = 0
         #: Time of the first engagement on the right task [s]; NaN: none yet.
         self.takeover_latency_s = math.nan

@@ -58,17 +58,19 @@ def _evaluate(args: argparse.Namespace) -> int:
     print(markdown_table(results))
     goals = {
         condition: goal_check(results, condition=condition)
-        for condition in ("intent", "learned")
+        for condition in ("intent", "belief", "learned")
         if condition in plan.conditions and "unassisted" in plan.conditions
     }
     # A goal file left by an earlier run into the same folder would read as this run's.
-    (out / "goal.json").unlink(missing_ok=True)
-    (out / "goal_learned.json").unlink(missing_ok=True)
+    for name in ("goal.json", "goal_belief.json", "goal_learned.json"):
+        (out / name).unlink(missing_ok=True)
     if goals:
-        (out / "goal.json").write_text(json.dumps(goals.get("intent", goals.get("learned")), indent=2) + "\n")
-    if "learned" in goals:
-        (out / "goal_learned.json").write_text(json.dumps(goals["learned"], indent=2) + "\n")
-    names = {"intent": "intent + autocompletion", "learned": "learned assist"}
+        first = next(iter(goals.values()))
+        (out / "goal.json").write_text(json.dumps(goals.get("intent", first), indent=2) + "\n")
+    for condition in ("belief", "learned"):
+        if condition in goals:
+            (out / f"goal_{condition}.json").write_text(json.dumps(goals[condition], indent=2) + "\n")
+    names = {"intent": "intent + autocompletion", "belief": "belief + autocompletion", "learned": "learned assist"}
     for condition, goal in goals.items():
         print(
             f"\n{names[condition]} vs unassisted, mean over tasks: master path {goal['master_path_m_change_pct']:+.0f} %, "

@@ -73,16 +73,23 @@ class AssistedOperator:
         self._stall_anchor_m = np.zeros(3)
         self._stall_s = 0.0
 
-    def act(self, observation: dict[str, np.ndarray], *, assist_task: str | None) -> np.ndarray:
-        """The action for this step, given the task the assist shows (None: not assisting)."""
-        if assist_task == self.task and not self.distrusting:
+    def act(
+        self, observation: dict[str, np.ndarray], *, assist_task: str | None, shared_tasks: tuple[str, ...] = ()
+    ) -> np.ndarray:
+        """The action for this step, given the task the assist shows (None: not assisting).
+
+        ``shared_tasks``: the tasks whose common motion the assist shows it drives (a belief
+        assist before it commits); the operator rests on it too when its own task is one of them.
+        """
+        shown = assist_task == self.task or self.task in shared_tasks
+        if shown and not self.distrusting:
             self._noticed_s += self.env.dt
             if self._noticed_s >= self.persona.reaction_delay_s and not self._stalled(observation):
                 self.resting = True
                 return resting_action(gripper_entry=self._trigger)
         else:
             self._noticed_s = 0.0
-            self.distrusting = self.distrusting and assist_task == self.task
+            self.distrusting = self.distrusting and shown
             if self.resting:
                 # The assist let go: plan the rest from the scene as it is now.
                 self.resting = False

@@ -1,9 +1,11 @@
 """One episode of the operator-effort study: a simulated operator, optionally an assist, metrics.
 
 Conditions: ``unassisted`` (teleoperation alone), ``intent`` (the online recogniser drives the
-arbiter, which engages the completer) and ``oracle`` (the arbiter is fed the true task with
-certainty: the upper bound of autocompletion). The same arbiter, completer and operator model
-serve both assisted conditions, so they differ only in what the arbiter is told.
+arbiter, which engages the completer), ``belief`` (the same, with the motion the probable tasks
+share driven before one task wins, :mod:`agents.autocomplete.belief_assist`) and ``oracle`` (the
+arbiter is fed the true task with certainty: the upper bound of autocompletion). The same
+arbiter, completer and operator model serve every assisted condition, so they differ only in
+what the arbiter is told and in the belief's shared motion.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ import numpy as np
 
 import glovebox_env  # noqa: F401  (registers Glovebox-v0)
 from agents.autocomplete.arbiter import ArbiterParams
+from agents.autocomplete.belief_assist import BeliefAssist, BeliefParams
 from agents.autocomplete.kinematics import ArmKinematics
 from agents.autocomplete.rule_assist import RuleAssist
 from agents.episode.assisted_operator import AssistedOperator
@@ -25,12 +28,13 @@ from agents.episode.hooks import AssistHook, FrameHook, IntentSource, MeterHook,
 from glovebox_env.env import GloveboxEnv
 from glovebox_env.episode import Episode, EpisodeHook
 from glovebox_env.errors import ConfigurationError
+from glovebox_env.haptics.force_rendering import FeedbackGains
 from glovebox_env.operators.persona import Persona
 from glovebox_env.operators.variability import trial_habits
 
 #: The rule-based study's conditions; ``learned`` (a trained assist, :mod:`agents.learned.policy`)
 #: joins them where a policy is given.
-STUDY_CONDITIONS = ("unassisted", "intent", "oracle")
+STUDY_CONDITIONS = ("unassisted", "intent", "belief", "oracle")
 CONDITIONS = (*STUDY_CONDITIONS, "learned")
 #: Longest study episode [s]: unassisted tasks take 5-40 s.
 EPISODE_LIMIT_S = 90.0
@@ -83,6 +87,8 @@ def run_episode(
     frames_out: list[np.ndarray] | None = None,
     frame_every: int = 10,
     variability: str = "low",
+    belief_params: BeliefParams | None = None,
+    feedback_gains: FeedbackGains | None = None,
 ) -> EpisodeMetrics:
     """Run one episode.
 
@@ -91,16 +97,21 @@ def run_episode(
     front camera's frames (every ``frame_every`` steps, 320 x 240 RGB) are appended to it.
     ``variability``: the operator's level (:mod:`glovebox_env.operators.variability`); the
     episode is the person's first trial of the task, and its habits depend on ``seed`` alone,
-    so every condition meets the same person.
+    so every condition meets the same person. ``belief_params``: the belief condition's
+    shared-motion thresholds (default :class:`~agents.autocomplete.belief_assist.BeliefParams`);
+    ``feedback_gains``: the master's force rendering (default: the env's; an ablation sets the
+    assist's guidance spring to zero).
     """
     if condition not in STUDY_CONDITIONS:
         raise ConfigurationError(
             f"run_episode runs {STUDY_CONDITIONS}, got {condition!r} (learned: agents.learned.policy.run_learned_episode)"
         )
     if frames_out is None:
-        env = gym.make("Glovebox-v0", task=task)
+        env = gym.make("Glovebox-v0", task=task, feedback_gains=feedback_gains)
     else:
-        env = gym.make("Glovebox-v0", task=task, render_mode="rgb_array", width=320, height=240)
+        env = gym.make(
+            "Glovebox-v0", task=task, feedback_gains=feedback_gains, render_mode="rgb_array", width=320, height=240
+        )
     core = env.unwrapped
     assert isinstance(core, GloveboxEnv)
     observation, info = env.reset(seed=seed)
@@ -115,22 +126,28 @@ def run_episode(
         start_pause_s=0.0 if habits is None else habits.onset_s,
     )
     source: IntentSource | None = None
-    if condition == "intent":
+    if condition in ("intent", "belief"):
         if intent is None:
-            raise ConfigurationError("the intent condition needs an intent model")
+            raise ConfigurationError(f"the {condition} condition needs an intent model")
         source = intent
     elif condition == "oracle":
         names = intent.task_names if intent is not None else (task,)
         source = OracleSource(task_names=names, task=task)
     hooks: list[EpisodeHook] = [] if frames_out is None else [FrameHook(frames_out, every=frame_every)]
-    assist: RuleAssist | None = None
+    assist: RuleAssist | BeliefAssist | None = None
     if source is not None:
-        assist = RuleAssist(
-            task_names=source.task_names,
-            kinematics=kinematics or ArmKinematics(core.physics),
-            arbiter_params=arbiter_params or ArbiterParams(),
-            dt_s=core.dt,
-        )
+        arm = kinematics or ArmKinematics(core.physics)
+        rule = arbiter_params or ArbiterParams()
+        if condition == "belief":
+            assist = BeliefAssist(
+                task_names=source.task_names,
+                kinematics=arm,
+                arbiter_params=rule,
+                dt_s=core.dt,
+                belief_params=belief_params,
+            )
+        else:
+            assist = RuleAssist(task_names=source.task_names, kinematics=arm, arbiter_params=rule, dt_s=core.dt)
         assist.reset(true_task=task)
         recognizer = RecognizerHook(source)
         hooks += [recognizer, AssistHook(assist, recognizer)]
@@ -138,7 +155,9 @@ def run_episode(
     hooks.append(meter)
 
     def act(observation: dict[str, np.ndarray]) -> np.ndarray:
-        return operator.act(observation, assist_task=None if assist is None else assist.assist_task)
+        if assist is None:
+            return operator.act(observation, assist_task=None)
+        return operator.act(observation, assist_task=assist.assist_task, shared_tasks=assist.shared_tasks)
 
     episode = Episode(env, observation=observation, info=info, driver=act, hooks=hooks)
     episode.run(round(limit_s / core.dt))

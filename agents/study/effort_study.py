@@ -86,7 +86,8 @@ class StudyPlan:
         personas: persona names (named personas).
         conditions: subset of ``CONDITIONS``.
         seeds: episode seeds (each task x persona x condition runs every seed).
-        model_path: the intent model (needed for ``intent``; its class names for ``oracle``).
+        model_path: the intent model (needed for ``intent`` and ``belief``; its class names for
+            ``oracle``).
         arbiter: the arbiter's parameters.
         assist_path: a ``train-assist`` folder (needed for ``learned``).
         variability: the operators' level (:mod:`glovebox_env.operators.variability`; the
@@ -110,8 +111,9 @@ class StudyPlan:
         bad = [name for name in self.conditions if name not in CONDITIONS]
         if bad:
             raise ConfigurationError(f"unknown conditions {bad}; conditions: {list(CONDITIONS)}")
-        if "intent" in self.conditions and self.model_path is None:
-            raise ConfigurationError("the intent condition needs --model")
+        for condition in ("intent", "belief"):
+            if condition in self.conditions and self.model_path is None:
+                raise ConfigurationError(f"the {condition} condition needs --model")
         if "learned" in self.conditions and self.assist_path is None:
             raise ConfigurationError("the learned condition needs --assist (a train-assist folder)")
         if "learned" in self.conditions and variability_level(self.variability) != 0.0:
