@@ -23,7 +23,8 @@ the arm. Per waypoint it
 Given :class:`~glovebox_env.operators.variability.TrialHabits` (a variability level above 0) it
 also varies as people do (docs/operators.md): its tempo, looks before a move, its own way through
 the plan (:mod:`~glovebox_env.operators.strategy`), overshoots and corrections, set-downs that
-bump the surface and back off, grips too light to hold, and three more clutch habits: re-indexing
+bump the surface and back off, descents onto a grasp that land a finger on the object's rim and
+back off (:data:`RIM_FORCE_N`), grips too light to hold, and three more clutch habits: re-indexing
 at rest before a long move, several small re-indexes, translation and rotation separately.
 :attr:`HumanOperator.events` counts each. Without habits it is the regular operator, draw for
 draw.
