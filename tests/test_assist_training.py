@@ -21,11 +21,13 @@ TINY_LIMIT_S = 3.0
 
 
 def _tiny_config(algo: str) -> AssistTrainingConfig:
-    # PPO trains at the fast fidelity, SAC at the reference: both are covered end to end.
+    # PPO trains at the fast fidelity on two env processes, SAC at the reference on one: both
+    # fidelities and both kinds of vector env are covered end to end.
     return AssistTrainingConfig(
         algo=algo,
         task="grid_survey",
         steps=64,
+        n_envs=2 if algo == "ppo" else 1,
         eval_every_steps=32,
         checkpoint_every_steps=32,
         limit_s=TINY_LIMIT_S,

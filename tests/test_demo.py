@@ -49,7 +49,7 @@ def test_the_main_demo_runs_the_study_subset_and_writes_its_outputs(tmp_path, ca
     status = main(["demo", "--out", str(tmp_path), "--quiet", "--workers", "2"])
     output = capsys.readouterr().out
     assert status == 0
-    for task in ("place_floor", "return_sensor", "grid_survey"):
+    for task in DEMO_TASKS:
         for condition in STUDY_CONDITIONS:
             assert re.search(rf"^\| {task} +\| {condition} +\|", output, re.MULTILINE), (task, condition)
     assert max(len(line) for line in output.splitlines() if line.startswith("|")) <= 100
@@ -102,19 +102,21 @@ def test_the_demo_prints_a_compact_table_that_fits_100_columns(tmp_path, capsys,
     ]  # fmt: skip
     row = next(line for line in output.splitlines() if "| place_floor" in line and "| intent" in line)
     assert [cell.strip() for cell in row.strip("|").split("|")] == [
-        "place_floor", "intent", "1", "1.00", "40.0", "1.25", "4.0", "2.5", "0.00",
+        "place_floor", "intent", "1", "1.00", "50.0", "1.25", "4.0", "2.5", "0.00",
     ]  # fmt: skip
     unassisted = next(line for line in output.splitlines() if "| grid_survey" in line and "| unassisted" in line)
-    assert "n/a" in unassisted and "100.0" in unassisted
+    assert "n/a" in unassisted and "110.0" in unassisted
     # One episode a cell: no intervals; the change against unassisted is in the footer.
     rows = [line for line in table.splitlines() if line.startswith("|")]
-    assert len(rows) == 2 + 3 * len(STUDY_CONDITIONS) and not any("[" in line or "±" in line for line in rows)
-    assert "intent vs unassisted, mean change over 3 tasks: time -45 %, path -77 %, clutches -75 %." in table
+    assert len(rows) == 2 + len(DEMO_TASKS) * len(STUDY_CONDITIONS) and not any(
+        "[" in line or "±" in line for line in rows
+    )
+    assert "intent vs unassisted, mean change over 4 tasks: time -43 %, path -77 %, clutches -75 %." in table
     # The full table, every metric, is in summary.md (wider than a terminal), and has no intervals either.
     full = (tmp_path / "summary.md").read_text()
     assert (
         "master rotation rad" in full
-        and "| place_floor | intent | 1 | 1.00 (+0 %) | 40.0 (-50 %) | 1.25 (-77 %) | 1.23 (+0 %) |" in full
+        and "| place_floor | intent | 1 | 1.00 (+0 %) | 50.0 (-44 %) | 1.25 (-77 %) | 1.23 (+0 %) |" in full
     )
     assert max(len(line) for line in full.splitlines()) > 100 and "[" not in full
     assert paths.startswith(f"{tmp_path / 'summary.md'}\nplot: {tmp_path / 'effort.png'}\n")
@@ -125,16 +127,16 @@ def test_the_compact_table_gives_intervals_over_several_episodes_and_still_fits(
     table = compact_table(results, width=110)
     assert max(len(line) for line in table.splitlines()) <= 110
     row = next(line for line in table.splitlines() if "| place_floor" in line and "| unassisted" in line)
-    # Times 80, 83, 86 s: mean 83, 95 % t-interval half-width 4.303 * 3 / sqrt(3) = 7.45.
-    assert [cell.strip() for cell in row.strip("|").split("|")][2:5] == ["3", "1.00±0.00", "83.0±7.5"]
+    # Times 90, 93, 96 s: mean 93, 95 % t-interval half-width 4.303 * 3 / sqrt(3) = 7.45.
+    assert [cell.strip() for cell in row.strip("|").split("|")][2:5] == ["3", "1.00±0.00", "93.0±7.5"]
     assert "± is the half-width of the 95 % CI." in table
     full = markdown_table(results)
-    assert "| place_floor | intent | 3 | 1.00 [1.00, 1.00] (+0 %) | 43.0 [35.5, 50.5] (-48 %) |" in full
+    assert "| place_floor | intent | 3 | 1.00 [1.00, 1.00] (+0 %) | 53.0 [45.5, 60.5] (-43 %) |" in full
     # Too narrow for the intervals: means only, saying where the intervals are.
     for width in (100, 95):
         narrow = compact_table(results, width=width)
         assert max(len(line) for line in narrow.splitlines()) <= width and "±" not in narrow
-        assert "| place_floor   | unassisted | 3 |    1.00 |   83.0 |" in narrow
+        assert "| place_floor   | unassisted | 3 |    1.00 |   93.0 |" in narrow
         assert "Means; their 95 % CIs are in the full table." in narrow
     with pytest.raises(ValueError, match="width must be at least 40"):
         compact_table(results, width=10)

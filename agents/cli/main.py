@@ -22,9 +22,9 @@ from intent.arguments import add_run_options
 from intent.cli import add_intent_commands
 from intent.output_paths import writable_folder
 
-#: The demo's subset of the study: a carry, a probe insertion and the grid survey, by a held-out
-#: operator, under every condition.
-DEMO_TASKS = ("place_floor", "return_sensor", "grid_survey")
+#: The demo's subset of the study: a post-in (whose start looks like two other tasks'), a carry, a
+#: probe insertion and the grid survey, by a held-out operator, under every condition.
+DEMO_TASKS = ("post_in", "place_floor", "return_sensor", "grid_survey")
 DEMO_PERSONAS = ("stretcher",)
 #: The widest line the demo prints [characters]: its table fits a 100-column terminal.
 DEMO_WIDTH = 100
@@ -132,8 +132,9 @@ def build_parser() -> argparse.ArgumentParser:
     demo = commands.add_parser(
         "demo",
         help="the main job: operators with and without intent-driven autocompletion, effort table and plots",
-        description="Run a held-out simulated operator on place_floor, return_sensor and grid_survey unassisted, "
-        "with the shipped intent model driving the autocompleter, and with the true task given (oracle); "
+        description="Run a held-out simulated operator on post_in, place_floor, return_sensor and grid_survey "
+        "unassisted, with the shipped intent model driving the autocompleter (intent), the same with the motion "
+        "the probable tasks share driven before it is sure (belief), and with the true task given (oracle); "
         "print the key figures (success, time, master path, clutches, takeover latency, wrong takeovers) and "
         "write the full table OUT/summary.md, OUT/summary.csv, OUT/episodes.csv, OUT/effort.png "
         "and, where OpenGL works, OUT/assisted_place_floor.gif. Exit status 1 if an assisted episode failed.",
