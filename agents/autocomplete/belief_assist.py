@@ -20,9 +20,10 @@ whatever the goal turns out to be. This assist drives exactly that shared motion
   weight rises at the rule's ramp rate times the mass's concentration between ``off_mass`` and
   ``on_mass`` (Dragan & Srinivasa's policy blending: more confidence, more assistance), and it
   shows the operator the group, so a person whose task is in it rests;
-* it lets go when the prefix is done, when the group's mass falls below ``off_mass`` while the
-  operator's hand moves, or at once when the operator opposes its heading (the rule's override),
-  after which that group is blocked until the probable tasks change;
+* it lets go, at once (the haptic loop re-anchors the operator's mapping), when the prefix is
+  done, when the group's mass falls below ``off_mass`` while the operator's hand moves, or when
+  the operator opposes its heading (the rule's override), after which that group is blocked
+  until the probable tasks change;
 * the rule runs beside it, on its own thresholds: when one task wins, the rule commits fully, as
   it does alone, and takes over from the shared motion without a jump (the operator's mapping is
   re-anchored at the blended target first).
