@@ -111,10 +111,11 @@ def test_two_tasks_with_a_shared_start_move_the_arm_before_the_recogniser_is_sur
     # post_in and grasp_sensor both turn the tool down at the reorientation point first; the
     # recogniser never gets past 0.45 for either (the rule never engages).
     unsure = posterior(post_in=0.45, grasp_sensor=0.45)
-    env = gym.make("Glovebox-v0", task="post_in")
-    env.reset(seed=0)
-    state = SceneState.from_env(env.unwrapped)
-    plans = {name: plan_rest(name, state) for name in ("post_in", "grasp_sensor", "place_floor")}
+    scene_env = gym.make("Glovebox-v0", task="post_in")
+    scene_env.reset(seed=0)
+    state = SceneState.from_env(scene_env.unwrapped)
+    scene_env.close()
+    plans = {name: plan_rest(name, state) for name in ("post_in", "grasp_sensor")}
     shared = plans["post_in"][0].position_world_m
     assert plans["grasp_sensor"][0].position_world_m == shared
     assist, _, tcp, env = run_scripted(kinematics, "post_in", lambda step: unsure, steps=700)
