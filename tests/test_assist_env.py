@@ -11,13 +11,14 @@ from stable_baselines3.common.env_checker import check_env as sb3_check_env
 import glovebox_env  # noqa: F401  (registers the envs)
 from agents.autocomplete.arbiter import load_arbiter_params
 from agents.autocomplete.shipped import SHIPPED_ARBITER_PATH, SHIPPED_MODEL_PATH
-from agents.episode.effort_episode import run_episode
+from agents.episode.effort_episode import EpisodeMetrics, run_episode
 from agents.episode.hooks import RecognizerSource
 from agents.learned.assist_env import GloveboxAssistEnv
 from agents.learned.observation import observation_size
 from agents.learned.reward import REWARD_TERMS
 from glovebox_env.errors import ConfigurationError, InvalidActionError
 from glovebox_env.operators import NAMED_PERSONAS
+from glovebox_env.tasks.registry import PAPER_TASKS
 from intent.model import IntentModel
 from intent.online import OnlineRecognizer
 
@@ -41,6 +42,72 @@ def test_passes_gymnasium_and_sb3_env_checkers(mode: str) -> None:
     assert env.action_space.shape == ((4,) if mode == "residual" else (5,))
     assert env.observation_space.shape == (observation_size(7),)
     env.close()
+
+
+@pytest.mark.integration
+def test_the_arbitration_env_over_all_tasks_passes_both_checkers() -> None:
+    env = gym.make("GloveboxAssist-v0", mode="arbitration", tasks=list(PAPER_TASKS), variability="realistic")
+    check_env(env.unwrapped, skip_render_check=True)
+    sb3_check_env(env.unwrapped, warn=False)
+    assert env.action_space.shape == (1 + len(PAPER_TASKS),)
+    assert env.observation_space.shape == (observation_size(7),)
+    drawn = set()
+    for seed in range(12):
+        drawn.add(env.reset(seed=seed)[1]["task"])
+    assert len(drawn) >= 4  # tasks are drawn per episode
+    env.close()
+
+
+def _arbitration_episode(action: np.ndarray, *, task: str, persona: str, seed: int, limit_s: float) -> EpisodeMetrics:
+    env = GloveboxAssistEnv(mode="arbitration", tasks=list(PAPER_TASKS), variability="realistic", limit_s=limit_s)
+    observation, info = env.reset(seed=seed, options={"persona": persona, "task": task})
+    assert info["task"] == task
+    blind = [observation[60:64]]
+    done = False
+    while not done:
+        observation, _, terminated, truncated, _ = env.step(action)
+        blind.append(observation[60:64])
+        done = terminated or truncated
+    # The operator's goal point and coverage are not the arbitration policy's to see.
+    assert not np.any(blind)
+    metrics = env.episode_metrics(condition="intent")
+    env.close()
+    return metrics
+
+
+@pytest.mark.integration
+def test_zero_arbitration_is_the_rule_based_assist_and_a_preference_commits_early() -> None:
+    """The zero action is the study's intent episode at realistic; a task preference moves the takeover."""
+    arbiter = load_arbiter_params(SHIPPED_ARBITER_PATH)
+    intent = RecognizerSource(OnlineRecognizer(IntentModel.load(SHIPPED_MODEL_PATH)))
+    persona, seed, task = "stretcher", 2, "post_in"
+    expected = run_episode(
+        task=task,
+        persona=NAMED_PERSONAS[persona],
+        condition="intent",
+        seed=seed,
+        intent=intent,
+        arbiter_params=arbiter,
+        variability="realistic",
+        limit_s=40.0,
+    )
+    zero = np.zeros(1 + len(PAPER_TASKS))
+    got = _arbitration_episode(zero, task=task, persona=persona, seed=seed, limit_s=40.0)
+    assert expected.success and expected.engagements >= 1
+    for name, value in expected.row().items():
+        same = value == got.row()[name] or (isinstance(value, float) and np.isnan(value) and np.isnan(got.row()[name]))
+        assert same, (name, value, got.row()[name])
+    # Preferring the operator's task from the first decision commits before the recogniser is sure.
+    right = zero.copy()
+    right[1 + PAPER_TASKS.index(task)] = 1.0
+    early = _arbitration_episode(right, task=task, persona=persona, seed=seed, limit_s=40.0)
+    assert early.wrong_takeovers == 0 and early.success
+    assert early.takeover_latency_s < expected.takeover_latency_s - 1.0
+    assert early.master_path_m < expected.master_path_m
+    # Preferring another task commits to it: a wrong takeover, counted as the rule counts one.
+    wrong = zero.copy()
+    wrong[1 + PAPER_TASKS.index("post_out")] = 1.0
+    assert _arbitration_episode(wrong, task=task, persona=persona, seed=seed, limit_s=10.0).wrong_takeovers >= 1
 
 
 @pytest.mark.integration
@@ -207,6 +274,16 @@ def test_bad_actions_and_settings_are_named(residual_env: GloveboxAssistEnv) -> 
     with pytest.raises(ConfigurationError, match="decision_period_steps must be a positive int, got True"):
         GloveboxAssistEnv(decision_period_steps=True)
     assert GloveboxAssistEnv(decision_period_steps=np.int64(5)).decision_period_steps == 5
+    with pytest.raises(ConfigurationError, match="a list of task names, got the string 'post_in'"):
+        GloveboxAssistEnv(tasks="post_in")
+    with pytest.raises(ConfigurationError, match=r"the direct mode drives one task"):
+        GloveboxAssistEnv(mode="direct", tasks=["post_in", "post_out"])
+    with pytest.raises(ConfigurationError, match="unknown variability"):
+        GloveboxAssistEnv(variability="wild")
+    with pytest.raises(ConfigurationError, match=r"entries are \[persona, seed\] or \[persona, seed, task\]"):
+        GloveboxAssistEnv(episode_cycle=[["steady"]])
+    with pytest.raises(ConfigurationError, match="task 'post_in' is not one of this env's tasks"):
+        residual_env.reset(seed=0, options={"task": "post_in"})
 
 
 @pytest.mark.integration

@@ -11,6 +11,7 @@ import json
 from pathlib import Path
 
 from agents.episode.effort_episode import CONDITIONS, STUDY_CONDITIONS
+from agents.learned.action import ASSIST_MODES
 from glovebox_env.fidelity import FIDELITIES
 from glovebox_env.operators import HELD_OUT_PERSONAS
 from glovebox_env.operators.variability import DEFAULT_VARIABILITY
@@ -37,10 +38,14 @@ def _evaluate(args: argparse.Namespace) -> int:
         from agents.learned.policy import LearnedAssistPolicy
 
         policy = LearnedAssistPolicy.load(args.assist)
-        # With a learned assist the study defaults to the task it was trained on, all conditions.
-        tasks = tasks or policy.task
+        # With a learned assist the study defaults to the tasks and the operators' level it was
+        # trained on, and all conditions.
+        tasks = tasks or ",".join(policy.tasks)
         conditions = conditions or ",".join(CONDITIONS)
-        print(f"learned assist: {policy.algo.upper()} {policy.mode} on {policy.task} from {args.assist}")
+        print(
+            f"learned assist: {policy.algo.upper()} {policy.mode} on {','.join(policy.tasks)} "
+            f"(operators at {policy.variability}) from {args.assist}"
+        )
     plan = StudyPlan(
         tasks=_names(tasks or ",".join(PAPER_TASKS)),
         personas=_names(args.personas),
@@ -49,7 +54,7 @@ def _evaluate(args: argparse.Namespace) -> int:
         model_path=Path(args.model) if args.model else SHIPPED_MODEL_PATH,
         arbiter=arbiter,
         assist_path=Path(args.assist) if args.assist else None,
-        variability=args.variability or ("low" if args.assist else DEFAULT_VARIABILITY),
+        variability=args.variability or (policy.variability if args.assist else DEFAULT_VARIABILITY),
     )
     results = run_study(plan, workers=args.workers, progress=not args.quiet)
     out = Path(args.out)
@@ -124,7 +129,9 @@ def _train(args: argparse.Namespace) -> int:
     config = AssistTrainingConfig(
         algo=args.algo,
         task=args.task,
+        tasks=None if args.tasks is None else _names(args.tasks),
         mode=args.mode,
+        variability=args.variability,
         steps=args.steps,
         n_envs=args.n_envs,
         seed=args.seed,
@@ -183,7 +190,7 @@ def add_assist_commands(commands: argparse._SubParsersAction) -> None:
         metavar="LEVEL",
         help="how much the operators vary, as for generate (docs/operators.md): low, realistic (the default, the "
         "level the shipped model and thresholds were tuned at), high or a number; with --assist the default is "
-        "low, the level the learned assists were trained at",
+        "the level the learned assist was trained at",
     )
     add_run_options(evaluate, out_default="effort_study", seed_help="first seed", workers_default=1)
     evaluate.set_defaults(handler=_evaluate)
@@ -220,7 +227,25 @@ def add_assist_commands(commands: argparse._SubParsersAction) -> None:
     )
     train.add_argument("--algo", choices=("ppo", "sac"), default="ppo", help="algorithm (default ppo)")
     train.add_argument("--task", default="grid_survey", help="the operator's task (default grid_survey)")
-    train.add_argument("--mode", choices=("residual", "direct"), default="residual", help="default residual")
+    train.add_argument(
+        "--tasks",
+        help="comma-separated tasks drawn per episode (default: --task alone; all seven for --mode arbitration)",
+    )
+    train.add_argument(
+        "--mode",
+        choices=ASSIST_MODES,
+        default="residual",
+        help="residual (a correction of the rule-based assist, the default), direct (the policy drives), or "
+        "arbitration (the policy sets the arbiter's weight and task from the recogniser and the scene; the "
+        "completers move)",
+    )
+    train.add_argument(
+        "--variability",
+        metavar="LEVEL",
+        default=DEFAULT_VARIABILITY,
+        help=f"how much the training and held-out operators vary, as for generate (docs/operators.md; default "
+        f"{DEFAULT_VARIABILITY})",
+    )
     train.add_argument("--steps", type=int, default=100_000, help="env steps (assist decisions; default 100000)")
     train.add_argument("--n-envs", type=int, default=1, help="parallel envs, SubprocVecEnv above 1 (default 1)")
     train.add_argument(

@@ -20,6 +20,14 @@ blend weight is the arbiter's times the gate (so an override still drops it at o
 The zero action is the rule-based assist itself. The operator is shown the arbiter's task while
 the gate is at least half open.
 
+``arbitration`` (action (1 + K,) in [-1, 1], K the recogniser's classes): the policy arbitrates
+and the completers move. ``a[0]`` is the residual's gate on the arbiter's weight (above);
+``a[1:]`` are task preferences: after the same dead band, x 4, they are added to the log of the
+recogniser's probabilities, and the arbiter engages, holds and releases on the re-normalised
+result. A preference can so commit the assist to a task the recogniser is not yet sure of, or
+hold it back from one it is; the arbiter's override and its ramps stay as they are, and the
+wrong-takeover count is the arbiter's. The zero action is the rule-based assist itself.
+
 When the blend weight starts to fall the master re-anchors at the arm's target, so the falling
 weight hands the arm back where it is instead of dragging it to where the operator left it.
 """
@@ -38,8 +46,18 @@ from glovebox_env.env import GloveboxEnv
 from glovebox_env.errors import ConfigurationError
 from glovebox_env.haptics.assist_channel import AssistCommand
 
-ASSIST_MODES = ("direct", "residual")
-ACTION_SIZES = {"direct": 5, "residual": 4}
+ASSIST_MODES = ("direct", "residual", "arbitration")
+#: Modes built on the rule-based assist (their zero action is the rule).
+RULE_MODES = ("residual", "arbitration")
+#: Task-preference scale of the arbitration mode [log-probability per unit action].
+PREFERENCE_SCALE = 4.0
+
+
+def action_size(mode: str, num_classes: int) -> int:
+    """Length of a ``mode`` action with a recogniser of ``num_classes`` classes."""
+    return {"direct": 5, "residual": 4, "arbitration": 1 + num_classes}[mode]
+
+
 #: Asked-for weight at or above which a direct assist claims the task.
 CLAIM_WEIGHT = 0.5
 
@@ -117,19 +135,19 @@ class _LearnedChannel:
 
     mode = ""
 
-    def __init__(self, *, limits: AssistActionLimits, dt_s: float) -> None:
+    def __init__(self, *, limits: AssistActionLimits, dt_s: float, action_size: int) -> None:
         self.limits = limits
         self.dt_s = dt_s
         self._rise = limits.weight_rise_per_s * dt_s
         self._fall = limits.weight_fall_per_s * dt_s
         self._release = _ReleaseWatch()
         self.weight = 0.0
-        self.action = np.zeros(ACTION_SIZES[self.mode])
+        self.action = np.zeros(action_size)
 
     def _reset_channel(self) -> None:
         self._release.reset()
         self.weight = 0.0
-        self.action = np.zeros(ACTION_SIZES[self.mode])
+        self.action = np.zeros_like(self.action)
 
     def set_action(self, action: NDArray[np.floating]) -> None:
         """Hold the policy's action (clipped to [-1, 1]) until the next decision."""
@@ -142,7 +160,7 @@ class DirectAssist(_LearnedChannel):
     mode = "direct"
 
     def __init__(self, *, task: str, limits: AssistActionLimits, dt_s: float) -> None:
-        super().__init__(limits=limits, dt_s=dt_s)
+        super().__init__(limits=limits, dt_s=dt_s, action_size=action_size("direct", 0))
         self.task = task
         self.reset(true_task=task)
 
@@ -186,13 +204,14 @@ class DirectAssist(_LearnedChannel):
         )
 
 
-class ResidualAssist(_LearnedChannel):
-    """The ``residual`` mode (module docstring) on top of a :class:`RuleAssist`."""
+class _RuleChannel(_LearnedChannel):
+    """What the residual and arbitration modes share: the rule assist, its counters and the gate."""
 
-    mode = "residual"
+    #: Index of the gate's entry in the action.
+    gate_index = 0
 
-    def __init__(self, *, rule: RuleAssist, limits: AssistActionLimits, dt_s: float) -> None:
-        super().__init__(limits=limits, dt_s=dt_s)
+    def __init__(self, *, rule: RuleAssist, limits: AssistActionLimits, dt_s: float, action_size: int) -> None:
+        super().__init__(limits=limits, dt_s=dt_s, action_size=action_size)
         self.rule = rule
         self.reset(true_task=None)
 
@@ -201,12 +220,11 @@ class ResidualAssist(_LearnedChannel):
         self.rule.reset(true_task=true_task)
         #: The gate as it stands: it follows the policy's set point at the ramp rates.
         self.gate = 1.0
-        self.offset_m = np.zeros(3)
         self.rule_weight = 0.0
 
     @property
     def correction(self) -> NDArray[np.float64]:
-        """The held action after the dead band: what actually corrects the rule, (4,)."""
+        """The held action after the dead band: what actually corrects the rule."""
         return deadband(self.action, self.limits.residual_deadband)
 
     # The study's counters are the rule assist's.
@@ -230,6 +248,39 @@ class ResidualAssist(_LearnedChannel):
     def assist_task(self) -> str | None:
         return self.rule.assist_task if self.gate >= CLAIM_WEIGHT else None
 
+    def _gated(self, env: GloveboxEnv, base: AssistCommand | None) -> AssistCommand | None:
+        """The rule's command with its weight times the gate (which follows the policy's set point)."""
+        self.rule_weight = 0.0 if base is None else base.blend_weight
+        set_point = min(1.0, max(0.0, 2.0 + 2.0 * float(self.correction[self.gate_index])))
+        self.gate = _slew(self.gate, set_point, rise=self._rise, fall=self._fall)
+        # A share of the arbiter's weight: its override and its release lead.
+        self.weight = weight = self.rule_weight * self.gate
+        self._release.watch(env, weight)
+        if base is None or weight <= 0.0:
+            return None
+        if weight == base.blend_weight:
+            return base  # ungated: the rule's own command, bit for bit
+        return AssistCommand(
+            blend_weight=weight,
+            target_position_world_m=base.target_position_world_m,
+            target_quat_world=base.target_quat_world,
+            gripper_closure=base.gripper_closure,
+        )
+
+
+class ResidualAssist(_RuleChannel):
+    """The ``residual`` mode (module docstring) on top of a :class:`RuleAssist`."""
+
+    mode = "residual"
+    gate_index = 3
+
+    def __init__(self, *, rule: RuleAssist, limits: AssistActionLimits, dt_s: float) -> None:
+        super().__init__(rule=rule, limits=limits, dt_s=dt_s, action_size=action_size("residual", 0))
+
+    def reset(self, *, true_task: str | None) -> None:
+        super().reset(true_task=true_task)
+        self.offset_m = np.zeros(3)
+
     def command(
         self,
         env: GloveboxEnv,
@@ -251,19 +302,45 @@ class ResidualAssist(_LearnedChannel):
             time_s=time_s,
             target_offset_m=self.offset_m if np.any(self.offset_m) else None,
         )
-        self.rule_weight = 0.0 if base is None else base.blend_weight
-        set_point = min(1.0, max(0.0, 2.0 + 2.0 * float(self.correction[3])))
-        self.gate = _slew(self.gate, set_point, rise=self._rise, fall=self._fall)
-        # A share of the arbiter's weight: its override and its release lead.
-        self.weight = weight = self.rule_weight * self.gate
-        self._release.watch(env, weight)
-        if base is None or weight <= 0.0:
-            return None
-        if weight == base.blend_weight:
-            return base  # ungated: the rule's own command (with the offset), bit for bit
-        return AssistCommand(
-            blend_weight=weight,
-            target_position_world_m=base.target_position_world_m,
-            target_quat_world=base.target_quat_world,
-            gripper_closure=base.gripper_closure,
+        return self._gated(env, base)
+
+
+class ArbitrationAssist(_RuleChannel):
+    """The ``arbitration`` mode (module docstring): the policy's task preferences and gate on a :class:`RuleAssist`."""
+
+    mode = "arbitration"
+    gate_index = 0
+
+    def __init__(self, *, rule: RuleAssist, limits: AssistActionLimits, dt_s: float) -> None:
+        super().__init__(
+            rule=rule, limits=limits, dt_s=dt_s, action_size=action_size("arbitration", len(rule.task_names))
         )
+
+    def arbitrated(self, probabilities: NDArray[np.floating]) -> NDArray[np.float64]:
+        """The probabilities the arbiter reads: the recogniser's, tilted by the held preferences, (K,)."""
+        preferences = self.correction[1:] * PREFERENCE_SCALE
+        values = np.asarray(probabilities, dtype=float)
+        if not np.any(preferences):
+            return values  # the zero preference: the recogniser's own, bit for bit
+        logits = np.log(np.maximum(values, 1e-9)) + preferences
+        weights = np.exp(logits - logits.max())
+        return np.asarray(weights / weights.sum())
+
+    def command(
+        self,
+        env: GloveboxEnv,
+        *,
+        probabilities: NDArray[np.floating],
+        operator_action: NDArray[np.floating],
+        contact_force_n: float,
+        time_s: float,
+    ) -> AssistCommand | None:
+        """The rule assist's command for the next env step, on the policy's arbitration."""
+        base = self.rule.command(
+            env,
+            probabilities=self.arbitrated(probabilities),
+            operator_action=operator_action,
+            contact_force_n=contact_force_n,
+            time_s=time_s,
+        )
+        return self._gated(env, base)

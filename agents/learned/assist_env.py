@@ -1,18 +1,23 @@
 """``GloveboxAssist-v0``: the copilot's view of Glovebox-v0, for learning assist policies.
 
 A simulated operator (a persona drawn per episode, by default from the training personas) does
-one task through the haptic master, exactly as in the effort study's episodes
+one task (fixed, or drawn per episode from ``tasks``) through the haptic master, exactly as in
+the effort study's episodes
 (:class:`~agents.episode.assisted_operator.AssistedOperator`: it rests on the handle while the assist
 shows its task, takes over from an assist that works on something else or leaves the arm
-standing). The agent's action is Glovebox-v0's assist channel, in one of two modes
-(:mod:`agents.learned.action`): ``direct`` or ``residual`` on top of the rule-based assist. The
+standing). The agent's action is Glovebox-v0's assist channel, in one of three modes
+(:mod:`agents.learned.action`): ``direct``, ``residual`` on top of the rule-based assist, or
+``arbitration`` (the policy sets the arbiter's weight and its task; the completers move). The
 online recogniser runs on the arm's joint signals all along.
 
-**Action** ``Box(-1, 1, (5,))`` (direct) or ``Box(-1, 1, (4,))`` (residual), float32, held for
-``decision_period_steps`` control steps (default 10: a decision every 0.1 s).
+**Action** ``Box(-1, 1, (5,))`` (direct), ``Box(-1, 1, (4,))`` (residual) or
+``Box(-1, 1, (1 + K,))`` (arbitration), float32, held for ``decision_period_steps`` control
+steps (default 10: a decision every 0.1 s).
 
 **Observation** ``Box(-inf, inf, (63 + K,), float32)``, K the recogniser's classes (7 for the
-shipped model): :mod:`agents.learned.observation`.
+shipped model): :mod:`agents.learned.observation`. In the arbitration mode the entries that
+come from the operator's task (its goal point and its survey coverage) are zero: the policy
+chooses the task from the recogniser and the scene, as the rule does.
 
 **Reward**: :mod:`agents.learned.reward`; each term in ``info`` as ``reward_<name>``.
 
@@ -30,7 +35,9 @@ operators take 5-40 s unassisted).
 | argument | default | meaning |
 |---|---|---|
 | task | "grid_survey" | the operator's task (one of the seven) |
-| mode | "residual" | "direct" or "residual" |
+| tasks | None | tasks drawn from per episode (``reset(options={"task": name})`` picks one); None: ``task`` only |
+| mode | "residual" | "direct", "residual" or "arbitration" |
+| variability | "low" | the operators' level (:mod:`glovebox_env.operators.variability`); an episode's habits depend on its persona and seed, as in the study |
 | personas | the training personas | persona names drawn from per episode (``reset(options={"persona": name})`` picks one) |
 | model_path | the shipped intent model | the recogniser's model (.pt) |
 | arbiter_path | the shipped thresholds | arbiter parameters (JSON from ``glovebox tune-arbiter``) |
@@ -39,7 +46,7 @@ operators take 5-40 s unassisted).
 | fidelity | "reference" | Glovebox-v0's fidelity, a key of :data:`~glovebox_env.fidelity.FIDELITIES` ("fast": 2 ms physics and resting objects asleep, more env steps per second) |
 | reward_weights | defaults | dict of :class:`~agents.learned.reward.AssistRewardWeights` fields |
 | render_mode | None | None or "rgb_array" (the front camera, 320 x 240) |
-| episode_cycle | None | [[persona, seed], ...]: episodes reset without a seed go through these in turn (fixed evaluation episodes; :meth:`restart_cycle`) |
+| episode_cycle | None | [[persona, seed], ...] or [[persona, seed, task], ...]: episodes reset without a seed go through these in turn (fixed evaluation episodes; :meth:`restart_cycle`) |
 """
 
 from __future__ import annotations
@@ -60,7 +67,14 @@ from agents.autocomplete.rule_assist import RuleAssist
 from agents.episode.assisted_operator import AssistedOperator
 from agents.episode.effort_episode import EpisodeMetrics, episode_metrics
 from agents.episode.hooks import AssistHook, MeterHook, RecognizerHook, RecognizerSource
-from agents.learned.action import ACTION_SIZES, ASSIST_MODES, AssistActionLimits, DirectAssist, ResidualAssist
+from agents.learned.action import (
+    ASSIST_MODES,
+    ArbitrationAssist,
+    AssistActionLimits,
+    DirectAssist,
+    ResidualAssist,
+    action_size,
+)
 from agents.learned.observation import assist_observation, observation_size
 from agents.learned.reward import (
     REWARD_TERMS,
@@ -74,7 +88,9 @@ from glovebox_env.episode import Episode
 from glovebox_env.errors import ConfigurationError, InvalidActionError
 from glovebox_env.fidelity import fidelity_named
 from glovebox_env.operators import NAMED_PERSONAS, TRAINING_PERSONAS
+from glovebox_env.operators.variability import trial_habits, variability_level
 from glovebox_env.tasks.base import GloveboxTask
+from glovebox_env.tasks.registry import PAPER_TASKS
 from glovebox_env.validation import action_array
 from intent.model import IntentModel
 from intent.online import OnlineRecognizer
@@ -92,7 +108,9 @@ class GloveboxAssistEnv(gym.Env[np.ndarray, np.ndarray]):
         self,
         *,
         task: str = "grid_survey",
+        tasks: tuple[str, ...] | list[str] | None = None,
         mode: str = "residual",
+        variability: str = "low",
         personas: tuple[str, ...] | list[str] = TRAINING_PERSONAS,
         model_path: str | None = None,
         arbiter_path: str | None = None,
@@ -120,13 +138,24 @@ class GloveboxAssistEnv(gym.Env[np.ndarray, np.ndarray]):
         decision_period_steps = int(decision_period_steps)
         if not (isinstance(limit_s, (int, float)) and math.isfinite(limit_s) and limit_s > 0.0):
             raise ConfigurationError(f"limit_s must be a positive number of seconds, got {limit_s!r}")
-        cycle = [(str(persona), int(seed)) for persona, seed in (episode_cycle or [])]
-        bad = [persona for persona, _ in cycle if persona not in NAMED_PERSONAS]
+        if isinstance(tasks, str):
+            raise ConfigurationError(f"tasks must be a list of task names, got the string {tasks!r}")
+        self.tasks = (task,) if tasks is None else tuple(tasks)
+        bad_tasks = [name for name in self.tasks if name not in PAPER_TASKS]
+        if bad_tasks or not self.tasks:
+            raise ConfigurationError(
+                f"GloveboxAssist-v0 needs tasks among the seven tasks {PAPER_TASKS}, got {list(self.tasks)}"
+            )
+        if mode == "direct" and len(self.tasks) > 1:
+            raise ConfigurationError(f"the direct mode drives one task; got tasks {list(self.tasks)}")
+        variability_level(variability)  # an unknown level is named here
+        self.variability = variability
+        cycle = [_cycle_entry(entry, default_task=self.tasks[0]) for entry in (episode_cycle or [])]
+        bad = [persona for persona, _, _ in cycle if persona not in NAMED_PERSONAS]
         if bad:
             raise ConfigurationError(f"episode_cycle names unknown personas {bad}")
         self.episode_cycle = cycle
         self._cycle_index = 0
-        self.task_name = task
         self.mode = mode
         self.personas = tuple(personas)
         self.decision_period_steps = decision_period_steps
@@ -136,31 +165,26 @@ class GloveboxAssistEnv(gym.Env[np.ndarray, np.ndarray]):
             raise ConfigurationError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         self.render_mode = render_mode
         self.fidelity = fidelity
-        self.glovebox = GloveboxEnv(
-            task=task, **fidelity_named(fidelity).env_kwargs(), render_mode=render_mode, width=320, height=240
-        )
-        if not isinstance(self.glovebox.task, GloveboxTask):
-            raise ConfigurationError(f"GloveboxAssist-v0 needs one of the seven tasks, got {task!r}")
+        self._env_kwargs = {
+            **fidelity_named(fidelity).env_kwargs(),
+            "render_mode": render_mode,
+            "width": 320,
+            "height": 240,
+        }
         model = IntentModel.load(Path(model_path) if model_path else SHIPPED_MODEL_PATH)
-        if task not in model.label_map.names:
-            raise ConfigurationError(f"the intent model knows no task {task!r}; its classes: {model.label_map.names}")
+        unknown_tasks = [name for name in self.tasks if name not in model.label_map.names]
+        if unknown_tasks:
+            raise ConfigurationError(
+                f"the intent model knows no tasks {unknown_tasks}; its classes: {model.label_map.names}"
+            )
         self.intent = RecognizerSource(OnlineRecognizer(model))
         arbiter_file = Path(arbiter_path) if arbiter_path else SHIPPED_ARBITER_PATH
-        arbiter = load_arbiter_params(arbiter_file) if arbiter_file.exists() else ArbiterParams()
-        dt = self.glovebox.dt
-        limits = AssistActionLimits()
-        self.assist: DirectAssist | ResidualAssist
-        if mode == "direct":
-            self.assist = DirectAssist(task=task, limits=limits, dt_s=dt)
-        else:
-            rule = RuleAssist(
-                task_names=self.intent.task_names,
-                kinematics=ArmKinematics(self.glovebox.physics),
-                arbiter_params=arbiter,
-                dt_s=dt,
-            )
-            self.assist = ResidualAssist(rule=rule, limits=limits, dt_s=dt)
-        self.action_space = spaces.Box(-1.0, 1.0, shape=(ACTION_SIZES[mode],), dtype=np.float32)
+        self._arbiter = load_arbiter_params(arbiter_file) if arbiter_file.exists() else ArbiterParams()
+        #: Glovebox-v0 and the assist of each task met so far (built on first use).
+        self._worlds: dict[str, tuple[GloveboxEnv, DirectAssist | ResidualAssist | ArbitrationAssist]] = {}
+        self._select_task(self.tasks[0])
+        size = action_size(mode, len(self.intent.task_names))
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(size,), dtype=np.float32)
         size = observation_size(len(self.intent.task_names))
         self.observation_space = spaces.Box(-np.inf, np.inf, shape=(size,), dtype=np.float32)
         self.persona_name = self.personas[0]
@@ -176,9 +200,15 @@ class GloveboxAssistEnv(gym.Env[np.ndarray, np.ndarray]):
         super().reset(seed=seed)
         options = options or {}
         persona = options.get("persona")
+        task = options.get("task")
         if seed is None and persona is None and self.episode_cycle:
-            persona, seed = self.episode_cycle[self._cycle_index % len(self.episode_cycle)]
+            persona, seed, task = self.episode_cycle[self._cycle_index % len(self.episode_cycle)]
             self._cycle_index += 1
+        if task is None:
+            task = self.tasks[int(self.np_random.integers(len(self.tasks)))] if len(self.tasks) > 1 else self.tasks[0]
+        elif task not in self.tasks:
+            raise ConfigurationError(f"task {task!r} is not one of this env's tasks {list(self.tasks)}")
+        self._select_task(str(task))
         if persona is None:
             persona = self.personas[int(self.np_random.integers(len(self.personas)))]
         elif persona not in NAMED_PERSONAS:
@@ -188,11 +218,16 @@ class GloveboxAssistEnv(gym.Env[np.ndarray, np.ndarray]):
         self._seed = int(seed) if seed is not None else int(self.np_random.integers(2**31 - 1))
         core = self.glovebox
         observation, info = core.reset(seed=self._seed)
+        # The person's first trial of the task, as in the study's episodes.
+        habits, habit_rng = trial_habits(self.variability, persona=self.persona_name, seed=self._seed, trial=1)
         self.operator = AssistedOperator(
             persona=NAMED_PERSONAS[self.persona_name],
             env=core,
             task=self.task_name,
             rng=np.random.default_rng(self._seed),
+            habits=habits,
+            habit_rng=habit_rng,
+            start_pause_s=0.0 if habits is None else habits.onset_s,
         )
         self.assist.reset(true_task=self.task_name)
         # The hooks start afresh in Episode's on_start (the recogniser reset, a new meter).
@@ -210,13 +245,13 @@ class GloveboxAssistEnv(gym.Env[np.ndarray, np.ndarray]):
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         if self.episode is None:
             raise RuntimeError("GloveboxAssist-v0: step() before reset()")
-        array = action_array(action, shape=(ACTION_SIZES[self.mode],))
+        array = action_array(action, shape=self.action_space.shape or ())
         if not np.all(np.isfinite(array)):
             raise InvalidActionError(f"action contains NaN or inf: {array.tolist()}")
         self.assist.set_action(array)
         episode = self.episode
         terms = dict.fromkeys(REWARD_TERMS, 0.0)
-        if isinstance(self.assist, ResidualAssist):
+        if isinstance(self.assist, (ResidualAssist, ArbitrationAssist)):
             terms["correction"] = correction_cost(self.reward_weights, self.assist.correction)
         terminated = truncated = False
         for _ in range(self.decision_period_steps):
@@ -261,7 +296,8 @@ class GloveboxAssistEnv(gym.Env[np.ndarray, np.ndarray]):
         return self.glovebox.render()
 
     def close(self) -> None:
-        self.glovebox.close()
+        for glovebox, _ in self._worlds.values():
+            glovebox.close()
 
     def restart_cycle(self) -> None:
         """The next reset without a seed starts ``episode_cycle`` from its first episode."""
@@ -285,6 +321,30 @@ class GloveboxAssistEnv(gym.Env[np.ndarray, np.ndarray]):
         return replace(metrics, overrides=metrics.overrides + self._takeovers)
 
     # ------------------------------------------------------------------ plumbing
+    def _select_task(self, task: str) -> None:
+        """Make ``task``'s Glovebox-v0 and assist the current ones (building them on first use)."""
+        if task not in self._worlds:
+            glovebox = GloveboxEnv(task=task, **self._env_kwargs)
+            if not isinstance(glovebox.task, GloveboxTask):
+                raise ConfigurationError(f"GloveboxAssist-v0 needs one of the seven tasks, got {task!r}")
+            dt = glovebox.dt
+            limits = AssistActionLimits()
+            assist: DirectAssist | ResidualAssist | ArbitrationAssist
+            if self.mode == "direct":
+                assist = DirectAssist(task=task, limits=limits, dt_s=dt)
+            else:
+                rule = RuleAssist(
+                    task_names=self.intent.task_names,
+                    kinematics=ArmKinematics(glovebox.physics),
+                    arbiter_params=self._arbiter,
+                    dt_s=dt,
+                )
+                channel = ResidualAssist if self.mode == "residual" else ArbitrationAssist
+                assist = channel(rule=rule, limits=limits, dt_s=dt)
+            self._worlds[task] = (glovebox, assist)
+        self.task_name = task
+        self.glovebox, self.assist = self._worlds[task]
+
     def _phase_progress(self, info: dict[str, Any]) -> PhaseProgress:
         coverage = info.get("survey_coverage", 0.0)
         return PhaseProgress(
@@ -305,7 +365,7 @@ class GloveboxAssistEnv(gym.Env[np.ndarray, np.ndarray]):
         completer_offset = np.zeros(3)
         rule_weight = 0.0
         active = False
-        if isinstance(self.assist, ResidualAssist):
+        if isinstance(self.assist, (ResidualAssist, ArbitrationAssist)):
             completer = self.assist.rule.completer
             active = completer.active
             if active:
@@ -315,14 +375,16 @@ class GloveboxAssistEnv(gym.Env[np.ndarray, np.ndarray]):
         episode = self._episode()
         probabilities = self._recognizer.probabilities
         assert probabilities is not None
+        # The arbitration policy must find the task as the rule does: not from the task's own goal.
+        task_blind = self.mode == "arbitration"
         return assist_observation(
             glovebox_observation=episode.observation,
             operator_action=episode.action,
             probabilities=probabilities,
             assist_weight=float(episode.info["assist_weight"]),
             held=episode.info["held_object"],
-            goal_minus_tcp_m=self._goal_minus_tcp_m(),
-            coverage=self._progress.coverage,
+            goal_minus_tcp_m=np.zeros(3) if task_blind else self._goal_minus_tcp_m(),
+            coverage=0.0 if task_blind else self._progress.coverage,
             elapsed_s=float(episode.info["time_s"]),
             completer_target_minus_tcp_m=completer_offset,
             rule_weight=rule_weight,
@@ -341,6 +403,7 @@ class GloveboxAssistEnv(gym.Env[np.ndarray, np.ndarray]):
             "success": bool(info["success"]),
             "time_s": float(info["time_s"]),
             "persona": self.persona_name,
+            "task": self.task_name,
             "assist_weight": float(info["assist_weight"]),
             "assist_task": self.assist.assist_task,
             "clutch_count": int(info["clutch_count"]),
@@ -348,3 +411,12 @@ class GloveboxAssistEnv(gym.Env[np.ndarray, np.ndarray]):
             # SB3's evaluation reads this as the success rate.
             "is_success": bool(info["success"]),
         }
+
+
+def _cycle_entry(entry: Any, *, default_task: str) -> tuple[str, int, str]:
+    """One ``episode_cycle`` entry as (persona, seed, task); a bad entry is named."""
+    values = list(entry)
+    if len(values) not in (2, 3):
+        raise ConfigurationError(f"episode_cycle entries are [persona, seed] or [persona, seed, task], got {entry!r}")
+    task = str(values[2]) if len(values) == 3 else default_task
+    return str(values[0]), int(values[1]), task

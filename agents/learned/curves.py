@@ -44,24 +44,27 @@ def evaluations(out: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 def reference_returns(env_kwargs: dict[str, Any], episodes: list[list[Any]]) -> dict[str, float]:
     """Mean returns of fixed policies on the evaluation's episodes: the learned one's yardsticks.
 
-    ``unassisted``: the assist never takes a share (direct: weight 0; residual: gate closed),
-    scored without the residual's correction cost (closing the gate is a correction, but the
-    yardstick is what the operator alone costs); ``rule-based`` (residual mode only): the zero
-    residual, i.e. the arbiter and completer alone.
+    ``unassisted``: the assist never takes a share (direct: weight 0; residual and arbitration:
+    gate closed), scored without the correction cost (closing the gate is a correction, but the
+    yardstick is what the operator alone costs); ``rule-based`` (residual and arbitration): the
+    zero action, i.e. the arbiter and completer alone. ``episodes``: [persona, seed] or
+    [persona, seed, task] entries, as the env's ``episode_cycle``.
     """
+    from agents.learned.action import RULE_MODES
     from agents.learned.assist_env import GloveboxAssistEnv
 
     env = GloveboxAssistEnv(**{**env_kwargs, "episode_cycle": None})
     size = int(np.prod(env.action_space.shape or ()))
     fixed = {"unassisted": np.zeros(size)}
-    fixed["unassisted"][0 if env.mode == "direct" else 3] = -1.0
-    if env.mode == "residual":
+    fixed["unassisted"][3 if env.mode == "residual" else 0] = -1.0
+    if env.mode in RULE_MODES:
         fixed["rule-based"] = np.zeros(size)
     means = {}
     for name, action in fixed.items():
         returns = []
-        for persona, seed in episodes:
-            env.reset(seed=int(seed), options={"persona": persona})
+        for persona, seed, *task in episodes:
+            options = {"persona": persona, **({"task": task[0]} if task else {})}
+            env.reset(seed=int(seed), options=options)
             total, done = 0.0, False
             while not done:
                 _, reward, terminated, truncated, info = env.step(action)

@@ -79,6 +79,17 @@ class LearnedAssistPolicy:
     def mode(self) -> str:
         return str(self.env_kwargs["mode"])
 
+    @property
+    def tasks(self) -> tuple[str, ...]:
+        """The tasks it was trained on."""
+        tasks = self.env_kwargs.get("tasks")
+        return (self.task,) if tasks is None else tuple(tasks)
+
+    @property
+    def variability(self) -> str:
+        """The operators' level it was trained against."""
+        return str(self.env_kwargs.get("variability", "low"))
+
     @classmethod
     def load(cls, path: Path | str, *, model_file: str = "policy.zip") -> LearnedAssistPolicy:
         """Load ``path`` (a ``train-assist`` folder); ``model_file`` may pick a checkpoint in it."""
@@ -136,6 +147,7 @@ class LearnedAssistPolicy:
         kwargs = {**self.env_kwargs, **overrides}
         if task is not None:
             kwargs["task"] = task
+            kwargs["tasks"] = None  # this task alone
         if personas is not None:
             kwargs["personas"] = list(personas)
         return GloveboxAssistEnv(**kwargs)

@@ -33,19 +33,23 @@ from typing import Any, cast
 
 import numpy as np
 
-from agents.learned.action import ACTION_SIZES, ASSIST_MODES
+from agents.learned.action import ASSIST_MODES, RULE_MODES, action_size
 from agents.learned.assist_env import DEFAULT_DECISION_PERIOD_STEPS, DEFAULT_LIMIT_S, GloveboxAssistEnv
 from glovebox_env.errors import ConfigurationError
 from glovebox_env.fidelity import fidelity_named
 from glovebox_env.operators import HELD_OUT_PERSONAS, TRAINING_PERSONAS
+from glovebox_env.operators.variability import DEFAULT_VARIABILITY, variability_level
 from glovebox_env.tasks.registry import PAPER_TASKS
 
 ALGORITHMS = ("ppo", "sac")
 ENV_ID = "GloveboxAssist-v0"
 #: The id with its module, so spawned worker processes register the env before making it.
 ENV_SPEC = f"agents.learned:{ENV_ID}"
-#: Episodes of each held-out persona in one evaluation (fixed seeds, the same every time).
+#: Episodes of each held-out persona in one evaluation (fixed seeds, the same every time);
+#: a run over several tasks evaluates the first seed on each task.
 EVAL_SEEDS = (10_000, 10_001)
+#: Classes of the shipped recogniser (the arbitration mode's action is 1 + this long).
+SHIPPED_CLASSES = len(PAPER_TASKS)
 
 
 @dataclass(frozen=True)
@@ -54,8 +58,12 @@ class AssistTrainingConfig:
 
     Attributes:
         algo: "ppo" or "sac".
-        task: the operator's task.
-        mode: "residual" (a correction of the rule-based assist) or "direct".
+        task: the operator's task (ignored when ``tasks`` is given).
+        mode: "residual" (a correction of the rule-based assist), "direct", or "arbitration"
+            (the policy sets the arbiter's weight and task, the completers move).
+        tasks: tasks drawn per episode (None: ``task`` alone); the arbitration mode trains on
+            all seven when None.
+        variability: the operators' level while training and in the held-out evaluations.
         steps: env steps (assist decisions) to train for, over all envs.
         n_envs: parallel envs (SubprocVecEnv above 1).
         seed: seed of the envs and the algorithm.
@@ -73,6 +81,8 @@ class AssistTrainingConfig:
     algo: str = "ppo"
     task: str = "grid_survey"
     mode: str = "residual"
+    tasks: tuple[str, ...] | None = None
+    variability: str = DEFAULT_VARIABILITY
     steps: int = 100_000
     n_envs: int = 1
     seed: int = 0
@@ -90,17 +100,40 @@ class AssistTrainingConfig:
             raise ConfigurationError(f"unknown algorithm {self.algo!r}; algorithms: {ALGORITHMS}")
         if self.mode not in ASSIST_MODES:
             raise ConfigurationError(f"unknown assist mode {self.mode!r}; modes: {ASSIST_MODES}")
-        if self.task not in PAPER_TASKS:
-            raise ConfigurationError(f"unknown task {self.task!r}; an assist is trained for one of {PAPER_TASKS}")
+        unknown = [name for name in (self.task, *(self.tasks or ())) if name not in PAPER_TASKS]
+        if unknown:
+            raise ConfigurationError(f"unknown tasks {unknown}; an assist is trained for tasks among {PAPER_TASKS}")
+        if self.tasks is not None and not self.tasks:
+            raise ConfigurationError("tasks must name at least one task")
+        if self.mode == "direct" and len(self.trained_tasks) > 1:
+            raise ConfigurationError(f"the direct mode drives one task, got {list(self.trained_tasks)}")
+        variability_level(self.variability)
         fidelity_named(self.fidelity)  # names an unknown fidelity before anything is written
         for name in ("steps", "n_envs", "eval_every_steps", "checkpoint_every_steps", "threads"):
             if int(getattr(self, name)) < 1:
                 raise ConfigurationError(f"{name} must be >= 1, got {getattr(self, name)}")
 
+    @property
+    def trained_tasks(self) -> tuple[str, ...]:
+        """The tasks episodes are drawn from."""
+        if self.tasks is not None:
+            return tuple(self.tasks)
+        return PAPER_TASKS if self.mode == "arbitration" else (self.task,)
+
+    def eval_cycle(self) -> list[list[Any]]:
+        """The held-out evaluation's episodes: [persona, seed] (one task) or [persona, seed, task]."""
+        tasks = self.trained_tasks
+        if len(tasks) == 1:
+            return [[persona, seed] for persona in HELD_OUT_PERSONAS for seed in EVAL_SEEDS]
+        return [[persona, EVAL_SEEDS[0], task] for task in tasks for persona in HELD_OUT_PERSONAS]
+
     def env_kwargs(self, *, personas: tuple[str, ...]) -> dict[str, Any]:
         """Settings of ``GloveboxAssist-v0`` for these personas (what the saved policy carries)."""
+        tasks = self.trained_tasks
         return {
-            "task": self.task,
+            "task": tasks[0],
+            "tasks": list(tasks) if len(tasks) > 1 else None,
+            "variability": self.variability,
             "mode": self.mode,
             "personas": list(personas),
             "model_path": self.model_path,
@@ -118,8 +151,10 @@ def algorithm_kwargs(config: AssistTrainingConfig) -> dict[str, Any]:
     gamma 0.99 (a 10 s horizon at 10 Hz decisions), an initial action spread of e^-2.3 = 0.1
     for the residual (it starts near the rule-based assist, its zero action: a jittering offset
     drags the resting operator's handle through the guidance force, which the effort terms
-    charge) and e^-0.5 = 0.61 for the direct mode, learning rate 1e-4 for the residual (its
-    mean then drifts less from the zero action while it learns) and 3e-4 (SB3's) direct.
+    charge), e^-1 = 0.37 for the arbitration (a task preference must clear the dead band to be
+    tried at all, and a tried one moves no handle) and e^-0.5 = 0.61 for the direct mode;
+    learning rate 1e-4 for the residual (its mean then drifts less from the zero action while it
+    learns) and 3e-4 (SB3's) otherwise.
 
     SAC: a buffer of the whole budget, learning from 1000 steps (or half a tiny budget); for the
     residual an entropy target of -1.5 per action entry (about PPO's final spread) and an
@@ -135,7 +170,7 @@ def algorithm_kwargs(config: AssistTrainingConfig) -> dict[str, Any]:
             "gae_lambda": 0.95,
             "ent_coef": 0.0,
             "learning_rate": 1e-4 if config.mode == "residual" else 3e-4,
-            "policy_kwargs": {"log_std_init": -2.3 if config.mode == "residual" else -0.5},
+            "policy_kwargs": {"log_std_init": {"residual": -2.3, "arbitration": -1.0, "direct": -0.5}[config.mode]},
         }
     kwargs: dict[str, Any] = {
         "buffer_size": max(1_000, config.steps),
@@ -143,10 +178,11 @@ def algorithm_kwargs(config: AssistTrainingConfig) -> dict[str, Any]:
         "batch_size": 256,
         "gamma": 0.99,
     }
-    if config.mode == "residual":
+    if config.mode in RULE_MODES:
         # SB3's entropy target (-1 per action entry) and starting coefficient (1) pay for
-        # corrections far outside the dead band: the residual then drifts away from the rule.
-        kwargs.update(target_entropy=-1.5 * ACTION_SIZES["residual"], ent_coef="auto_0.01")
+        # corrections far outside the dead band: the policy then drifts away from the rule.
+        size = action_size(config.mode, SHIPPED_CLASSES)
+        kwargs.update(target_entropy=-1.5 * size, ent_coef="auto_0.01")
     return kwargs
 
 
@@ -286,7 +322,7 @@ def train_assist(config: AssistTrainingConfig, out: Path, *, progress: bool = Tr
         monitor_kwargs={"info_keywords": ("is_success",)},
     )
     venv = VecNormalize(venv, norm_obs=True, norm_reward=True, clip_obs=10.0, gamma=0.99)
-    cycle = [[persona, seed] for persona in HELD_OUT_PERSONAS for seed in EVAL_SEEDS]
+    cycle = config.eval_cycle()
     eval_env = make_vec_env(
         ENV_SPEC,
         n_envs=1,

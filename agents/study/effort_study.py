@@ -91,7 +91,7 @@ class StudyPlan:
         arbiter: the arbiter's parameters.
         assist_path: a ``train-assist`` folder (needed for ``learned``).
         variability: the operators' level (:mod:`glovebox_env.operators.variability`; the
-            learned condition only at ``low``, the level its policies were trained against).
+            learned condition only at the level its policy was trained against).
     """
 
     tasks: tuple[str, ...]
@@ -116,10 +116,6 @@ class StudyPlan:
                 raise ConfigurationError(f"the {condition} condition needs --model")
         if "learned" in self.conditions and self.assist_path is None:
             raise ConfigurationError("the learned condition needs --assist (a train-assist folder)")
-        if "learned" in self.conditions and variability_level(self.variability) != 0.0:
-            raise ConfigurationError(
-                f"the learned condition runs at variability low only (its training operators); got {self.variability!r}"
-            )
         if not (self.tasks and self.personas and self.conditions and self.seeds):
             raise ConfigurationError("the study needs at least one task, persona, condition and seed")
 
@@ -175,6 +171,11 @@ def run_study(plan: StudyPlan, *, workers: int = 1, progress: bool = True) -> li
         if policy.mode == "direct" and any(task != policy.task for task in plan.tasks):
             raise ConfigurationError(
                 f"the direct assist in {plan.assist_path} was trained for {policy.task!r} only; study tasks {plan.tasks}"
+            )
+        if variability_level(policy.variability) != variability_level(plan.variability):
+            raise ConfigurationError(
+                f"the learned assist in {plan.assist_path} was trained against operators at {policy.variability!r}; "
+                f"the study's are at {plan.variability!r} (pass --variability {policy.variability})"
             )
     if plan.model_path is not None:
         model = IntentModel.load(plan.model_path)  # fail here, once, on a bad file
