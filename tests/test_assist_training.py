@@ -32,13 +32,23 @@ def _tiny_config(algo: str) -> AssistTrainingConfig:
         checkpoint_every_steps=32,
         limit_s=TINY_LIMIT_S,
         fidelity="fast" if algo == "ppo" else "reference",
+        variability="low",
     )
+
+
+#: The tiny arbitration run's tasks: two whose starts look alike.
+ARBITRATION_TASKS = ("post_in", "post_out")
 
 
 @pytest.fixture(scope="module")
 def trained(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     root = tmp_path_factory.mktemp("assists")
-    return {algo: train_assist(_tiny_config(algo), root / algo, progress=False) for algo in ("ppo", "sac")}
+    runs = {algo: train_assist(_tiny_config(algo), root / algo, progress=False) for algo in ("ppo", "sac")}
+    arbitration = dataclasses.replace(
+        _tiny_config("ppo"), mode="arbitration", tasks=ARBITRATION_TASKS, variability="realistic", n_envs=1
+    )
+    runs["arbitration"] = train_assist(arbitration, root / "arbitration", progress=False)
+    return runs
 
 
 @pytest.mark.integration
@@ -53,6 +63,7 @@ def test_tiny_training_writes_a_complete_folder(trained: dict[str, Path], algo: 
     assert settings["algo"] == algo and settings["trained_steps"] >= 64
     assert settings["learn_wall_s"] > 0.0
     assert settings["env"]["task"] == "grid_survey" and settings["env"]["mode"] == "residual"
+    assert settings["env"]["tasks"] is None and settings["env"]["variability"] == "low"
     assert settings["env"]["fidelity"] == ("fast" if algo == "ppo" else "reference")
     assert set(settings["env"]["personas"]) == {"steady", "brisk", "cautious", "clutch_happy"}
     assert set(settings["reference_returns"]) == {"unassisted", "rule-based"}
@@ -207,6 +218,36 @@ def test_evaluate_runs_the_learned_assist_as_a_study_condition(
     assert timesteps == [0.0005]
     goal = json.loads((out / "goal_learned.json").read_text())
     assert 0.0 <= goal["success_rate"] <= 1.0
+
+
+@pytest.mark.integration
+def test_a_tiny_arbitration_run_is_a_policy_that_evaluate_runs_on_its_tasks(
+    trained: dict[str, Path], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = trained["arbitration"]
+    settings = json.loads((out / "settings.json").read_text())
+    assert settings["env"]["mode"] == "arbitration" and settings["env"]["tasks"] == list(ARBITRATION_TASKS)
+    assert settings["env"]["variability"] == "realistic"
+    evaluations = np.load(out / "eval" / "evaluations.npz")
+    assert evaluations["results"].shape == (2, 4)  # 2 tasks x 2 held-out personas, one seed each
+    policy = LearnedAssistPolicy.load(out)
+    assert policy.tasks == ARBITRATION_TASKS and policy.variability == "realistic"
+    assert policy.act(np.zeros(policy.model.observation_space.shape, dtype=np.float32)).shape == (8,)
+    # The study runs it on the tasks and at the operators' level it was trained on.
+    study = tmp_path / "study"
+    argv = ["evaluate", "--assist", str(out), "--personas", "shaky", "--conditions", "unassisted,learned"]
+    assert main([*argv, "--seeds", "1", "--out", str(study), "--quiet"]) == 0
+    assert "on post_in,post_out (operators at realistic)" in capsys.readouterr().out
+    with (study / "episodes.csv").open() as stream:
+        rows = list(csv.DictReader(stream))
+    assert {(row["task"], row["condition"]) for row in rows} == {
+        (task, condition) for task in ARBITRATION_TASKS for condition in ("unassisted", "learned")
+    }
+    # Operators at another level than the training's are refused, naming both.
+    with pytest.raises(SystemExit) as exit_info:
+        main([*argv, "--variability", "low", "--out", str(tmp_path / "other"), "--quiet"])
+    assert exit_info.value.code == 2
+    assert "trained against operators at 'realistic'; the study's are at 'low'" in capsys.readouterr().err
 
 
 def test_learned_condition_without_a_policy_is_refused(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

@@ -154,15 +154,15 @@ class LearnedAssistPolicy:
 
 
 def run_learned_episode(
-    *, policy: LearnedAssistPolicy, task: str, persona: str, seed: int, limit_s: float
+    *, policy: LearnedAssistPolicy, task: str, persona: str, seed: int, limit_s: float, fidelity: str = "reference"
 ) -> EpisodeMetrics:
     """One effort-study episode with the learned assist (condition ``learned``), ``limit_s`` long at most.
 
     With the same task, persona and seed the operator and the start state are those of the
     study's other conditions, and so is the simulation's fidelity (``reference``, whatever
-    fidelity the policy was trained at).
+    fidelity the policy was trained at; another one only to measure a policy's transfer).
     """
-    env = policy.make_env(task=task, personas=(persona,), limit_s=limit_s, fidelity="reference")
+    env = policy.make_env(task=task, personas=(persona,), limit_s=limit_s, fidelity=fidelity)
     observation, _ = env.reset(seed=seed, options={"persona": persona})
     done = False
     while not done:
