@@ -9,7 +9,7 @@ returns after training left out. The best round of each counts (interference fro
 the machine only ever slows a round down); the ratio is the two-env rate over the one-env rate.
 
 Usage: python benchmarks/assist_training_scaling.py [--steps 2048] [--rounds 2] [--fidelity reference]
-       [--task grid_survey]
+       [--task grid_survey] [--variability low]
 """
 
 from __future__ import annotations
@@ -37,6 +37,7 @@ def main() -> None:
     parser.add_argument("--rounds", type=int, default=2, help="rounds, each one-env then two-env (default 2)")
     parser.add_argument("--fidelity", default="reference", help="the env's fidelity (default reference)")
     parser.add_argument("--task", default="grid_survey", help="the operator's task (default grid_survey)")
+    parser.add_argument("--variability", default="low", help="the operators' level (default low)")
     args = parser.parse_args()
     if args.steps < 64 or args.rounds < 1:
         parser.error("--steps must be at least 64 and --rounds at least 1")
@@ -52,6 +53,7 @@ def main() -> None:
                     eval_every_steps=10 * args.steps,
                     checkpoint_every_steps=10 * args.steps,
                     fidelity=args.fidelity,
+                    variability=args.variability,
                 )
                 rate = learn_rate(config, Path(folder) / f"round{round_index}_envs{n_envs}")
                 best[n_envs] = max(best[n_envs], rate)

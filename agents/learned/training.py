@@ -293,6 +293,18 @@ def save_policy(*, model: Any, venv: Any, out: Path, settings: dict[str, Any]) -
     (out / "settings.json").write_text(json.dumps(settings, indent=2) + "\n")
 
 
+def env_process_env(**env_kwargs: Any) -> GloveboxAssistEnv:
+    """``GloveboxAssist-v0`` in a SubprocVecEnv worker, its recogniser on one torch thread.
+
+    torch would otherwise start as many threads per worker as the machine has cores, and the
+    workers' recognisers would contend with each other and with PPO's updates for them.
+    """
+    import torch
+
+    torch.set_num_threads(1)
+    return GloveboxAssistEnv(**env_kwargs)
+
+
 def train_assist(config: AssistTrainingConfig, out: Path, *, progress: bool = True, overwrite: bool = False) -> Path:
     """Train a learned assist; returns ``out`` (see the module docstring for its contents)."""
     import torch
@@ -312,7 +324,7 @@ def train_assist(config: AssistTrainingConfig, out: Path, *, progress: bool = Tr
     replaced = _check_out(out, overwrite=overwrite)
     torch.set_num_threads(config.threads)
     venv = make_vec_env(
-        ENV_SPEC,
+        env_process_env if config.n_envs > 1 else ENV_SPEC,
         n_envs=config.n_envs,
         seed=config.seed,
         env_kwargs=train_kwargs,
