@@ -122,8 +122,16 @@ def test_bad_folders_are_named_and_nothing_is_overwritten(trained: dict[str, Pat
     (broken / "settings.json").write_text("{not json")
     with pytest.raises(ConfigurationError, match="not a train-assist settings file"):
         LearnedAssistPolicy.load(broken)
-    with pytest.raises(ConfigurationError, match="unknown task 'nonsense'"):
+    with pytest.raises(ConfigurationError, match=r"unknown tasks \['nonsense'\]"):
         AssistTrainingConfig(task="nonsense")
+    with pytest.raises(ConfigurationError, match=r"unknown tasks \['free'\]"):
+        AssistTrainingConfig(mode="arbitration", tasks=("post_in", "free"))
+    with pytest.raises(ConfigurationError, match="tasks must name at least one task"):
+        AssistTrainingConfig(tasks=())
+    with pytest.raises(ConfigurationError, match="the direct mode drives one task"):
+        AssistTrainingConfig(mode="direct", tasks=("post_in", "post_out"))
+    with pytest.raises(ConfigurationError, match="unknown variability"):
+        AssistTrainingConfig(variability="wild")
     with pytest.raises(ConfigurationError, match="unknown fidelity 'coarse'"):
         AssistTrainingConfig(fidelity="coarse")
     for damage, message in (
