@@ -172,7 +172,7 @@ def _record_targets(env: GloveboxAssistEnv) -> list[np.ndarray]:
 
 
 @pytest.mark.integration
-@pytest.mark.parametrize("mode", ["direct", "residual"])
+@pytest.mark.parametrize("mode", ["direct", "residual", "arbitration"])
 def test_random_policies_never_make_the_target_jump(mode: str) -> None:
     """Weight ramps, offset slew and re-anchoring keep the arm's target continuous under any action."""
     env = GloveboxAssistEnv(task="grid_survey", mode=mode, limit_s=15.0)
