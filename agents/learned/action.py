@@ -1,6 +1,6 @@
 """What a learned assist's action does on Glovebox-v0's assist channel.
 
-Two modes, each turning the policy's action (held for one decision) into an
+Three modes, each turning the policy's action (held for one decision) into an
 :class:`~glovebox_env.haptics.assist_channel.AssistCommand` per control step:
 
 ``direct`` (action (5,) in [-1, 1]): the policy drives alone. ``a[0]`` asks for a blend weight
@@ -70,9 +70,9 @@ class AssistActionLimits:
         max_speed_m_s: direct mode's TCP speed at |a| = 1 [m/s].
         max_lead_m: how far a direct target may lead the TCP [m].
         max_offset_m: residual mode's target offset at |a| = 1 [m].
-        residual_deadband: residual entries below this in size count as zero (the rest is
-            rescaled to reach full scale at 1), so a policy's small output noise leaves the
-            rule-based assist exactly as it is.
+        residual_deadband: residual and arbitration entries below this in size count as zero
+            (the rest is rescaled to reach full scale at 1), so a policy's small output noise
+            leaves the rule-based assist exactly as it is.
         max_offset_rate_m_s: fastest change of that offset [m/s].
         weight_rise_per_s: blend weight ramp up [1/s] (the arbiter's).
         weight_fall_per_s: blend weight ramp down [1/s] (the arbiter's).
