@@ -25,7 +25,7 @@ from intent.metrics import mean_interval
 
 FIDELITIES = ("fast", "reference")
 METRICS = (
-    ("master_path_m", "path m", ".2f"),
+    ("master_path_m", "path m", ".3f"),
     ("clutch_count", "clutches", ".1f"),
     ("completion_time_s", "time s", ".1f"),
 )
