@@ -28,6 +28,7 @@ from agents.episode.hooks import AssistHook, FrameHook, IntentSource, MeterHook,
 from glovebox_env.env import GloveboxEnv
 from glovebox_env.episode import Episode, EpisodeHook
 from glovebox_env.errors import ConfigurationError
+from glovebox_env.fidelity import fidelity_named
 from glovebox_env.haptics.force_rendering import FeedbackGains
 from glovebox_env.operators.persona import Persona
 from glovebox_env.operators.variability import trial_habits
@@ -89,6 +90,7 @@ def run_episode(
     variability: str = "low",
     belief_params: BeliefParams | None = None,
     feedback_gains: FeedbackGains | None = None,
+    fidelity: str = "reference",
 ) -> EpisodeMetrics:
     """Run one episode.
 
@@ -100,17 +102,26 @@ def run_episode(
     so every condition meets the same person. ``belief_params``: the belief condition's
     shared-motion thresholds (default :class:`~agents.autocomplete.belief_assist.BeliefParams`);
     ``feedback_gains``: the master's force rendering (default: the env's; an ablation sets the
-    assist's guidance spring to zero).
+    assist's guidance spring to zero); ``fidelity``: the simulation's (a key of
+    :data:`~glovebox_env.fidelity.FIDELITIES`; the study runs at ``reference``, another only to
+    measure what a fidelity changes).
     """
     if condition not in STUDY_CONDITIONS:
         raise ConfigurationError(
             f"run_episode runs {STUDY_CONDITIONS}, got {condition!r} (learned: agents.learned.policy.run_learned_episode)"
         )
+    simulation = fidelity_named(fidelity).env_kwargs()
     if frames_out is None:
-        env = gym.make("Glovebox-v0", task=task, feedback_gains=feedback_gains)
+        env = gym.make("Glovebox-v0", task=task, feedback_gains=feedback_gains, **simulation)
     else:
         env = gym.make(
-            "Glovebox-v0", task=task, feedback_gains=feedback_gains, render_mode="rgb_array", width=320, height=240
+            "Glovebox-v0",
+            task=task,
+            feedback_gains=feedback_gains,
+            render_mode="rgb_array",
+            width=320,
+            height=240,
+            **simulation,
         )
     core = env.unwrapped
     assert isinstance(core, GloveboxEnv)
