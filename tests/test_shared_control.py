@@ -13,6 +13,7 @@ from agents.autocomplete.kinematics import ArmKinematics
 from agents.cli.main import main
 from agents.episode.effort_episode import run_episode
 from agents.episode.hooks import OracleSource
+from glovebox_env.errors import ConfigurationError
 from glovebox_env.operators import NAMED_PERSONAS
 from glovebox_env.tasks.registry import PAPER_TASKS
 
@@ -105,6 +106,34 @@ def test_oracle_autocompletion_saves_master_motion_and_clutching(kinematics):
     assert helped.master_path_m < 0.5 * alone.master_path_m
     assert helped.active_time_s < alone.active_time_s
     assert not math.isnan(helped.takeover_latency_s)
+
+
+@pytest.mark.integration
+def test_an_episode_runs_at_the_fidelity_asked_for(kinematics, monkeypatch):
+    timesteps = []
+    make = gym.make
+
+    def recording_make(*args, **kwargs):
+        env = make(*args, **kwargs)
+        timesteps.append(float(env.unwrapped.physics.model.opt.timestep))
+        return env
+
+    monkeypatch.setattr(gym, "make", recording_make)
+    oracle = OracleSource(task_names=NAMES, task="place_floor")
+    persona = NAMED_PERSONAS["stretcher"]
+    fast = run_episode(
+        task="place_floor",
+        persona=persona,
+        condition="oracle",
+        seed=2,
+        kinematics=kinematics,
+        intent=oracle,
+        fidelity="fast",
+    )
+    assert timesteps == [0.002]  # the fast fidelity's 2 ms physics step (reference: 0.5 ms)
+    assert fast.success and fast.engagements == 1 and fast.wrong_takeovers == 0
+    with pytest.raises(ConfigurationError, match="unknown fidelity 'coarse'"):
+        run_episode(task="place_floor", persona=persona, condition="unassisted", seed=2, fidelity="coarse")
 
 
 class _WrongThenRight:
