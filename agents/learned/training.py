@@ -13,7 +13,7 @@
 | eval/evaluations.npz | SB3's evaluation log: timesteps, returns, lengths, successes |
 | monitor/ | per-episode training returns (SB3 Monitor CSVs) |
 | tensorboard/ | TensorBoard event files (``tensorboard --logdir OUT/tensorboard``) |
-| learning_curve.png, learning_curve.csv | training and held-out evaluation returns against env steps, with the unassisted and (residual) rule-based returns on the same held-out episodes |
+| learning_curve.png, learning_curve.csv | training and held-out evaluation returns against env steps, with the unassisted and (residual, arbitration) rule-based returns on the same held-out episodes |
 
 Observations are normalised by running statistics (SB3's ``VecNormalize``), rewards scaled by
 the running return's spread during training; the evaluation env shares the observation
