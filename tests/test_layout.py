@@ -20,6 +20,13 @@ ALLOWED = {
         "glovebox_env.tasks",
         "glovebox_env.action_layout",
     },
+    "glovebox_env.devices": {
+        "glovebox_env.sim",
+        "glovebox_env.action_layout",
+        "glovebox_env.datasets",
+        "glovebox_env.operators",
+        "glovebox_env.episode",
+    },
     "intent": set(),
 }
 #: Rooms of agents, lowest first: each may import those before it, never those after.
