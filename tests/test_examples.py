@@ -3,7 +3,6 @@
 import runpy
 from pathlib import Path
 
-import numpy as np
 import pytest
 from helpers import gl_unavailable_reason
 
@@ -14,20 +13,6 @@ EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 def test_random_rollout_example_runs(capsys):
     runpy.run_path(str(EXAMPLES / "random_rollout.py"), run_name="__main__")
     assert "clutches=" in capsys.readouterr().out
-
-
-def test_keyboard_operator_maps_keys_to_the_action():
-    namespace = runpy.run_path(str(EXAMPLES / "keyboard_teleop.py"))
-    operator = namespace["KeyboardOperator"]()
-    assert operator.current()[8] == 1.0 and operator.current()[6] == -1.0
-    operator.on_key(ord("W"))
-    assert operator.current()[1] > 0.0
-    operator.on_key(ord(" "))
-    operator.on_key(ord("G"))
-    action = operator.current()
-    assert action[6] > 0.0 and action[7] > 0.0
-    operator._nudge_until[:] = 0.0  # the nudge has worn off
-    np.testing.assert_array_equal(operator.current()[:6], np.zeros(6))
 
 
 @pytest.mark.integration

@@ -139,7 +139,7 @@ def test_manifests_from_before_the_fidelity_column_read_as_reference(tmp_path):
     with path.open(newline="") as stream:
         rows = list(csv.DictReader(stream))
     with path.open("w", newline="") as stream:  # the manifest as it was written before
-        writer = csv.DictWriter(stream, fieldnames=MANIFEST_COLUMNS[:-3], extrasaction="ignore")
+        writer = csv.DictWriter(stream, fieldnames=MANIFEST_COLUMNS[:-4], extrasaction="ignore")
         writer.writeheader()
         writer.writerows(rows)
     assert {(row["fidelity"], row["variability"]) for row in read_manifest(tmp_path)} == {("reference", "low")}
@@ -171,7 +171,7 @@ def test_resuming_with_another_preset_or_seed_is_refused_and_writes_nothing(tmp_
     ("damage", "message"),
     [
         (lambda lines: [*lines[:-1], lines[-1][:30]], r"line 7: no value for \[.*\] \(a cut-off row\?\)"),
-        (lambda lines: [*lines[:-1], lines[-1] + ",extra"], "line 7: more fields than the header's 11"),
+        (lambda lines: [*lines[:-1], lines[-1] + ",extra"], "line 7: more fields than the header's 12"),
         (
             lambda lines: [
                 *lines[:2],
@@ -211,7 +211,7 @@ def test_a_folder_holds_one_variability_and_old_manifests_read_as_low(tmp_path):
     with path.open(newline="") as stream:
         old = list(csv.DictReader(stream))
     with path.open("w", newline="") as stream:  # as written before the variability columns
-        writer = csv.DictWriter(stream, fieldnames=MANIFEST_COLUMNS[:-2], extrasaction="ignore")
+        writer = csv.DictWriter(stream, fieldnames=MANIFEST_COLUMNS[:-3], extrasaction="ignore")
         writer.writeheader()
         writer.writerows(old)
     assert {(row["variability"], row["recoveries"]) for row in read_manifest(tmp_path)} == {("low", "0")}

@@ -30,7 +30,7 @@ ALLOWED = {
     "intent": set(),
 }
 #: Rooms of agents, lowest first: each may import those before it, never those after.
-AGENT_ROOMS = ("agents.autocomplete", "agents.episode", "agents.learned", "agents.study", "agents.cli")
+AGENT_ROOMS = ("agents.autocomplete", "agents.episode", "agents.learned", "agents.study", "agents.teleop", "agents.cli")
 
 
 def module_name(path: Path) -> str:

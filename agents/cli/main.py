@@ -3,7 +3,8 @@
 ``glovebox demo`` runs the main job: simulated operators with and without the intent-driven
 autocompletion on a representative subset of the effort study, printing the table and writing
 plots and, where OpenGL works, a GIF of an assisted episode. ``glovebox teleop-demo`` is the
-plain teleoperation episode (a scripted master motion with clutching).
+plain teleoperation episode (a scripted master motion with clutching); ``glovebox teleop`` is a
+person's own session at the master.
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ from pathlib import Path
 
 from agents.cli.assist_commands import add_assist_commands
 from agents.cli.operator_commands import add_operator_commands
+from agents.cli.teleop_commands import add_teleop_commands
 from glovebox_env.fidelity import FIDELITIES
 from glovebox_env.operators.variability import DEFAULT_VARIABILITY, MAX_VARIABILITY
 from intent.arguments import add_run_options
@@ -197,6 +199,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_intent_commands(commands)
     add_assist_commands(commands)
     add_operator_commands(commands)
+    add_teleop_commands(commands)
     return parser
 
 

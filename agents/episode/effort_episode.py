@@ -11,6 +11,7 @@ what the arbiter is told and in the belief's shared motion.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from typing import Protocol
 
@@ -91,6 +92,7 @@ def run_episode(
     belief_params: BeliefParams | None = None,
     feedback_gains: FeedbackGains | None = None,
     fidelity: str = "reference",
+    watchers: Sequence[EpisodeHook] = (),
 ) -> EpisodeMetrics:
     """Run one episode.
 
@@ -104,7 +106,8 @@ def run_episode(
     ``feedback_gains``: the master's force rendering (default: the env's; an ablation sets the
     assist's guidance spring to zero); ``fidelity``: the simulation's (a key of
     :data:`~glovebox_env.fidelity.FIDELITIES`; the study runs at ``reference``, another only to
-    measure what a fidelity changes).
+    measure what a fidelity changes); ``watchers``: hooks that also read the episode, after the
+    meter (a device-stream recorder).
     """
     if condition not in STUDY_CONDITIONS:
         raise ConfigurationError(
@@ -163,7 +166,7 @@ def run_episode(
         recognizer = RecognizerHook(source)
         hooks += [recognizer, AssistHook(assist, recognizer)]
     meter = MeterHook()
-    hooks.append(meter)
+    hooks += [meter, *watchers]
 
     def act(observation: dict[str, np.ndarray]) -> np.ndarray:
         if assist is None:

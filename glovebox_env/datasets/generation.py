@@ -368,6 +368,7 @@ def run_trial(spec: TrialSpec, hooks: Sequence[EpisodeHook] = ()) -> list[Record
                     "fidelity": spec.fidelity,
                     "variability": spec.variability,
                     "recoveries": recoveries(events),
+                    "partial": False,
                 },
             )
         )

@@ -3,7 +3,9 @@
 ``manifest.csv`` has one row per recorded file, with the columns of :data:`MANIFEST_COLUMNS`:
 the file name, the task's label (1-7) and name, the operator (persona), the trial's seed, its
 duration [s], whether the task succeeded, the clutch presses, the simulation's fidelity, the
-operators' variability level and the errors the operator made and recovered from in the task.
+operators' variability level (``person`` for a person's own trials, ``glovebox teleop``), the
+errors the operator made and recovered from in the task, and whether the trial is partial (cut
+off before its end: the teleop window closed or Ctrl-C).
 :mod:`intent.recordings` reads the same files (it imports nothing of the simulation, so it reads
 the columns it needs by name: ``file``, ``label``, ``task``, ``persona``, ``success``). Every
 write goes to a temporary file renamed into place.
@@ -32,13 +34,16 @@ MANIFEST_COLUMNS = (
     "fidelity",
     "variability",
     "recoveries",
+    "partial",
 )
 #: Manifests written before the variability columns (their operators were those of level
 #: ``low``), and before the fidelity column too (their trials ran at the reference fidelity):
 #: each with the values its rows read as.
+#: Manifests before the partial column held only whole trials.
 _LEGACY_MANIFESTS: dict[tuple[str, ...], dict[str, str]] = {
-    MANIFEST_COLUMNS[:-2]: {"variability": "low", "recoveries": "0"},
-    MANIFEST_COLUMNS[:-3]: {"fidelity": "reference", "variability": "low", "recoveries": "0"},
+    MANIFEST_COLUMNS[:-1]: {"partial": "False"},
+    MANIFEST_COLUMNS[:-3]: {"variability": "low", "recoveries": "0", "partial": "False"},
+    MANIFEST_COLUMNS[:-4]: {"fidelity": "reference", "variability": "low", "recoveries": "0", "partial": "False"},
 }
 
 
@@ -73,15 +78,16 @@ def _check_manifest_row(row: dict, *, path: Path, line: int) -> None:
             parse(row[column])
         except ValueError:
             raise ConfigurationError(f"{path}, line {line}: {column} {row[column]!r} is not a number") from None
-    if row["success"] not in ("True", "False"):
-        raise ConfigurationError(f"{path}, line {line}: success {row['success']!r} is neither True nor False")
+    for column in ("success", "partial"):
+        if row[column] not in ("True", "False"):
+            raise ConfigurationError(f"{path}, line {line}: {column} {row[column]!r} is neither True nor False")
 
 
 def read_manifest(directory: Path) -> list[dict[str, str]]:
     """Rows of the manifest (empty if there is none yet), with every column of :data:`MANIFEST_COLUMNS`.
 
-    Legacy rows read as variability "low" with no recoveries, and without a fidelity column as
-    fidelity "reference".
+    Legacy rows read as whole trials (partial "False"), without the variability columns as
+    variability "low" with no recoveries, and without a fidelity column as fidelity "reference".
 
     A malformed manifest (not UTF-8, a row cut off or with extra fields, a number that does not
     parse) raises a ConfigurationError naming the file and the line.

@@ -154,10 +154,16 @@ class StreamDevice:
         """Nothing to release."""
 
 
-class _StreamRecorder(EpisodeHook):
-    """Keeps each step's time and the sample a device would have sent for it."""
+class StreamRecorder(EpisodeHook):
+    """Keeps each step's time (its start, from the episode's) and the sample a device would have sent for it.
 
-    def __init__(self, kind: str) -> None:
+    ``kind`` "motion": the deflections that give the driver's action back; "pose": the handle
+    pose the step reached, as a haptic master reports it.
+    """
+
+    def __init__(self, kind: str = "motion") -> None:
+        if kind not in ("motion", "pose"):
+            raise ConfigurationError(f"a stream is of kind 'motion' or 'pose', got {kind!r}")
         self.kind = kind
         self.times_s: list[float] = []
         self.samples: list[MasterSample] = []
@@ -185,14 +191,12 @@ def simulated_stream(
     the same actions); "pose": the handle poses a haptic master would report. The trial ends
     when the task does, or after ``max_steps``; ``env_kwargs`` go to ``gym.make`` (a fidelity).
     """
-    if kind not in ("motion", "pose"):
-        raise ConfigurationError(f"a stream is of kind 'motion' or 'pose', got {kind!r}")
     if persona not in NAMED_PERSONAS:
         raise ConfigurationError(f"unknown persona {persona!r}; named personas: {sorted(NAMED_PERSONAS)}")
     env = gym.make("Glovebox-v0", task=task, disable_env_checker=True, **env_kwargs)  # type: ignore[arg-type]
     observation, info = env.reset(seed=seed)
     operator = HumanOperator.for_env(env.unwrapped, persona=NAMED_PERSONAS[persona], rng=np.random.default_rng(seed))  # type: ignore[arg-type]
-    recorder = _StreamRecorder(kind)
+    recorder = StreamRecorder(kind)
     Episode(env, observation=observation, info=info, driver=operator.act, hooks=[recorder]).run(max_steps)
     env.close()
     return np.asarray(recorder.times_s), recorder.samples

@@ -1,0 +1,172 @@
+"""``glovebox teleop``: a person drives a task through a device, with the recogniser and assist live."""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+from pathlib import Path
+
+from glovebox_env.devices.registry import DEVICES
+from glovebox_env.fidelity import FIDELITIES
+from intent.arguments import at_least
+
+#: The UDP bridge's port unless another is asked for.
+DEFAULT_UDP_PORT = 47200
+
+
+def _device_options(args: argparse.Namespace) -> dict[str, object]:
+    if args.device == "replay":
+        if not args.stream:
+            raise ValueError("--device replay needs --stream FILE (a device stream, e.g. one --record kept)")
+        return {"stream": args.stream}
+    if args.stream:
+        raise ValueError(f"--stream is for --device replay, not {args.device}")
+    if args.device == "udp":
+        options: dict[str, object] = {"host": args.udp_host, "port": args.udp_port, "sync": args.udp_sync}
+        if args.udp_key_file:
+            key_path = Path(args.udp_key_file)
+            if not key_path.is_file():
+                raise ValueError(f"{key_path}: no such key file")
+            options["key"] = key_path.read_bytes().strip()
+        return options
+    return {}
+
+
+def _teleop(args: argparse.Namespace) -> int:
+    from agents.teleop.recording import MinariRecorder, TrialRecorder, check_operator_name
+    from agents.teleop.session import RealTimePacer, TeleopConfig, TeleopSession, TrialResult, TrialSink
+    from glovebox_env.devices.registry import open_device
+
+    config = TeleopConfig(
+        task=args.task,
+        assist=args.assist,
+        seed=args.seed,
+        fidelity=args.fidelity,
+        model_path=Path(args.model) if args.model else None,
+        arbiter_path=Path(args.arbiter) if args.arbiter else None,
+    )
+    check_operator_name(args.operator)
+    if args.device == "keyboard" and args.headless:
+        raise ValueError("the keyboard is read through the viewer's window: drop --headless, or choose another device")
+    if args.screenshot and args.headless:
+        raise ValueError("--screenshot shows the viewer: drop --headless")
+    # Every sink checks its folder or name before the device opens and a trial is spent.
+    sinks: list[TrialSink] = []
+    if args.record:
+        sinks.append(TrialRecorder(Path(args.record), operator=args.operator))
+    if args.record_minari:
+        sinks.append(MinariRecorder(args.record_minari, operator=args.operator))
+    device = open_device(args.device, **_device_options(args))
+    if args.device == "udp":
+        host, port = device.address  # type: ignore[attr-defined]
+        print(f"UDP bridge listening on {host}:{port} (protocol in docs/teleop.md)")
+
+    def report(result: TrialResult) -> None:
+        kept = f", kept in {result.file}" if result.file else ""
+        mark = " (partial)" if result.partial else ""
+        print(
+            f"trial {result.trial} (seed {result.seed}): {result.reason}{mark}; "
+            f"{'success' if result.success else 'not done'} in {result.duration_s:.1f} s, "
+            f"{result.clutch_count} clutches, master path {result.master_path_m:.2f} m{kept}"
+        )
+
+    # SIGTERM (a closed terminal, a job manager) ends the session as Ctrl-C does: the open trial is kept.
+    signal.signal(signal.SIGTERM, signal.default_int_handler)
+    session = TeleopSession(config, device, sinks=tuple(sinks))
+    print(
+        f"teleop: {config.task} with assist {config.assist} on {args.device}, fidelity {config.fidelity}"
+        + (f", recording as {args.operator}" if sinks else "")
+    )
+    results: list[TrialResult] = []
+    try:
+        if args.headless:
+            pacer = RealTimePacer(session.dt_s) if args.pace == "realtime" else None
+            for _ in range(args.trials or 1):
+                result = session.run_trial(pacer=pacer)
+                results.append(result)
+                report(result)
+            if pacer is not None and pacer.timing.compute_s:
+                factor = pacer.timing.real_time_factor(session.dt_s)
+                print(f"loop: {factor:.1f}x faster than real time, {pacer.timing.late_ticks} late ticks")
+        else:
+            from agents.teleop.viewer import run_viewer
+
+            results = run_viewer(
+                session,
+                trials=args.trials,
+                seconds=args.seconds,
+                screenshot=Path(args.screenshot) if args.screenshot else None,
+                report=report,
+            )
+    except KeyboardInterrupt:
+        print("interrupted: the open trial is kept as partial", file=sys.stderr)
+        session.close()
+        return 130
+    session.close()
+    counters = getattr(device, "counters", None)
+    if counters is not None:
+        print(f"UDP bridge: {counters}")
+    return 0 if results and all(result.success or result.partial for result in results) else 1
+
+
+def add_teleop_commands(commands: argparse._SubParsersAction) -> None:
+    """Register ``glovebox teleop``."""
+    from agents.teleop.session import ASSISTS, tasks_a_person_can_do
+
+    teleop = commands.add_parser(
+        "teleop",
+        help="drive a task yourself through a device, with the recogniser and the assist live",
+        description="Open the MuJoCo viewer on the glovebox and drive TASK through a device in real time, with "
+        "the recogniser and the assist running as in the effort study, their state on screen (the recogniser's "
+        "top tasks, the assist's weight and task, clutch, dead-man, the feedback force as a number and an arrow "
+        "at the TCP). F8 switches the assist off and on, F10 resets the task; closing the window ends the "
+        "session. With --record each trial is written in the generated layout (CSV per trial + manifest.csv) "
+        "for `glovebox intent train --data DIR`. Exit status 1 if a whole trial failed.",
+    )
+    teleop.add_argument("--task", required=True, choices=tasks_a_person_can_do(), help="the task to do")
+    teleop.add_argument("--assist", choices=ASSISTS, default="intent", help="the assist (default: intent)")
+    teleop.add_argument(
+        "--device",
+        choices=DEVICES,
+        default="keyboard",
+        help="keyboard (in the viewer's window, the default), spacemouse, gamepad (the teleop extra), udp (a "
+        "lab's haptic master through the UDP bridge) or replay (a recorded device stream, --stream)",
+    )
+    teleop.add_argument("--stream", help="device stream file for --device replay (CSV, docs/teleop.md)")
+    teleop.add_argument("--udp-host", default="127.0.0.1", help="address the UDP bridge binds (default 127.0.0.1)")
+    teleop.add_argument(
+        "--udp-port", type=int, default=DEFAULT_UDP_PORT, help=f"UDP bridge port (default {DEFAULT_UDP_PORT})"
+    )
+    teleop.add_argument(
+        "--udp-key-file", help="file holding the shared HMAC key (needed to bind beyond 127.0.0.1; >= 16 bytes)"
+    )
+    teleop.add_argument(
+        "--udp-sync",
+        action="store_true",
+        help="step on the stream's own clock (replaying a recorded stream deterministically), not the newest packet",
+    )
+    teleop.add_argument("--record", metavar="DIR", help="write each trial into DIR (CSV per trial + manifest.csv)")
+    teleop.add_argument(
+        "--record-minari", metavar="NAME", help="also keep the trials as the Minari dataset NAME (namespace/name-v0)"
+    )
+    teleop.add_argument("--operator", default="operator", help="your name in the recordings (default: operator)")
+    teleop.add_argument("--seed", type=int, default=0, help="first trial's start-state seed (default 0)")
+    teleop.add_argument(
+        "--fidelity", choices=list(FIDELITIES), default="reference", help="simulation fidelity (default reference)"
+    )
+    teleop.add_argument("--model", help="intent model (.pt); default: the shipped one")
+    teleop.add_argument("--arbiter", help="arbiter parameters (JSON); default: the shipped ones")
+    teleop.add_argument("--headless", action="store_true", help="no viewer (a scripted, UDP or replayed device)")
+    teleop.add_argument(
+        "--pace",
+        choices=("realtime", "none"),
+        default="realtime",
+        help="headless: hold each step to the wall clock (realtime, the default) or run as fast as possible",
+    )
+    teleop.add_argument(
+        "--trials", type=at_least(1), default=None, help="stop after this many trials (headless default 1)"
+    )
+    teleop.add_argument("--seconds", type=float, default=None, help="end the session after this long [s]")
+    teleop.add_argument("--screenshot", help="save the screen after 1 s of the first trial, then stop (checks)")
+    teleop.set_defaults(handler=_teleop)
