@@ -261,7 +261,9 @@ def drive_slave(
     return commanded_position_world_m, commanded_quat_world, commanded_gripper, braking
 
 
-@numba.njit(cache=True)
+# nogil: the physics of a whole env step runs without Python's lock, so a thread beside the loop
+# (the UDP bridge answering a haptic master) is not held up for its duration.
+@numba.njit(cache=True, nogil=True)
 def run_ticks(
     model_address: int,
     data_address: int,
