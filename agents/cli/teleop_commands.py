@@ -11,7 +11,8 @@ from glovebox_env.devices.registry import DEVICES
 from glovebox_env.fidelity import FIDELITIES
 from intent.arguments import at_least
 
-#: The UDP bridge's port unless another is asked for.
+#: The UDP bridge's port unless another is asked for (glovebox_env.devices.udp.DEFAULT_PORT; not
+#: imported here, so that the command line starts without the bridge's module).
 DEFAULT_UDP_PORT = 47200
 
 
@@ -25,10 +26,9 @@ def _device_options(args: argparse.Namespace) -> dict[str, object]:
     if args.device == "udp":
         options: dict[str, object] = {"host": args.udp_host, "port": args.udp_port, "sync": args.udp_sync}
         if args.udp_key_file:
-            key_path = Path(args.udp_key_file)
-            if not key_path.is_file():
-                raise ValueError(f"{key_path}: no such key file")
-            options["key"] = key_path.read_bytes().strip()
+            from glovebox_env.devices.udp import read_key_file
+
+            options["key"] = read_key_file(Path(args.udp_key_file))
         return options
     return {}
 
@@ -60,7 +60,7 @@ def _teleop(args: argparse.Namespace) -> int:
     device = open_device(args.device, **_device_options(args))
     if args.device == "udp":
         host, port = device.address  # type: ignore[attr-defined]
-        print(f"UDP bridge listening on {host}:{port} (protocol in docs/teleop.md)")
+        print(f"UDP bridge listening on {host}:{port} (the protocol: docs/teleop.md)")
 
     def report(result: TrialResult) -> None:
         kept = f", kept in {result.file}" if result.file else ""
@@ -106,7 +106,8 @@ def _teleop(args: argparse.Namespace) -> int:
     session.close()
     counters = getattr(device, "counters", None)
     if counters is not None:
-        print(f"UDP bridge: {counters}")
+        shown = ", ".join(f"{name} {count}" for name, count in counters.items() if count)
+        print(f"UDP bridge packets: {shown or 'none'}")
     return 0 if results and all(result.success or result.partial for result in results) else 1
 
 

@@ -165,7 +165,18 @@ class MinariRecorder(TrialSink):
         self.episodes = 0
 
     def wrap(self, env: gym.Env) -> gym.Env:
-        self.collector = _minari().DataCollector(env)
+        minari = _minari()
+
+        class _Float32Actions(minari.StepDataCallback):  # type: ignore[name-defined]
+            """Stores the action in the action space's dtype (the env is stepped with float64)."""
+
+            def __call__(self, env: gym.Env, **step: Any) -> Any:
+                data = super().__call__(env, **step)
+                if data.get("action") is not None:
+                    data["action"] = np.asarray(data["action"], dtype=np.float32)
+                return data
+
+        self.collector = minari.DataCollector(env, step_data_callback=_Float32Actions)
         return self.collector
 
     def finish(self, session: TeleopSession, result: TrialResult) -> str | None:

@@ -39,7 +39,7 @@ class DeviceUnavailableError(GloveboxError, OSError):
     """
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class MasterSample:
     """What a device reports for one env step.
 
@@ -85,10 +85,26 @@ class MasterSample:
             raise ConfigurationError(f"MasterSample.gripper_closure must lie in [0, 1], got {self.gripper_closure!r}")
         object.__setattr__(self, "gripper_closure", closure)
 
+    def __eq__(self, other: object) -> bool:
+        """The same buttons and the same motion or pose, value for value."""
+        if not isinstance(other, MasterSample):
+            return NotImplemented
+        return (
+            (self.clutch, self.gripper_closure, self.deadman) == (other.clutch, other.gripper_closure, other.deadman)
+            and _same(self.motion, other.motion)
+            and _same(self.pose_master, other.pose_master)
+        )
+
+    __hash__ = None  # type: ignore[assignment]  # it holds arrays
+
     @classmethod
     def resting(cls, *, gripper_closure: float = 0.0, deadman: bool = True) -> MasterSample:
         """The hand still on the handle: no motion, no clutch."""
         return cls(motion=np.zeros(6), gripper_closure=gripper_closure, deadman=deadman)
+
+
+def _same(a: np.ndarray | None, b: np.ndarray | None) -> bool:
+    return (a is None and b is None) or (a is not None and b is not None and np.array_equal(a, b))
 
 
 class InputDevice(Protocol):
