@@ -385,3 +385,38 @@ def test_the_viewer_opens_with_the_overlay_under_xvfb(streams, tmp_path):
     # The overlay's text (near-white) in the top-left corner, where the recogniser's block is.
     corner = pixels[:100, :250]
     assert (corner.min(axis=2) > 200).sum() > 200
+
+
+@pytest.mark.integration
+def test_a_haptic_masters_stream_over_udp_gives_the_same_trial_as_in_process(tmp_path):
+    """The bridge on loopback, in sync mode, against the same pose stream fed in-process: the same recording."""
+    import runpy
+    import threading
+
+    from glovebox_env.devices.udp import UdpDevice
+
+    times, samples = simulated_stream(task="post_in", seed=2, kind="pose", **FAST)
+    path = tmp_path / "master.stream.csv"
+    write_stream(path, times, samples)
+    config = TeleopConfig(task="post_in", assist="none", seed=2, fidelity="fast")
+    with TeleopSession(config, _stream_device(path), sinks=(TrialRecorder(tmp_path / "a", operator="lab"),)) as session:
+        in_process = session.run_trial()
+    client = runpy.run_path(str(ROOT / "examples" / "udp_replay_client.py"))["main"]
+    exits: list[int] = []
+    device = UdpDevice(port=0, sync=True)
+    arguments = [str(path), "--port", str(device.address[1]), "--speed", "20", "--first-sequence", "1"]
+    sender = threading.Thread(target=lambda: exits.append(client(arguments)), daemon=True)
+    with TeleopSession(config, device, sinks=(TrialRecorder(tmp_path / "b", operator="lab"),)) as session:
+        sender.start()
+        over_udp = session.run_trial()
+        counters = device.counters
+    sender.join(timeout=60)
+    assert exits == [0] and counters["accepted"] == counters["received"] == len(samples)
+    assert in_process.success and in_process.reason == "terminated"
+    assert (over_udp.success, over_udp.duration_s, over_udp.master_path_m) == (
+        in_process.success,
+        in_process.duration_s,
+        in_process.master_path_m,
+    )
+    name = "task1_lab_trial01.csv"
+    assert (tmp_path / "a" / name).read_bytes() == (tmp_path / "b" / name).read_bytes()

@@ -91,14 +91,23 @@ class DifferentialIK:
             raise ValueError(f"dt_s must be > 0, got {dt_s}")
         q = np.asarray(joint_position_rad, dtype=float)
         error, jacobian = self.task_error(q, target_position_world_m, target_rotation_world)
+        return self._step(q, error, jacobian, dt_s)
+
+    def _step(
+        self, q: NDArray[np.float64], error: NDArray[np.float64], jacobian: NDArray[np.float64], dt_s: float
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """:meth:`step` from the task error and Jacobian at ``q``, already computed."""
         p = self.params
         gains = np.array([p.position_gain_per_s] * 3 + [p.rotation_gain_per_s] * 3)
         damped = jacobian @ jacobian.T + p.damping**2 * np.eye(6)
         task_speed = jacobian.T @ np.linalg.solve(damped, gains * error)
-        # Posture in the task's exact null space: the orthogonal projector I - J+ J (bounded even
-        # near singularities), so the posture never leaks into the TCP motion.
-        projector = np.eye(7) - np.linalg.pinv(jacobian, rcond=1e-6) @ jacobian
-        speed = task_speed + projector @ (p.posture_gain_per_s * (self.posture_rad - q))
+        if p.posture_gain_per_s == 0.0:
+            speed = task_speed  # no posture pull: its projection (an SVD) would add zeros
+        else:
+            # Posture in the task's exact null space: the orthogonal projector I - J+ J (bounded
+            # even near singularities), so the posture never leaks into the TCP motion.
+            projector = np.eye(7) - np.linalg.pinv(jacobian, rcond=1e-6) @ jacobian
+            speed = task_speed + projector @ (p.posture_gain_per_s * (self.posture_rad - q))
         # Speed limits: scale the whole step, keeping the direction of travel.
         ratio = float(np.max(np.abs(speed) / self._speed))
         if ratio > 1.0:
@@ -126,18 +135,16 @@ class DifferentialIK:
         rotation_tolerance_rad: float = 1e-3,
     ) -> tuple[NDArray[np.float64], bool]:
         """Iterate :meth:`step` until within tolerance; the joint positions and whether it got there."""
+        if not dt_s > 0.0:
+            raise ValueError(f"dt_s must be > 0, got {dt_s}")
         q = np.asarray(joint_position_rad, dtype=float)
         for _ in range(max_steps):
-            error, _ = self.task_error(q, target_position_world_m, target_rotation_world)
+            # One error and Jacobian per iteration serve both the check and the step.
+            error, jacobian = self.task_error(q, target_position_world_m, target_rotation_world)
             if (
                 np.linalg.norm(error[:3]) <= position_tolerance_m
                 and np.linalg.norm(error[3:]) <= rotation_tolerance_rad
             ):
                 return q, True
-            q, _ = self.step(
-                q,
-                target_position_world_m=target_position_world_m,
-                target_rotation_world=target_rotation_world,
-                dt_s=dt_s,
-            )
+            q, _ = self._step(q, error, jacobian, dt_s)
         return q, False
