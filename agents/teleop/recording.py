@@ -27,7 +27,7 @@ import gymnasium as gym
 import numpy as np
 
 from agents.teleop.session import TeleopSession, TrialResult, TrialSink
-from glovebox_env.datasets.generation import RecordedFile, write_recording
+from glovebox_env.datasets.generation import recorded_trial, write_recording
 from glovebox_env.datasets.manifest import MANIFEST, read_manifest, write_manifest
 from glovebox_env.devices.protocol import DeviceUnavailableError
 from glovebox_env.devices.stream import write_stream
@@ -96,24 +96,19 @@ class TrialRecorder(TrialSink):
         task = session.config.task
         name = self.next_file(task)
         self.directory.mkdir(parents=True, exist_ok=True)
-        rows = np.asarray(self._frames)
-        recorded = RecordedFile(
+        recorded = recorded_trial(
             name=name,
-            channels=("time_s", *JOINT_STATE_CHANNELS),
-            rows=rows,
-            manifest={
-                "label": TASK_CLASSES[task].label,
-                "task": task,
-                "persona": self.operator,
-                "seed": result.seed,
-                "duration_s": round(float(rows[-1, 0] - rows[0, 0]), 3),
-                "success": result.success,
-                "clutch_count": result.clutch_count,
-                "fidelity": session.config.fidelity,
-                "variability": PERSON_VARIABILITY,
-                "recoveries": 0,  # a person's errors are theirs to note; nothing counts them here
-                "partial": result.partial,
-            },
+            task=task,
+            channels=JOINT_STATE_CHANNELS,
+            rows=np.asarray(self._frames),
+            persona=self.operator,
+            seed=result.seed,
+            success=result.success,
+            clutch_count=result.clutch_count,
+            fidelity=session.config.fidelity,
+            variability=PERSON_VARIABILITY,
+            recoveries=0,  # a person's errors are theirs to note; nothing counts them here
+            partial=result.partial,
         )
         if session.samples:
             streams = self.directory / "streams"

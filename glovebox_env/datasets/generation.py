@@ -88,6 +88,46 @@ class RecordedFile:
     manifest: dict[str, object]
 
 
+def recorded_trial(
+    *,
+    name: str,
+    task: str,
+    channels: tuple[str, ...],
+    rows: np.ndarray,
+    persona: str,
+    seed: int,
+    success: bool,
+    clutch_count: int,
+    fidelity: str,
+    variability: str,
+    recoveries: int,
+    partial: bool = False,
+) -> RecordedFile:
+    """One recorded task as a file and its manifest row (:mod:`~glovebox_env.datasets.manifest`).
+
+    ``rows`` (N, 1 + C): ``time_s`` [s], then the ``channels``; the label comes from the task, the
+    duration from the first and last times.
+    """
+    return RecordedFile(
+        name=name,
+        channels=("time_s", *channels),
+        rows=rows,
+        manifest={
+            "label": TASK_CLASSES[task].label,
+            "task": task,
+            "persona": persona,
+            "seed": seed,
+            "duration_s": round(float(rows[-1, 0] - rows[0, 0]), 3),
+            "success": success,
+            "clutch_count": clutch_count,
+            "fidelity": fidelity,
+            "variability": variability,
+            "recoveries": recoveries,
+            "partial": partial,
+        },
+    )
+
+
 def persona_named(name: str) -> Persona:
     """A named persona, or ``sampledNN``: the NN-th persona drawn from the persona distribution."""
     if name in NAMED_PERSONAS:
@@ -351,25 +391,19 @@ def run_trial(spec: TrialSpec, hooks: Sequence[EpisodeHook] = ()) -> list[Record
         if not task_rows:
             continue
         events = recorder.events[index] if index < len(recorder.events) else {}
-        data = np.asarray(task_rows)
         files.append(
-            RecordedFile(
+            recorded_trial(
                 name=_file_name(spec, task),
-                channels=("time_s", *channels),
-                rows=data,
-                manifest={
-                    "label": TASK_CLASSES[task].label,
-                    "task": task,
-                    "persona": spec.persona,
-                    "seed": spec.seed,
-                    "duration_s": round(float(data[-1, 0] - data[0, 0]), 3),
-                    "success": bool(end_info.get("task_success", end_info.get("success", False))),
-                    "clutch_count": int(end_info["clutch_count"]) - int(end_info.get("clutch_since", 0)),
-                    "fidelity": spec.fidelity,
-                    "variability": spec.variability,
-                    "recoveries": recoveries(events),
-                    "partial": False,
-                },
+                task=task,
+                channels=channels,
+                rows=np.asarray(task_rows),
+                persona=spec.persona,
+                seed=spec.seed,
+                success=bool(end_info.get("task_success", end_info.get("success", False))),
+                clutch_count=int(end_info["clutch_count"]) - int(end_info.get("clutch_since", 0)),
+                fidelity=spec.fidelity,
+                variability=spec.variability,
+                recoveries=recoveries(events),
             )
         )
     return files
