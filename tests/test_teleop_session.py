@@ -420,3 +420,16 @@ def test_a_haptic_masters_stream_over_udp_gives_the_same_trial_as_in_process(tmp
     )
     name = "task1_lab_trial01.csv"
     assert (tmp_path / "a" / name).read_bytes() == (tmp_path / "b" / name).read_bytes()
+
+
+def test_without_a_display_the_viewer_is_one_clear_line(streams, monkeypatch, capsys):
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    if not sys.platform.startswith("linux"):
+        pytest.skip("the display check is Linux's (X11 or Wayland)")
+    stream = str(streams["post_in", 2])
+    with pytest.raises(SystemExit) as exit_info:
+        main(["teleop", "--task", "post_in", "--fidelity", "fast", "--device", "replay", "--stream", stream])
+    assert exit_info.value.code == 2
+    error = capsys.readouterr().err.strip()
+    assert "the viewer needs a display" in error and len(error.splitlines()) == 1

@@ -11,17 +11,23 @@ short pause; closing the window ends the session, the trial then open kept as pa
 from __future__ import annotations
 
 import os
+import sys
 import threading
 import time
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 from agents.teleop.overlay import draw_feedback_arrow, overlay_texts
-from agents.teleop.session import RealTimePacer, TeleopSession, TrialResult
+from agents.teleop.session import DisplayState, RealTimePacer, TeleopSession, TrialResult
 from glovebox_env.devices.keyboard import ASSIST_TOGGLE_KEY, RESET_KEY, KeyboardDevice
+from glovebox_env.devices.protocol import DeviceUnavailableError
 
 #: The pause between one trial's end and the next trial's start [s].
 BETWEEN_TRIALS_S = 1.5
+#: How often the overlay is updated and the viewer synced [Hz]: a screen's rate, not the
+#: loop's 100 Hz (each sync waits for the render thread's lock, and a software renderer is slow).
+DISPLAY_RATE_HZ = 30.0
 SESSION_KEYS_HELP = "F8 assist on/off  F10 reset"
 
 
@@ -64,48 +70,121 @@ def run_viewer(
     """
     import mujoco.viewer
 
+    if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        raise DeviceUnavailableError(
+            "the viewer needs a display (DISPLAY is not set): run where one is, or use --headless with a "
+            "UDP, SpaceMouse, gamepad or replayed device"
+        )
     results: list[TrialResult] = []
     pacer = RealTimePacer(session.dt_s)
-    began = time.monotonic()
     before = set(threading.enumerate())
-    with mujoco.viewer.launch_passive(
-        session.core.physics.model,
-        session.core.physics.data,
-        key_callback=key_router(session),
-        show_left_ui=False,
-        show_right_ui=False,
-    ) as viewer:
-        shot_due = [screenshot is not None]
+    # The viewer shows a copy of the simulation's data, refreshed by the display thread, so that
+    # the render thread never reads the data while a step writes it.
+    display_data = mujoco.MjData(session.core.physics.model)
+    mujoco.mj_copyData(display_data, session.core.physics.model, session.core.physics.data)
+    try:
+        handle = mujoco.viewer.launch_passive(
+            session.core.physics.model,
+            display_data,
+            key_callback=key_router(session),
+            show_left_ui=False,
+            show_right_ui=False,
+        )
+    except mujoco.FatalError as error:  # no OpenGL context on this display
+        raise DeviceUnavailableError(f"the MuJoCo viewer cannot open a window here: {error}") from None
+    with handle as viewer:
+        began = time.monotonic()  # the session's time counts from the window's opening
         with viewer.lock():
             _look_into_the_box(viewer.cam, session)
+        display = _Display(viewer, session, display_data, screenshot=screenshot)
+        display.start()
+        next_frame = [0.0]
 
         def between() -> bool:
-            state = session.display_state()
-            viewer.set_texts(overlay_texts(state, keys=SESSION_KEYS_HELP))  # takes the viewer's lock itself
-            with viewer.lock():
-                draw_feedback_arrow(viewer.user_scn, state)
-            viewer.sync()
-            if shot_due[0] and state.time_s >= 1.0:
-                time.sleep(0.3)  # let the render thread draw the synced frame
-                assert screenshot is not None
-                grab_screen(screenshot)
-                shot_due[0] = False
-                return False
-            out_of_time = seconds is not None and time.monotonic() - began >= seconds
-            return viewer.is_running() and not out_of_time
+            now = time.monotonic()
+            if now >= next_frame[0]:
+                next_frame[0] = now + 1.0 / DISPLAY_RATE_HZ
+                display.offer()
+            out_of_time = seconds is not None and now - began >= seconds
+            return viewer.is_running() and not out_of_time and not display.shot_taken.is_set()
 
-        while viewer.is_running():
-            result = session.run_trial(pacer=pacer, between=between)
-            results.append(result)
-            report(result)
-            if result.reason == "interrupted" or (trials is not None and len(results) >= trials):
-                break
-            time.sleep(BETWEEN_TRIALS_S)
+        try:
+            while viewer.is_running():
+                result = session.run_trial(pacer=pacer, between=between)
+                results.append(result)
+                report(result)
+                if result.reason == "interrupted" or (trials is not None and len(results) >= trials):
+                    break
+                time.sleep(BETWEEN_TRIALS_S)
+        finally:
+            display.stop()
     # The viewer renders on a daemon thread; GLFW is terminated at exit, which must not happen
     # while that thread still tears its window down.
     for thread in set(threading.enumerate()) - before:
         thread.join(timeout=5.0)
     return results
+
+
+class _Display:
+    """Feeds the viewer from its own thread: the paced loop never waits on the renderer.
+
+    Each sync and overlay update waits for the viewer's render thread to finish its frame (tens
+    of milliseconds with a software renderer). The loop only offers a frame (a copy of the data
+    and the display state, skipped while the last one is still being shown); this thread hands
+    it to the viewer.
+    """
+
+    def __init__(self, viewer: Any, session: TeleopSession, data: Any, *, screenshot: Path | None) -> None:
+        self.viewer = viewer
+        self.session = session
+        self.data = data
+        self.screenshot = screenshot
+        self.shot_taken = threading.Event()
+        self._lock = threading.Lock()
+        self._fresh = threading.Event()
+        self._stopping = threading.Event()
+        self._state: DisplayState | None = None
+        self._thread = threading.Thread(target=self._run, name="teleop display", daemon=True)
+
+    def start(self) -> None:
+        self._thread.start()
+
+    def offer(self) -> None:
+        """The loop's side: copy the current frame, unless the last one is still being shown."""
+        import mujoco
+
+        if not self._lock.acquire(blocking=False):
+            return
+        try:
+            physics = self.session.core.physics
+            mujoco.mj_copyData(self.data, physics.model, physics.data)
+            self._state = self.session.display_state()
+        finally:
+            self._lock.release()
+        self._fresh.set()
+
+    def stop(self) -> None:
+        self._stopping.set()
+        self._fresh.set()
+        self._thread.join(timeout=5.0)
+
+    def _run(self) -> None:
+        viewer = self.viewer
+        while not self._stopping.is_set():
+            self._fresh.wait()
+            self._fresh.clear()
+            with self._lock:
+                state = self._state
+                if state is None or self._stopping.is_set():
+                    continue
+                viewer.set_texts(overlay_texts(state, keys=SESSION_KEYS_HELP))  # takes the viewer's lock itself
+                with viewer.lock():
+                    draw_feedback_arrow(viewer.user_scn, state)
+                viewer.sync()
+            if self.screenshot is not None and not self.shot_taken.is_set() and state.time_s >= 1.0:
+                time.sleep(0.5)  # let the render thread draw the synced frame
+                grab_screen(self.screenshot)
+                self.shot_taken.set()
 
 
 def _look_into_the_box(camera: object, session: TeleopSession) -> None:
