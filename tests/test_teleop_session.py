@@ -433,3 +433,69 @@ def test_without_a_display_the_viewer_is_one_clear_line(streams, monkeypatch, ca
     assert exit_info.value.code == 2
     error = capsys.readouterr().err.strip()
     assert "the viewer needs a display" in error and len(error.splitlines()) == 1
+
+
+def test_every_trial_replays_the_stream_from_its_start(streams, tmp_path):
+    """A stream shorter than the task ends each trial the same way, not just the first."""
+    times, samples = read_stream(streams["post_in", 2])
+    device = StreamDevice(times[:300], samples[:300])  # 3 s of the person, then the hand still
+    config = TeleopConfig(task="post_in", assist="none", seed=2, fidelity="fast")
+    with TeleopSession(config, device, sinks=(TrialRecorder(tmp_path, operator="fay"),)) as session:
+        first, second = session.run_trial(), session.run_trial()
+    assert first.reason == second.reason == "stream ended"
+    assert first.duration_s == pytest.approx(3.0 + 1.0, abs=0.02)  # the stream, then STREAM_TAIL_S
+    assert second.duration_s == first.duration_s
+    assert [row["file"] for row in read_manifest(tmp_path)] == ["task1_fay_trial01.csv", "task1_fay_trial02.csv"]
+
+
+def test_a_reset_before_the_first_step_keeps_no_empty_trial(streams, tmp_path):
+    config = TeleopConfig(task="post_in", assist="none", seed=2, fidelity="fast")
+    with TeleopSession(config, _stream_device(streams["post_in", 2]), sinks=(TrialRecorder(tmp_path, operator="gil"),)) as session:  # fmt: skip
+        session.start_trial()
+        session.request_reset()  # F10 twice: the new trial is reset before it moved
+        assert session.step() == "reset"
+        result = session.finish_trial("reset")
+    assert result.file is None and read_manifest(tmp_path) == []
+
+
+class _Failing(_CtrlC):
+    """A device that breaks (unplugged, a driver crash) after ``steps`` polls."""
+
+    def poll(self, time_s: float) -> MasterSample:
+        self.steps -= 1
+        if self.steps < 0:
+            raise OSError("the device went away")
+        return MasterSample.resting()
+
+
+def test_an_error_mid_trial_keeps_the_trial_as_partial_and_is_raised_again(tmp_path):
+    config = TeleopConfig(task="post_in", assist="intent", fidelity="fast")
+    session = TeleopSession(config, _Failing(40), sinks=(TrialRecorder(tmp_path, operator="hal"),))
+    with session, pytest.raises(OSError, match="went away"):
+        session.run_trial()
+    assert session.last_result is not None and session.last_result.partial
+    (row,) = read_manifest(tmp_path)
+    assert row["partial"] == "True"
+    assert np.loadtxt(tmp_path / row["file"], delimiter=",", skiprows=1).shape == (41, 25)
+
+
+def test_the_viewers_keys_reach_the_session_and_the_keyboard(streams):
+    from agents.teleop.viewer import key_router
+    from glovebox_env.devices.keyboard import ASSIST_TOGGLE_KEY, RESET_KEY, KeyboardDevice
+
+    now = [0.0]
+    keyboard = KeyboardDevice(clock=lambda: now[0])
+    config = TeleopConfig(task="place_floor", assist="intent", seed=2, fidelity="fast")
+    with TeleopSession(config, keyboard) as session:
+        session.start_trial()
+        on_key = key_router(session)
+        on_key(ASSIST_TOGGLE_KEY)  # from the viewer's thread: applied at the next step
+        assert not session.assist_enabled
+        session.step()
+        assert session._switch is not None and not session._switch.enabled
+        on_key(ord("D"))  # the keyboard's: hand right
+        assert keyboard.poll(0.0).motion[0] > 0.0
+        session.step()
+        assert session.episode is not None and session.episode.action[0] > 0.0
+        on_key(RESET_KEY)
+        assert session.step() == "reset"

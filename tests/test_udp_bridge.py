@@ -27,6 +27,7 @@ from glovebox_env.devices.protocol import DeviceUnavailableError, MasterSample, 
 from glovebox_env.devices.stream import StreamDevice, read_stream, simulated_stream, write_stream
 from glovebox_env.devices.udp import (
     DROP_REASONS,
+    FLAG_END_OF_STREAM,
     POSE_BODY,
     POSE_MAGIC,
     POSE_PACKET_SIZE,
@@ -306,6 +307,23 @@ def test_replayed_out_of_order_and_stale_packets_are_dropped(keyed, clock):
     client.send(raw_pose(sequence=13, sender_time_s=5.5))  # on time again
     assert client.reply().sequence == 13
     assert_every_datagram_counted(device.counters)
+
+
+def test_an_ended_stream_is_finished_and_a_new_one_may_start_from_time_zero(keyed, clock):
+    device, client = keyed
+    client.send(raw_pose(sequence=1, sender_time_s=7.0))
+    client.reply()
+    assert not device.finished
+    client.send(raw_pose(sequence=2, sender_time_s=7.01, flags=FLAG_END_OF_STREAM))
+    assert client.reply().end_of_stream_received
+    assert device.finished
+    clock.now_s += 30.0  # the driver starts its next stream half a minute later, its clock from 0
+    client.send(raw_pose(sequence=3, sender_time_s=0.0, position_m=(0.05, 0.0, 0.0)))
+    assert client.reply().sequence == 3
+    assert not device.finished and device.poll(0.0).pose_master[0] == 0.05
+    client.send(raw_pose(sequence=4, sender_time_s=-1.0))  # within a stream, time never runs back
+    counters = wait_received(device, 4)
+    assert counters["out_of_order"] == 1 and counters["accepted"] == 3
 
 
 # ---------------------------------------------------------------------- the dead-man

@@ -5,15 +5,31 @@ from __future__ import annotations
 import argparse
 import signal
 import sys
+import time
+from collections.abc import Callable
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from glovebox_env.devices.registry import DEVICES
 from glovebox_env.fidelity import FIDELITIES
 from intent.arguments import at_least
 
+if TYPE_CHECKING:
+    from agents.teleop.session import TeleopSession, TrialResult
+
 #: The UDP bridge's port unless another is asked for (glovebox_env.devices.udp.DEFAULT_PORT; not
 #: imported here, so that the command line starts without the bridge's module).
 DEFAULT_UDP_PORT = 47200
+
+
+def _positive_seconds(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number of seconds, got {text!r}") from None
+    if not value > 0.0:
+        raise argparse.ArgumentTypeError(f"the session's length must be positive, got {text!r}")
+    return value
 
 
 def _device_options(args: argparse.Namespace) -> dict[str, object]:
@@ -35,7 +51,7 @@ def _device_options(args: argparse.Namespace) -> dict[str, object]:
 
 def _teleop(args: argparse.Namespace) -> int:
     from agents.teleop.recording import MinariRecorder, TrialRecorder, check_operator_name
-    from agents.teleop.session import RealTimePacer, TeleopConfig, TeleopSession, TrialResult, TrialSink
+    from agents.teleop.session import TeleopConfig, TeleopSession, TrialSink
     from glovebox_env.devices.registry import open_device
 
     config = TeleopConfig(
@@ -71,44 +87,70 @@ def _teleop(args: argparse.Namespace) -> int:
             f"{result.clutch_count} clutches, master path {result.master_path_m:.2f} m{kept}"
         )
 
-    # SIGTERM (a closed terminal, a job manager) ends the session as Ctrl-C does: the open trial is kept.
-    signal.signal(signal.SIGTERM, signal.default_int_handler)
-    session = TeleopSession(config, device, sinks=tuple(sinks))
+    try:
+        session = TeleopSession(config, device, sinks=tuple(sinks))
+    except BaseException:
+        device.close()  # a model that does not load, say: the device's socket or thread goes too
+        raise
     print(
         f"teleop: {config.task} with assist {config.assist} on {args.device}, fidelity {config.fidelity}"
         + (f", recording as {args.operator}" if sinks else "")
     )
     results: list[TrialResult] = []
+    # SIGTERM (a closed terminal, a job manager) ends the session as Ctrl-C does: the open trial is kept.
+    previous_sigterm = signal.signal(signal.SIGTERM, signal.default_int_handler)
+    interrupted = False
     try:
-        if args.headless:
-            pacer = RealTimePacer(session.dt_s) if args.pace == "realtime" else None
-            for _ in range(args.trials or 1):
-                result = session.run_trial(pacer=pacer)
-                results.append(result)
-                report(result)
-            if pacer is not None and pacer.timing.compute_s:
-                factor = pacer.timing.real_time_factor(session.dt_s)
-                print(f"loop: {factor:.1f}x faster than real time, {pacer.timing.late_ticks} late ticks")
-        else:
-            from agents.teleop.viewer import run_viewer
-
-            results = run_viewer(
-                session,
-                trials=args.trials,
-                seconds=args.seconds,
-                screenshot=Path(args.screenshot) if args.screenshot else None,
-                report=report,
-            )
-    except KeyboardInterrupt:
-        print("interrupted: the open trial is kept as partial", file=sys.stderr)
-        session.close()
+        with session:
+            try:
+                results = _run_trials(session, args, report)
+            except KeyboardInterrupt:
+                interrupted = True
+                if session.last_result is not None and session.last_result not in results:
+                    report(session.last_result)
+                print("interrupted: the session ended", file=sys.stderr)
+    finally:
+        signal.signal(signal.SIGTERM, previous_sigterm)
+        counters = getattr(device, "counters", None)
+        if counters is not None:
+            shown = ", ".join(f"{name} {count}" for name, count in counters.items() if count)
+            print(f"UDP bridge packets: {shown or 'none'}")
+    if interrupted:
         return 130
-    session.close()
-    counters = getattr(device, "counters", None)
-    if counters is not None:
-        shown = ", ".join(f"{name} {count}" for name, count in counters.items() if count)
-        print(f"UDP bridge packets: {shown or 'none'}")
     return 0 if results and all(result.success or result.partial for result in results) else 1
+
+
+def _run_trials(session: TeleopSession, args: argparse.Namespace, report: Callable[[TrialResult], None]) -> list:
+    """The session's trials, headless or in the viewer; each reported as it ends."""
+    if not args.headless:
+        from agents.teleop.viewer import run_viewer
+
+        return run_viewer(
+            session,
+            trials=args.trials,
+            seconds=args.seconds,
+            screenshot=Path(args.screenshot) if args.screenshot else None,
+            report=report,
+        )
+    from agents.teleop.session import RealTimePacer
+
+    results = []
+    pacer = RealTimePacer(session.dt_s) if args.pace == "realtime" else None
+    began = time.monotonic()
+
+    def within_time() -> bool:
+        return args.seconds is None or time.monotonic() - began < args.seconds
+
+    for _ in range(args.trials or 1):
+        result = session.run_trial(pacer=pacer, between=within_time)
+        results.append(result)
+        report(result)
+        if result.reason == "interrupted":
+            break
+    if pacer is not None and pacer.timing.compute_s:
+        factor = pacer.timing.real_time_factor(session.dt_s)
+        print(f"loop: {factor:.1f}x faster than real time, {pacer.timing.late_ticks} late ticks")
+    return results
 
 
 def add_teleop_commands(commands: argparse._SubParsersAction) -> None:
@@ -168,6 +210,11 @@ def add_teleop_commands(commands: argparse._SubParsersAction) -> None:
     teleop.add_argument(
         "--trials", type=at_least(1), default=None, help="stop after this many trials (headless default 1)"
     )
-    teleop.add_argument("--seconds", type=float, default=None, help="end the session after this long [s]")
+    teleop.add_argument(
+        "--seconds",
+        type=_positive_seconds,
+        default=None,
+        help="end the session after this long [s] (the trial then open is kept as partial)",
+    )
     teleop.add_argument("--screenshot", help="save the screen after 1 s of the first trial, then stop (checks)")
     teleop.set_defaults(handler=_teleop)

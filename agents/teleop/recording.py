@@ -19,6 +19,7 @@ every step; a partial trial's episode ends truncated.
 
 from __future__ import annotations
 
+import importlib.util
 import re
 from pathlib import Path
 from typing import Any
@@ -64,9 +65,14 @@ class TrialRecorder(TrialSink):
         self.operator = check_operator_name(operator)
         if self.directory.exists() and not self.directory.is_dir():
             raise ConfigurationError(f"{self.directory} is a file, not a recording folder")
-        # A folder that is not a manifest folder, or one whose manifest is broken, is refused now,
-        # before the person spends a trial on it.
-        self._rows: list[dict[str, object]] = [dict(row) for row in read_manifest(self.directory)]
+        # A folder whose manifest is broken, or one of CSV files without a manifest (which a new
+        # manifest would hide from the loaders), is refused now, before a trial is spent on it.
+        if self.directory.is_dir() and not (self.directory / MANIFEST).exists() and any(self.directory.glob("*.csv")):
+            raise ConfigurationError(
+                f"{self.directory} holds CSV files but no {MANIFEST}: a manifest written there would hide them "
+                "from `glovebox intent train`; record into another folder"
+            )
+        read_manifest(self.directory)
         self._frames: list[np.ndarray] = []
 
     def start(self, session: TeleopSession) -> None:
@@ -83,18 +89,20 @@ class TrialRecorder(TrialSink):
     def _frame(observation: dict[str, np.ndarray], time_s: float) -> np.ndarray:
         return np.concatenate(([time_s], observation["joint_state"]))
 
-    def next_file(self, task: str) -> str:
-        """The file name the next trial of ``task`` gets: the first trial number not yet used."""
+    def next_file(self, task: str, rows: list[dict[str, str]] | None = None) -> str:
+        """The file name the next trial of ``task`` gets: one past the highest trial number in the folder."""
         label = TASK_CLASSES[task].label
-        used = {str(row["file"]) for row in self._rows} | {path.name for path in self.directory.glob("*.csv")}
-        trial = 1
-        while f"task{label}_{self.operator}_trial{trial:02d}.csv" in used:
-            trial += 1
-        return f"task{label}_{self.operator}_trial{trial:02d}.csv"
+        rows = read_manifest(self.directory) if rows is None else rows
+        used = {row["file"] for row in rows} | {path.name for path in self.directory.glob("*.csv")}
+        pattern = re.compile(rf"^task{label}_{re.escape(self.operator)}_trial(\d+)\.csv$")
+        numbers = [int(found.group(1)) for name in used if (found := pattern.match(name))]
+        return f"task{label}_{self.operator}_trial{max(numbers, default=0) + 1:02d}.csv"
 
     def finish(self, session: TeleopSession, result: TrialResult) -> str | None:
         task = session.config.task
-        name = self.next_file(task)
+        # The manifest as it is now: another session or `glovebox generate` may have added rows.
+        rows: list[dict[str, object]] = [dict(row) for row in read_manifest(self.directory)]
+        name = self.next_file(task, [{key: str(value) for key, value in row.items()} for row in rows])
         self.directory.mkdir(parents=True, exist_ok=True)
         recorded = recorded_trial(
             name=name,
@@ -116,9 +124,8 @@ class TrialRecorder(TrialSink):
             times = [index * session.dt_s for index in range(len(session.samples))]
             write_stream(streams / f"{Path(name).stem}.stream.csv", times, session.samples)
         write_recording(self.directory, recorded)
-        self._rows = [row for row in self._rows if row["file"] != name]
-        self._rows.append({"file": name, **recorded.manifest})
-        write_manifest(self.directory, self._rows)
+        rows.append({"file": name, **recorded.manifest})
+        write_manifest(self.directory, rows)
         return str(self.directory / name)
 
     @property
@@ -127,12 +134,16 @@ class TrialRecorder(TrialSink):
 
 
 def _minari() -> Any:
-    try:
-        import minari  # type: ignore[import-untyped]
-    except ImportError:
+    # minari.DataCollector keeps its episodes in jax's trees and writes them with h5py; without
+    # them the first step would fail, after the person started the trial.
+    missing = [name for name in ("minari", "jax", "h5py") if importlib.util.find_spec(name) is None]
+    if missing:
         raise DeviceUnavailableError(
-            "recording a Minari dataset needs the minari extra: pip install 'glovebox[minari]'"
-        ) from None
+            f"recording a Minari dataset needs the minari extra (missing {', '.join(missing)}): "
+            "pip install 'glovebox[minari]'"
+        )
+    import minari  # type: ignore[import-untyped]
+
     return minari
 
 

@@ -17,6 +17,7 @@ assist: the session adds no state of its own to the loop.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import time
 from collections.abc import Callable
@@ -267,25 +268,33 @@ class TeleopSession:
             self._switch = _SwitchedAssist(AssistHook(self.assist, self.recognizer))
         self.meter = MeterHook()
         self.trial = 0
+        #: The last trial's result (also of one ended by an error; None before the first).
+        self.last_result: TrialResult | None = None
         self.episode: Episode | None = None
         self.sample: MasterSample | None = None
         self.samples: list[MasterSample] = []
         self._reset_requested = False
+        self._assist_wanted = self._switch is not None
         self._stream_tail_steps = 0
 
-    # -- the person's keys -------------------------------------------------------------------
+    # -- the person's keys (called from the viewer's thread: they only leave a request, which
+    # the loop's thread applies at its next step) ------------------------------------------ -------------------------------------------------------------------
 
     @property
     def assist_enabled(self) -> bool:
-        """The assist is on (False: none configured, or switched off)."""
-        return self._switch is not None and self._switch.enabled
+        """The assist is on, or asked to be from the next step (False: none configured, or switched off)."""
+        return self._assist_wanted
 
     def toggle_assist(self) -> None:
-        """Switch the assist off (the operator alone) or back on (the arbiter starts afresh)."""
-        if self._switch is None or self.assist is None:
+        """Switch the assist off (the operator alone) or back on (the arbiter starts afresh), from the next step."""
+        if self._switch is not None:
+            self._assist_wanted = not self._assist_wanted
+
+    def _apply_assist_switch(self) -> None:
+        if self._switch is None or self.assist is None or self._switch.enabled == self._assist_wanted:
             return
-        self._switch.enabled = not self._switch.enabled
-        if self._switch.enabled:
+        self._switch.enabled = self._assist_wanted
+        if self._assist_wanted:
             self.assist.reset(true_task=self.config.task)
 
     def request_reset(self) -> None:
@@ -339,13 +348,14 @@ class TeleopSession:
         episode = self._episode()
         if self._reset_requested:
             return "reset"
+        self._apply_assist_switch()
         episode.step()
         self.device.feedback(episode.observation["feedback_wrench"])
         if episode.terminated:
             return "terminated"
         if episode.truncated or episode.steps >= Episode.max_steps(self.env):
             return "time limit"
-        if getattr(self.device, "finished", False):
+        if getattr(self.device, "finished", False):  # a replayed stream ran out
             self._stream_tail_steps += 1
             if self._stream_tail_steps * self.dt_s >= STREAM_TAIL_S:
                 return "stream ended"
@@ -368,9 +378,19 @@ class TeleopSession:
             master_path_m=self.meter.meter.path_m,
             partial=END_REASONS[reason],
         )
-        files = [sink.finish(self, result) for sink in self.sinks]
-        written = next((name for name in files if name), None)
         self.episode = None
+        if episode.steps == 0:  # ended before its first step (F10 twice): nothing to keep
+            return result
+        files: list[str | None] = []
+        failure: Exception | None = None
+        for sink in self.sinks:
+            try:
+                files.append(sink.finish(self, result))
+            except Exception as error:  # the other sinks still keep the trial
+                failure = failure or error
+        if failure is not None:
+            raise failure
+        written = next((name for name in files if name), None)
         return TrialResult(**{**result.__dict__, "file": written})
 
     def run_trial(
@@ -378,9 +398,9 @@ class TeleopSession:
     ) -> TrialResult:
         """Run one trial to its end; paced to the wall clock with a ``pacer``.
 
-        ``between`` runs after each step (the viewer's sync); returning False ends the trial as
-        interrupted (the window closed). Ctrl-C ends it so too, and is raised again after the
-        trial is kept.
+        ``between`` runs after each step (the viewer's frame, a deadline); returning False ends
+        the trial as interrupted (the window closed). Ctrl-C, or any error (a device that fails,
+        a full disk), ends it so too, and is raised again after the trial is kept.
         """
         self.start_trial()
         if pacer is not None:
@@ -396,10 +416,13 @@ class TeleopSession:
                     pacer.timing.compute_s.append(time.perf_counter() - tick)
                 if reason is None and between is not None and not between():
                     reason = "interrupted"
-        except KeyboardInterrupt:
-            self.finish_trial("interrupted")
+        except BaseException:
+            if self.episode is not None:
+                with contextlib.suppress(Exception):  # the error that ended the trial is the one to report
+                    self.last_result = self.finish_trial("interrupted")
             raise
-        return self.finish_trial(reason)
+        self.last_result = self.finish_trial(reason)
+        return self.last_result
 
     def _episode(self) -> Episode:
         if self.episode is None:
@@ -440,11 +463,15 @@ class TeleopSession:
     # -- the session's end -------------------------------------------------------------------
 
     def close(self) -> None:
-        """Close the sinks, the device and the env."""
-        for sink in self.sinks:
-            sink.close()
-        self.device.close()
-        self.env.close()
+        """Close the sinks (a Minari dataset is written here), the device and the env; each even if one fails."""
+        errors: list[BaseException] = []
+        for close in (*(sink.close for sink in self.sinks), self.device.close, self.env.close):
+            try:
+                close()
+            except Exception as error:
+                errors.append(error)
+        if errors:
+            raise errors[0]
 
     def __enter__(self) -> TeleopSession:
         return self

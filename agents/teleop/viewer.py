@@ -1,11 +1,12 @@
 """The MuJoCo viewer around a teleop session: trials one after another, the overlay, the keys.
 
-The passive viewer (``mujoco.viewer.launch_passive``) renders in its own thread; the session
-steps in this one, paced to the wall clock, and after each step the overlay and the arrow are
-updated and the viewer synced. F8 switches the assist off and on, F10 ends the trial (kept as
-partial) and starts the next; with the keyboard as the device every other key goes to it. A
-trial that ends by itself (the task done, the time limit) is followed by the next after a
-short pause; closing the window ends the session, the trial then open kept as partial.
+The passive viewer (``mujoco.viewer.launch_passive``) renders in its own thread, a copy of the
+simulation's data that a display thread of this module refreshes at :data:`DISPLAY_RATE_HZ`
+with the overlay and the feedback arrow; the session steps in the calling thread, paced to the
+wall clock, and never waits on the renderer. F8 switches the assist off and on, F10 ends the
+trial (kept as partial) and starts the next; with the keyboard as the device every other key
+goes to it. A trial that ends by itself (the task done, the time limit) is followed by the next
+after a short pause; closing the window ends the session, the trial then open kept as partial.
 """
 
 from __future__ import annotations
@@ -92,37 +93,47 @@ def run_viewer(
         )
     except mujoco.FatalError as error:  # no OpenGL context on this display
         raise DeviceUnavailableError(f"the MuJoCo viewer cannot open a window here: {error}") from None
-    with handle as viewer:
-        began = time.monotonic()  # the session's time counts from the window's opening
-        with viewer.lock():
-            _look_into_the_box(viewer.cam, session)
-        display = _Display(viewer, session, display_data, screenshot=screenshot)
-        display.start()
-        next_frame = [0.0]
+    try:
+        with handle as viewer:
+            began = time.monotonic()  # the session's time counts from the window's opening
+            with viewer.lock():
+                _look_into_the_box(viewer.cam, session)
+            display = _Display(viewer, session, display_data, screenshot=screenshot)
+            display.start()
+            next_frame = [0.0]
 
-        def between() -> bool:
-            now = time.monotonic()
-            if now >= next_frame[0]:
-                next_frame[0] = now + 1.0 / DISPLAY_RATE_HZ
-                display.offer()
-            out_of_time = seconds is not None and now - began >= seconds
-            return viewer.is_running() and not out_of_time and not display.shot_taken.is_set()
+            def between() -> bool:
+                now = time.monotonic()
+                if now >= next_frame[0]:
+                    next_frame[0] = now + 1.0 / DISPLAY_RATE_HZ
+                    display.offer()
+                out_of_time = seconds is not None and now - began >= seconds
+                return viewer.is_running() and not out_of_time and not display.done.is_set()
 
-        try:
-            while viewer.is_running():
-                result = session.run_trial(pacer=pacer, between=between)
-                results.append(result)
-                report(result)
-                if result.reason == "interrupted" or (trials is not None and len(results) >= trials):
-                    break
-                time.sleep(BETWEEN_TRIALS_S)
-        finally:
-            display.stop()
-    # The viewer renders on a daemon thread; GLFW is terminated at exit, which must not happen
-    # while that thread still tears its window down.
+            try:
+                while viewer.is_running():
+                    result = session.run_trial(pacer=pacer, between=between)
+                    results.append(result)
+                    report(result)
+                    display.raise_failure()
+                    if result.reason == "interrupted" or (trials is not None and len(results) >= trials):
+                        break
+                    time.sleep(BETWEEN_TRIALS_S)
+            finally:
+                display.stop()
+    finally:
+        _join_the_viewer(before)
+    return results
+
+
+def _join_the_viewer(before: set[threading.Thread]) -> None:
+    """Wait for the viewer's threads to end (it has been closed).
+
+    The viewer renders on a daemon thread, and GLFW is terminated at exit, which must not
+    happen while that thread still tears its window down.
+    """
     for thread in set(threading.enumerate()) - before:
         thread.join(timeout=5.0)
-    return results
 
 
 class _Display:
@@ -139,7 +150,9 @@ class _Display:
         self.session = session
         self.data = data
         self.screenshot = screenshot
-        self.shot_taken = threading.Event()
+        #: Set once the screenshot is saved, or the display failed (:meth:`raise_failure`).
+        self.done = threading.Event()
+        self._failure: BaseException | None = None
         self._lock = threading.Lock()
         self._fresh = threading.Event()
         self._stopping = threading.Event()
@@ -168,7 +181,19 @@ class _Display:
         self._fresh.set()
         self._thread.join(timeout=5.0)
 
+    def raise_failure(self) -> None:
+        """Raise what ended the display thread, as one line."""
+        if self._failure is not None:
+            raise DeviceUnavailableError(f"the viewer's display failed: {self._failure}") from None
+
     def _run(self) -> None:
+        try:
+            self._show()
+        except Exception as error:  # the loop ends the trial and reports it; no frozen window
+            self._failure = error
+            self.done.set()
+
+    def _show(self) -> None:
         viewer = self.viewer
         while not self._stopping.is_set():
             self._fresh.wait()
@@ -181,10 +206,10 @@ class _Display:
                 with viewer.lock():
                     draw_feedback_arrow(viewer.user_scn, state)
                 viewer.sync()
-            if self.screenshot is not None and not self.shot_taken.is_set() and state.time_s >= 1.0:
+            if self.screenshot is not None and not self.done.is_set() and state.time_s >= 1.0:
                 time.sleep(0.5)  # let the render thread draw the synced frame
                 grab_screen(self.screenshot)
-                self.shot_taken.set()
+                self.done.set()
 
 
 def _look_into_the_box(camera: object, session: TeleopSession) -> None:

@@ -111,7 +111,8 @@ class StreamDevice:
     """Replays a stream in-process: each poll gets the latest sample at or before its time.
 
     Before the stream's first sample the first one holds; after its last, the last one with the
-    hand still (motion zero, the pose kept): the person has stopped.
+    hand still (motion zero, the pose kept): the person has stopped, and :attr:`finished` is
+    True. Times are the trial's, so each trial of a session replays the stream from its start.
     """
 
     name = "replay"
@@ -142,8 +143,9 @@ class StreamDevice:
     def poll(self, time_s: float) -> MasterSample:
         # A small tolerance: the env's clock sums steps of dt and drifts by ulps from the stream's times.
         index = int(np.searchsorted(self.times_s, time_s + 1e-9, side="right")) - 1
-        if time_s > self.end_s + 1e-9:
-            self._finished = True
+        # Per poll: a new trial polls from 0 again and replays the stream from its start.
+        self._finished = time_s > self.end_s + 1e-9
+        if self._finished:
             return self._stopped
         return self.samples[max(index, 0)]
 

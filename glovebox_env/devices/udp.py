@@ -507,7 +507,7 @@ class UdpDevice:
         if self._key is None and not ipaddress.ip_address(sockaddr[0].split("%")[0]).is_loopback:
             raise ConfigurationError(
                 f"the UDP bridge binds {host!r} ({sockaddr[0]}), which is not a loopback address, without a key: "
-                "anyone on that network could drive the arm; give a shared key (--key-file) or bind 127.0.0.1"
+                "anyone on that network could drive the arm; give a shared key (glovebox teleop --udp-key-file) or bind 127.0.0.1"
             )
         if sync_timeout_s <= 0.0 or workspace_half_extent_m <= 0.0 or workspace_margin_m < 0.0:
             raise ConfigurationError("sync_timeout_s and workspace_half_extent_m must be positive, the margin >= 0")
@@ -574,6 +574,18 @@ class UdpDevice:
         """Datagrams dropped so far, all reasons together."""
         with self._lock:
             return self._dropped()
+
+    @property
+    def finished(self) -> bool:
+        """The stream has ended: its end-of-stream packet was accepted and (sync) the polls passed its last sample.
+
+        The teleop session ends the trial a second later; a new stream (sender time from 0,
+        sequence numbers still increasing) then drives the next trial.
+        """
+        with self._lock:
+            if not self._ended or self._latest is None:
+                return False
+            return not self.sync or self._last_poll_s > self._latest.sender_time_s + 1e-9
 
     @property
     def alive(self) -> bool:
@@ -746,6 +758,9 @@ class UdpDevice:
             if timed_out and not self._silent:
                 counters["deadman_timeouts"] += 1  # the thread did not wake during the silence
             self._silent = False
+            if self._ended and self.sync:  # a new stream: its times start again
+                self._history.clear()
+                self._history_times_s.clear()
             self._latest = packet
             self._latest_wall_s = now_s
             self._ended = packet.end_of_stream
@@ -769,13 +784,16 @@ class UdpDevice:
         """Why ``packet`` does not continue the stream (replayed, out of order, stale), or None; commits the clock estimate."""
         if packet.sequence <= self._newest_sequence:
             return "replayed" if packet.sequence in self._recent_set else "out_of_order"
-        if self._latest is not None and packet.sender_time_s < self._latest.sender_time_s:
+        # After an end-of-stream packet a new stream may begin, its sender time from 0 again (the
+        # sequence numbers still increase); within a stream time never runs backwards.
+        new_stream = self._ended
+        if self._latest is not None and not new_stream and packet.sender_time_s < self._latest.sender_time_s:
             return "out_of_order"
         if self.sync:
             return None
         observed_s = now_s - packet.sender_time_s
         offset_s = observed_s
-        if self._offset_s is not None:
+        if self._offset_s is not None and not new_stream:  # a new stream's clock offset is its own
             offset_s = min(self._offset_s + CLOCK_DRIFT_ALLOWANCE * (now_s - self._offset_wall_s), observed_s)
         if observed_s - offset_s > STALE_DELAY_S:
             return "stale"
