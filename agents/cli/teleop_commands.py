@@ -163,7 +163,8 @@ def add_teleop_commands(commands: argparse._SubParsersAction) -> None:
         description="Open the MuJoCo viewer on the glovebox and drive TASK through a device in real time, with "
         "the recogniser and the assist running as in the effort study, their state on screen (the recogniser's "
         "top tasks, the assist's weight and task, clutch, dead-man, the feedback force as a number and an arrow "
-        "at the TCP). F8 switches the assist off and on, F10 resets the task; closing the window ends the "
+        "at the TCP). F8 switches the assist off and on, F10 ends the trial (kept as partial) and starts the next "
+        "(the next seed); closing the window ends the "
         "session. With --record each trial is written in the generated layout (CSV per trial + manifest.csv) "
         "for `glovebox intent train --data DIR`. Exit status 1 if a whole trial failed.",
     )

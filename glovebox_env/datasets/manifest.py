@@ -5,7 +5,7 @@ the file name, the task's label (1-7) and name, the operator (persona), the tria
 duration [s], whether the task succeeded, the clutch presses, the simulation's fidelity, the
 operators' variability level (``person`` for a person's own trials, ``glovebox teleop``), the
 errors the operator made and recovered from in the task, and whether the trial is partial (cut
-off before its end: the teleop window closed or Ctrl-C).
+off before its end: the teleop window closed, Ctrl-C, or the person's reset key).
 :mod:`intent.recordings` reads the same files (it imports nothing of the simulation, so it reads
 the columns it needs by name: ``file``, ``label``, ``task``, ``persona``, ``success``). Every
 write goes to a temporary file renamed into place.

@@ -24,8 +24,8 @@ Buttons: the left one (index 0) is the clutch, held; the right one (index 1) tog
 gripper on each press, since a SpaceMouse button is a momentary switch. The dead-man is always
 engaged: the puck has no such switch, and its spring brings it back to centre when the hand
 lets go, where the dead band makes the motion exactly zero, so the arm holds still. A read that
-fails (the puck unplugged) opens the dead-man for good: the arm holds still and the session
-sees :attr:`SpaceMouseDevice.connected` false.
+fails (the puck unplugged) opens the dead-man for good: the arm holds still, the overlay shows
+the dead-man released, and :attr:`SpaceMouseDevice.connected` turns false.
 
 The mapping (:class:`SpaceMouseMapping`, pure) is apart from the I/O (:class:`SpaceMouseDevice`
 wraps any object with ``read()`` and ``close()``), so the tests feed it fake states;
