@@ -156,5 +156,5 @@ def test_a_damaged_manifest_names_its_line(tmp_path):
     with pytest.raises(RecordingError, match=r"manifest\.csv, line 3: label 'x' is not an integer"):
         load_recordings(tmp_path)
     manifest.write_text("\n".join([*lines[:2], ",".join(fields[:3])]) + "\n")
-    with pytest.raises(RecordingError, match=r"manifest\.csv, line 3: 3 fields for 11 columns"):
+    with pytest.raises(RecordingError, match=r"manifest\.csv, line 3: 3 fields for 12 columns"):
         load_recordings(tmp_path)
