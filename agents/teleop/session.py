@@ -35,6 +35,7 @@ from agents.autocomplete.kinematics import ArmKinematics
 from agents.autocomplete.rule_assist import RuleAssist
 from agents.autocomplete.shipped import SHIPPED_ARBITER_PATH, SHIPPED_MODEL_PATH
 from agents.episode.hooks import AssistHook, MeterHook, RecognizerHook, RecognizerSource
+from glovebox_env.action_layout import resting_action
 from glovebox_env.devices.protocol import InputDevice, MasterSample, sample_action
 from glovebox_env.env import GloveboxEnv
 from glovebox_env.episode import Episode, EpisodeHook
@@ -240,6 +241,11 @@ class TeleopSession:
         env: gym.Env = gym.make(
             "Glovebox-v0", task=config.task, disable_env_checker=True, **fidelity_named(config.fidelity).env_kwargs()
         )
+        # The first step loads the compiled haptic kernel (about a second): taken here, before
+        # any sink sees the env and before the pacing starts, or the first trial's first second
+        # would run late. Each trial's reset re-seeds the env, so this step leaves no trace.
+        env.reset(seed=config.seed)
+        env.step(resting_action())
         for sink in sinks:
             env = sink.wrap(env)
         self.env = env
