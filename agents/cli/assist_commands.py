@@ -28,7 +28,14 @@ def _evaluate(args: argparse.Namespace) -> int:
     writable_folder(args.out)
     from agents.autocomplete.arbiter import ArbiterParams, load_arbiter_params
     from agents.autocomplete.shipped import SHIPPED_ARBITER_PATH, SHIPPED_MODEL_PATH
-    from agents.study.effort_study import StudyPlan, goal_check, markdown_table, run_study, write_results
+    from agents.study.effort_study import (
+        EPISODE_CACHE,
+        StudyPlan,
+        goal_check,
+        markdown_table,
+        run_study,
+        write_results,
+    )
     from agents.study.plots import plot_effort
 
     arbiter_path = Path(args.arbiter) if args.arbiter else SHIPPED_ARBITER_PATH
@@ -56,8 +63,12 @@ def _evaluate(args: argparse.Namespace) -> int:
         assist_path=Path(args.assist) if args.assist else None,
         variability=args.variability or (policy.variability if args.assist else DEFAULT_VARIABILITY),
     )
-    results = run_study(plan, workers=args.workers, progress=not args.quiet)
     out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    cache = out / EPISODE_CACHE
+    if args.fresh:
+        cache.unlink(missing_ok=True)
+    results = run_study(plan, workers=args.workers, progress=not args.quiet, cache=cache)
     paths = write_results(results, out)
     plot = plot_effort(results, out / "effort.png")
     print(markdown_table(results))
@@ -165,7 +176,11 @@ def add_assist_commands(commands: argparse._SubParsersAction) -> None:
         "arbiter: the upper bound) and write OUT/summary.md, OUT/summary.csv (means, 95 % CIs, % change "
         "against unassisted), OUT/episodes.csv and OUT/effort.png; with unassisted and an assisted condition among them also "
         "OUT/goal.json (the intent condition's goal check, else the learned one's) and, for a learned assist, "
-        "OUT/goal_learned.json.",
+        "OUT/goal_learned.json. Each finished episode is kept in OUT/.episodes_cache.jsonl, so a rerun into the "
+        "same OUT (after Ctrl-C, or with more seeds) runs only the episodes not yet done.",
+    )
+    evaluate.add_argument(
+        "--fresh", action="store_true", help="forget the episodes kept in OUT from an earlier run (after a code change)"
     )
     evaluate.add_argument("--model", help="intent model (.pt) for the intent condition; default: the shipped one")
     evaluate.add_argument("--arbiter", help="arbiter parameters (JSON from tune-arbiter); default: the shipped ones")

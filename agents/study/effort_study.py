@@ -11,7 +11,10 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import hashlib
+import json
 import math
+import os
 import textwrap
 from collections.abc import Sequence
 from dataclasses import dataclass, fields
@@ -164,8 +167,58 @@ def _run_job(job: tuple[str, str, str, int]) -> EpisodeMetrics:
     )
 
 
-def run_study(plan: StudyPlan, *, workers: int = 1, progress: bool = True) -> list[EpisodeMetrics]:
-    """Run every episode of ``plan``; results in the plan's job order."""
+#: The file in an output folder where ``glovebox evaluate`` keeps each finished episode, so that
+#: a rerun into the same folder continues where an interrupted one stopped.
+EPISODE_CACHE = ".episodes_cache.jsonl"
+
+
+def plan_fingerprint(plan: StudyPlan) -> str:
+    """A SHA-256 hex digest of what an episode's metrics depend on besides its job.
+
+    That is the model's and the learned assist's bytes, the arbiter's parameters and the
+    operators' level; not the code (after changing it, rerun with ``--fresh``).
+    """
+    digest = hashlib.sha256()
+    digest.update(json.dumps([dataclasses.asdict(plan.arbiter), plan.variability], sort_keys=True).encode())
+    for path in (plan.model_path, plan.assist_path):
+        if path is None:
+            digest.update(b"none")
+            continue
+        files = (
+            sorted(item for item in Path(path).rglob("*") if item.is_file()) if Path(path).is_dir() else [Path(path)]
+        )
+        for item in files:
+            digest.update(item.name.encode())
+            digest.update(item.read_bytes())
+    return digest.hexdigest()
+
+
+def _read_cache(path: Path, fingerprint: str) -> dict[tuple[str, str, str, int], EpisodeMetrics]:
+    """The finished episodes of this plan in the cache (another plan's, or a line cut off, are passed over)."""
+    done: dict[tuple[str, str, str, int], EpisodeMetrics] = {}
+    if not path.exists():
+        return done
+    for line in path.read_text(encoding="utf-8", errors="replace").splitlines():
+        try:
+            entry = json.loads(line)
+            if entry["fingerprint"] != fingerprint:
+                continue
+            task, persona, condition, seed = entry["job"]
+            done[(task, persona, condition, int(seed))] = EpisodeMetrics(**entry["metrics"])
+        except (ValueError, KeyError, TypeError):
+            continue  # the last line of a run killed mid-write
+    return done
+
+
+def run_study(
+    plan: StudyPlan, *, workers: int = 1, progress: bool = True, cache: Path | None = None
+) -> list[EpisodeMetrics]:
+    """Run every episode of ``plan``; results in the plan's job order.
+
+    ``cache``: a JSON-lines file (:data:`EPISODE_CACHE` in the output folder) to which each
+    finished episode is appended, flushed to disk as it ends; episodes already there for the
+    same plan (:func:`plan_fingerprint`) are not run again, so a rerun after Ctrl-C continues.
+    """
     if plan.assist_path is not None and "learned" in plan.conditions:
         policy = LearnedAssistPolicy.load(plan.assist_path)  # fail here, once, on a bad folder
         if policy.mode == "direct" and any(task != policy.task for task in plan.tasks):
@@ -183,22 +236,35 @@ def run_study(plan: StudyPlan, *, workers: int = 1, progress: bool = True) -> li
         if missing:
             raise ConfigurationError(f"the intent model knows no tasks {missing}; its classes: {model.label_map.names}")
     jobs = plan.jobs()
-    bar = tqdm(total=len(jobs), desc="effort study", unit="episode", disable=not progress)
-    results: list[EpisodeMetrics] = []
-    if workers <= 1:
+    fingerprint = plan_fingerprint(plan) if cache is not None else ""
+    done = _read_cache(cache, fingerprint) if cache is not None else {}
+    todo = [job for job in jobs if job not in done]
+    bar = tqdm(
+        total=len(jobs), initial=len(jobs) - len(todo), desc="effort study", unit="episode", disable=not progress
+    )
+
+    def keep(job: tuple[str, str, str, int], metrics: EpisodeMetrics) -> None:
+        done[job] = metrics
+        bar.update()
+        if cache is None:
+            return
+        with cache.open("a", encoding="utf-8") as stream:
+            stream.write(json.dumps({"fingerprint": fingerprint, "job": list(job), "metrics": metrics.row()}) + "\n")
+            stream.flush()
+            os.fsync(stream.fileno())
+
+    if todo and workers <= 1:
         _init_worker(plan.model_path, plan.arbiter, plan.assist_path, plan.variability)
-        for job in jobs:
-            results.append(_run_job(job))
-            bar.update()
-    else:
+        for job in todo:
+            keep(job, _run_job(job))
+    elif todo:
         with get_context("spawn").Pool(
             workers, _init_worker, (plan.model_path, plan.arbiter, plan.assist_path, plan.variability)
         ) as pool:
-            for metrics in pool.imap(_run_job, jobs):
-                results.append(metrics)
-                bar.update()
+            for job, metrics in zip(todo, pool.imap(_run_job, todo), strict=True):
+                keep(job, metrics)
     bar.close()
-    return results
+    return [done[job] for job in jobs]
 
 
 @dataclass(frozen=True)
