@@ -101,8 +101,9 @@ class TrialRecorder(TrialSink):
     def finish(self, session: TeleopSession, result: TrialResult) -> str | None:
         task = session.config.task
         # The manifest as it is now: another session or `glovebox generate` may have added rows.
-        rows: list[dict[str, object]] = [dict(row) for row in read_manifest(self.directory)]
-        name = self.next_file(task, [{key: str(value) for key, value in row.items()} for row in rows])
+        existing = read_manifest(self.directory)
+        name = self.next_file(task, existing)
+        rows: list[dict[str, object]] = [dict(row) for row in existing]
         self.directory.mkdir(parents=True, exist_ok=True)
         recorded = recorded_trial(
             name=name,
