@@ -26,8 +26,7 @@ def _names(text: str) -> tuple[str, ...]:
 
 def _evaluate(args: argparse.Namespace) -> int:
     writable_folder(args.out)
-    from agents.autocomplete.arbiter import ArbiterParams, load_arbiter_params
-    from agents.autocomplete.shipped import SHIPPED_ARBITER_PATH, SHIPPED_MODEL_PATH
+    from agents.autocomplete.shipped import SHIPPED_MODEL_PATH, arbiter_params
     from agents.study.effort_study import (
         EPISODE_CACHE,
         StudyPlan,
@@ -38,8 +37,7 @@ def _evaluate(args: argparse.Namespace) -> int:
     )
     from agents.study.plots import plot_effort
 
-    arbiter_path = Path(args.arbiter) if args.arbiter else SHIPPED_ARBITER_PATH
-    arbiter = load_arbiter_params(arbiter_path) if arbiter_path.exists() or args.arbiter else ArbiterParams()
+    arbiter = arbiter_params(Path(args.arbiter) if args.arbiter else None)
     tasks, conditions = args.tasks, args.conditions
     if args.assist:
         from agents.learned.policy import LearnedAssistPolicy

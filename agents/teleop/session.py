@@ -29,11 +29,10 @@ import gymnasium as gym
 import numpy as np
 
 import glovebox_env  # noqa: F401  (registers Glovebox-v0)
-from agents.autocomplete.arbiter import ArbiterParams, load_arbiter_params
 from agents.autocomplete.belief_assist import BeliefAssist
 from agents.autocomplete.kinematics import ArmKinematics
 from agents.autocomplete.rule_assist import RuleAssist
-from agents.autocomplete.shipped import SHIPPED_ARBITER_PATH, SHIPPED_MODEL_PATH
+from agents.autocomplete.shipped import SHIPPED_MODEL_PATH, arbiter_params
 from agents.episode.hooks import AssistHook, MeterHook, RecognizerHook, RecognizerSource
 from glovebox_env.action_layout import resting_action
 from glovebox_env.devices.protocol import InputDevice, MasterSample, sample_action
@@ -261,7 +260,7 @@ class TeleopSession:
         self.assist: RuleAssist | BeliefAssist | None = None
         self._switch: _SwitchedAssist | None = None
         if config.assist != "none":
-            arbiter = _arbiter_params(config.arbiter_path)
+            arbiter = arbiter_params(config.arbiter_path)
             arm = ArmKinematics(core.physics)
             if config.assist == "belief":
                 self.assist = BeliefAssist(
@@ -529,9 +528,3 @@ class DisplayState:
     def sure(self) -> bool:
         """The recogniser names a task (its top probability reaches :attr:`confidence`)."""
         return float(np.max(self.probabilities)) >= self.confidence
-
-
-def _arbiter_params(path: Path | None) -> ArbiterParams:
-    if path is not None:
-        return load_arbiter_params(path)
-    return load_arbiter_params(SHIPPED_ARBITER_PATH) if SHIPPED_ARBITER_PATH.exists() else ArbiterParams()
