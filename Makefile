@@ -15,7 +15,7 @@ $(STAMP): pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	# constraints.txt pins the CPU wheel of torch; the project itself keeps an open range.
-	$(BIN)/python -m pip install --quiet -c constraints.txt -e ".[dev,minirocket,onnx,teleop,minari]"
+	$(BIN)/python -m pip install --quiet -c constraints.txt -e ".[dev,minirocket,onnx,teleop,minari,ray]"
 	touch $(STAMP)
 
 demo: $(STAMP)

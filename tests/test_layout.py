@@ -6,6 +6,8 @@ import ast
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+#: The project's top-level packages; scaleout (the job runner) is the base that all may import.
+PACKAGES = ("glovebox_env", "agents", "intent", "scaleout")
 #: The modules everything in glovebox_env may use.
 BASE = {"glovebox_env.errors", "glovebox_env.validation", "glovebox_env.clocks"}
 #: Room -> the project's rooms it may import (beyond itself and BASE).
@@ -39,8 +41,8 @@ def module_name(path: Path) -> str:
 
 def room(module: str) -> str:
     parts = module.split(".")
-    if parts[0] == "intent":
-        return "intent"
+    if parts[0] in ("intent", "scaleout"):
+        return parts[0]
     return ".".join(parts[:2]) if len(parts) > 1 else parts[0]
 
 
@@ -60,15 +62,11 @@ def runtime_imports(path: Path) -> set[str]:
             found.update(f"{node.module}.{alias.name}" for alias in node.names)
         elif isinstance(node, ast.Import):
             found.update(alias.name for alias in node.names)
-    return {name for name in found if name.split(".")[0] in ("glovebox_env", "agents", "intent")}
+    return {name for name in found if name.split(".")[0] in PACKAGES}
 
 
 def project_modules() -> dict[str, Path]:
-    return {
-        module_name(path): path
-        for package in ("glovebox_env", "agents", "intent")
-        for path in (ROOT / package).rglob("*.py")
-    }
+    return {module_name(path): path for package in PACKAGES for path in (ROOT / package).rglob("*.py")}
 
 
 def violations() -> list[str]:
@@ -80,10 +78,14 @@ def violations() -> list[str]:
             if imported not in modules and imported.rsplit(".", 1)[0] in modules:
                 imported = imported.rsplit(".", 1)[0]  # `from package import name`: the name is not a module
             target = room(imported)
-            if target == own or imported in ("glovebox_env", "agents", "intent"):
+            if target == own or imported in PACKAGES:
                 continue
             top, target_top = name.split(".")[0], imported.split(".")[0]
-            if top == "glovebox_env" and target_top != "glovebox_env":
+            if top == "scaleout" and target_top != "scaleout":
+                found.append(f"{name} imports {imported}: scaleout imports nothing of the project")
+            elif target_top == "scaleout":
+                continue  # the job runner, under every room
+            elif top == "glovebox_env" and target_top != "glovebox_env":
                 found.append(f"{name} imports {imported}: glovebox_env imports neither agents nor intent")
             elif top == "intent" and target_top != "intent":
                 found.append(f"{name} imports {imported}: intent imports nothing of the project")

@@ -53,7 +53,8 @@ def reference_returns(env_kwargs: dict[str, Any], episodes: list[list[Any]]) -> 
     from agents.learned.action import RULE_MODES
     from agents.learned.assist_env import GloveboxAssistEnv
 
-    env = GloveboxAssistEnv(**{**env_kwargs, "episode_cycle": None})
+    kwargs: dict[str, Any] = {**env_kwargs, "episode_cycle": None}
+    env = GloveboxAssistEnv(**kwargs)
     size = int(np.prod(env.action_space.shape or ()))
     fixed = {"unassisted": np.zeros(size)}
     fixed["unassisted"][3 if env.mode == "residual" else 0] = -1.0

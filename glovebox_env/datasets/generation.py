@@ -22,15 +22,13 @@ already in the manifest, and refuses to add trials of another fidelity to a fold
 from __future__ import annotations
 
 import csv
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
-from multiprocessing import get_context
 from pathlib import Path
 from typing import cast
 
 import gymnasium as gym
 import numpy as np
-from tqdm import tqdm
 
 from glovebox_env import MAX_EPISODE_STEPS
 from glovebox_env.action_layout import resting_action
@@ -46,6 +44,7 @@ from glovebox_env.sim.physics import JOINT_STATE_CHANNELS
 from glovebox_env.tasks import TASK_CLASSES
 from glovebox_env.tasks.plans import Waypoint
 from glovebox_env.tasks.registry import SEQUENCE_TASKS
+from scaleout import Backend, run_jobs
 
 PRESETS = ("data1", "data2", "data3", "operators", "sampled")
 DEFAULT_TRIALS = {"data1": 20, "data2": 20, "data3": 4, "operators": 3, "sampled": 12}
@@ -459,8 +458,15 @@ def generate(
     fidelity: str = "reference",
     variability: str = DEFAULT_VARIABILITY,
     progress: bool = True,
+    backend: str = "local",
+    ray_address: str | None = None,
 ) -> list[dict[str, str]]:
     """Simulate a preset into ``out`` (resuming what is there); returns the manifest rows.
+
+    The trials run on ``backend`` (:data:`scaleout.BACKENDS`) with ``workers`` processes or Ray
+    CPUs (``ray_address``: a cluster to join); each trial's files come back to this process,
+    which writes them and the manifest atomically as each trial ends. Trials that raise are
+    listed in :class:`scaleout.JobsFailedError` once the others are written.
 
     ``fidelity`` names the simulation's fidelity (:data:`~glovebox_env.fidelity.FIDELITIES`),
     ``variability`` the operators' level (``low``, ``realistic``, ``high`` or a number, see
@@ -498,25 +504,24 @@ def generate(
     done = {str(row["file"]) for row in manifest if (out / str(row["file"])).exists()}
     manifest = [row for row in manifest if str(row["file"]) in done]
     todo = [spec for spec in specs if not _trial_files(spec) <= done]
-    with tqdm(
-        total=len(specs), initial=len(specs) - len(todo), desc=f"generate {preset}", unit="trial", disable=not progress
-    ) as bar:
-        if workers == 1 or len(todo) < 2:
-            results: Iterator[list[RecordedFile]] = map(run_trial, todo)
-            pool = None
-        else:
-            pool = get_context("spawn").Pool(workers)
-            results = pool.imap_unordered(run_trial, todo)
-        try:
-            for files in results:
-                for recorded in files:
-                    write_recording(out, recorded)
-                    manifest = [row for row in manifest if row["file"] != recorded.name]
-                    manifest.append({"file": recorded.name, **recorded.manifest})
-                write_manifest(out, manifest)
-                bar.update(1)
-        finally:
-            if pool is not None:
-                pool.close()
-                pool.join()
+
+    def keep(_: int, files: list[RecordedFile]) -> None:
+        nonlocal manifest
+        for recorded in files:
+            write_recording(out, recorded)
+            manifest = [row for row in manifest if row["file"] != recorded.name]
+            manifest.append({"file": recorded.name, **recorded.manifest})
+        write_manifest(out, manifest)
+
+    run_jobs(
+        run_trial,
+        todo,
+        keep,
+        backend=Backend(backend, workers=workers, address=ray_address),
+        desc=f"generate {preset}",
+        unit="trial",
+        progress=progress,
+        done_before=len(specs) - len(todo),
+        describe=lambda spec: f"trial {spec.task} {spec.persona} seed {spec.seed}",
+    )
     return read_manifest(out)

@@ -1,0 +1,87 @@
+"""Files carried to workers, or back from them, by value: no shared filesystem needed."""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import shutil
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+#: Folders a worker process has materialised, by digest: each bundle is written once per process.
+_MATERIALISED: dict[str, Path] = {}
+
+
+@dataclass(frozen=True)
+class FileBundle:
+    """A file or a folder's files as bytes: ``files`` maps a relative POSIX path to its contents.
+
+    ``is_folder`` tells which it was; a file bundle holds one entry, the file's name.
+    """
+
+    files: tuple[tuple[str, bytes], ...]
+    is_folder: bool
+
+    @classmethod
+    def of(cls, path: Path | str) -> FileBundle:
+        """Read ``path`` (a file, or a folder with everything under it) into memory."""
+        source = Path(path)
+        if source.is_file():
+            return cls(((source.name, source.read_bytes()),), is_folder=False)
+        if source.is_dir():
+            files = tuple(
+                (item.relative_to(source).as_posix(), item.read_bytes())
+                for item in sorted(source.rglob("*"))
+                if item.is_file()
+            )
+            return cls(files, is_folder=True)
+        raise FileNotFoundError(f"{source}: no such file or folder to send to the workers")
+
+    @property
+    def digest(self) -> str:
+        """SHA-256 hex digest of the names and contents."""
+        hasher = hashlib.sha256(b"folder" if self.is_folder else b"file")
+        for name, data in self.files:
+            hasher.update(name.encode() + b"\0" + len(data).to_bytes(8, "little") + data)
+        return hasher.hexdigest()
+
+    def write_to(self, folder: Path) -> Path:
+        """Write the files under ``folder``; returns the file's path, or ``folder`` for a folder bundle."""
+        for name, data in self.files:
+            target = folder / name
+            if not target.resolve().is_relative_to(folder.resolve()):
+                raise ValueError(f"bundle entry {name!r} lies outside {folder}")
+            target.parent.mkdir(parents=True, exist_ok=True)
+            target.write_bytes(data)
+        return folder if self.is_folder else folder / self.files[0][0]
+
+    def materialise(self) -> Path:
+        """A copy on this process's local disk (a temporary folder kept until the process ends)."""
+        key = self.digest
+        if key not in _MATERIALISED:
+            _MATERIALISED[key] = self.write_to(Path(tempfile.mkdtemp(prefix="glovebox_bundle_")))
+        return _MATERIALISED[key]
+
+    def install(self, target: Path) -> None:
+        """Write a folder bundle as ``target`` atomically: complete, or not there at all.
+
+        An existing ``target`` is replaced only once the new one is complete.
+        """
+        if not self.is_folder:
+            raise ValueError("install() takes a folder bundle")
+        target.parent.mkdir(parents=True, exist_ok=True)
+        staging = Path(tempfile.mkdtemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp"))
+        try:
+            self.write_to(staging)
+            if target.exists():
+                old = target.with_name(f".{target.name}.old")
+                shutil.rmtree(old, ignore_errors=True)
+                os.replace(target, old)
+                os.replace(staging, target)
+                shutil.rmtree(old, ignore_errors=True)
+            else:
+                os.replace(staging, target)
+        except BaseException:
+            shutil.rmtree(staging, ignore_errors=True)
+            raise

@@ -1,0 +1,286 @@
+"""Run independent jobs on local processes or on Ray; results come back to the driver.
+
+``run_jobs(fn, jobs, on_result, backend=...)`` calls ``fn(job)`` for every job, on:
+
+- ``local``: this machine. One worker runs in this process; more are spawned processes
+  (``multiprocessing``, as the package always did).
+- ``ray``: a Ray cluster: a local instance of ``workers`` CPUs started for the run, or the
+  cluster at ``address`` (``--ray-address``, else ``RAY_ADDRESS``), every node with the package
+  installed. Each job is a Ray task of one CPU; a task whose worker process dies (killed, out of
+  memory, a lost node) is run again by Ray, up to ``max_retries`` times.
+
+Either way ``on_result(index, result)`` runs in the driver as each job finishes, so the driver
+is the only writer of the output folder. A job that raises does not stop the others: once every
+job has run, :class:`JobsFailedError` lists the failed ones and why. Ctrl-C cancels what is still
+running and re-raises; what the driver has written by then is complete.
+"""
+
+from __future__ import annotations
+
+import argparse
+import functools
+import os
+import traceback
+import uuid
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass
+from multiprocessing import get_context
+from typing import Any, TypeVar
+
+from tqdm import tqdm
+
+#: The backends a command's ``--backend`` takes; ``local`` is the default.
+BACKENDS = ("local", "ray")
+#: How often Ray runs a job again after its worker process died.
+DEFAULT_MAX_RETRIES = 3
+#: Jobs kept in flight per cluster CPU, so a long sweep does not hold every job in Ray's store.
+_IN_FLIGHT_PER_CPU = 2
+
+J = TypeVar("J")
+R = TypeVar("R")
+
+
+class BackendUnavailableError(OSError):
+    """The backend asked for cannot run here: Ray not installed, or its cluster not reachable."""
+
+
+@dataclass(frozen=True)
+class Backend:
+    """Where jobs run: ``name`` one of :data:`BACKENDS`.
+
+    ``workers``: processes for ``local``; the CPUs of the Ray instance started for the run for
+    ``ray`` (a cluster joined at ``address`` uses all of its own CPUs). ``max_retries``: Ray's
+    reruns of a job whose worker process died.
+    """
+
+    name: str = "local"
+    workers: int = 1
+    address: str | None = None
+    max_retries: int = DEFAULT_MAX_RETRIES
+
+    def __post_init__(self) -> None:
+        if self.name not in BACKENDS:
+            raise ValueError(f"unknown backend {self.name!r}; choose from {list(BACKENDS)}")
+        if self.workers < 1:
+            raise ValueError(f"workers must be at least 1, got {self.workers}")
+        if self.address is not None and self.name != "ray":
+            raise ValueError("a Ray address needs --backend ray")
+        if self.max_retries < 0:
+            raise ValueError(f"max_retries must be at least 0, got {self.max_retries}")
+
+
+@dataclass(frozen=True)
+class JobFailure:
+    """A job that raised: its index and description, the error (``Type: message``), where it was raised."""
+
+    index: int
+    job: str
+    error: str
+    where: str
+
+    def line(self) -> str:
+        return f"{self.job}: {self.error} ({self.where})"
+
+
+class JobsFailedError(RuntimeError):
+    """Some jobs raised; the others ran and their results were handed to the driver."""
+
+    #: Failures listed in the message; the rest are counted.
+    SHOWN = 10
+
+    def __init__(self, failures: Sequence[JobFailure], total: int) -> None:
+        self.failures = tuple(failures)
+        self.total = total
+        lines = [failure.line() for failure in self.failures[: self.SHOWN]]
+        if len(self.failures) > self.SHOWN:
+            lines.append(f"... and {len(self.failures) - self.SHOWN} more")
+        super().__init__(f"{len(self.failures)} of {total} jobs failed:\n  " + "\n  ".join(lines))
+
+
+def add_backend_options(parser: argparse.ArgumentParser) -> None:
+    """``--backend`` and ``--ray-address`` (read back with :func:`backend_from_args`)."""
+    parser.add_argument(
+        "--backend",
+        choices=BACKENDS,
+        default="local",
+        help="where the jobs run: local processes (the default) or Ray (the [ray] extra; docs/cluster.md)",
+    )
+    parser.add_argument(
+        "--ray-address",
+        metavar="ADDRESS",
+        help="with --backend ray: the cluster to join (host:port of `ray start --head`; default: $RAY_ADDRESS, "
+        "else a Ray instance of --workers CPUs on this machine)",
+    )
+
+
+def backend_from_args(args: argparse.Namespace) -> Backend:
+    """The :class:`Backend` that ``--backend``, ``--ray-address`` and ``--workers`` (if any) name."""
+    return Backend(name=args.backend, workers=getattr(args, "workers", 1), address=args.ray_address)
+
+
+def _where(error: BaseException) -> str:
+    frames = traceback.extract_tb(error.__traceback__)
+    if not frames:
+        return "no traceback"
+    last = frames[-1]
+    return f"{os.path.basename(last.filename)}:{last.lineno} in {last.name}"
+
+
+def _call(fn: Callable[[Any], Any], item: tuple[int, Any]) -> tuple[int, bool, Any]:
+    """``fn(job)`` as (index, True, result) or, if it raised, (index, False, (error, where))."""
+    index, job = item
+    try:
+        return index, True, fn(job)
+    except Exception as error:
+        return index, False, (f"{type(error).__name__}: {error}", _where(error))
+
+
+def run_jobs(
+    fn: Callable[[J], R],
+    jobs: Sequence[J],
+    on_result: Callable[[int, R], None],
+    *,
+    backend: Backend | None = None,
+    setup: Callable[..., None] | None = None,
+    setup_args: tuple[Any, ...] = (),
+    desc: str = "jobs",
+    unit: str = "job",
+    progress: bool = True,
+    done_before: int = 0,
+    describe: Callable[[J], str] = repr,
+) -> None:
+    """Run ``fn(job)`` for each of ``jobs`` on ``backend``; ``on_result(index, result)`` as each ends.
+
+    ``fn`` and ``setup`` are module-level functions (workers import them by name); jobs, results
+    and ``setup_args`` are picklable. ``setup(*setup_args)`` runs once in each worker process
+    before its first job (in this process for one local worker). ``done_before`` jobs already done
+    (a resumed run) start the progress bar. Raises :class:`JobsFailedError` after all jobs ran if any
+    raised; ``on_result``'s own errors and Ctrl-C stop the run at once.
+    """
+    backend = backend or Backend()
+    failures: list[JobFailure] = []
+    with tqdm(total=done_before + len(jobs), initial=done_before, desc=desc, unit=unit, disable=not progress) as bar:
+        runner = _run_ray if backend.name == "ray" else _run_local
+        for index, ok, value in runner(fn, jobs, backend, setup, setup_args):
+            if ok:
+                on_result(index, value)
+            else:
+                failures.append(JobFailure(index, describe(jobs[index]), *value))
+                bar.set_postfix(failed=len(failures))
+            bar.update(1)
+    if failures:
+        raise JobsFailedError(sorted(failures, key=lambda failure: failure.index), len(jobs))
+
+
+def _run_local(
+    fn: Callable[[Any], Any],
+    jobs: Sequence[Any],
+    backend: Backend,
+    setup: Callable[..., None] | None,
+    setup_args: tuple[Any, ...],
+) -> Iterator[tuple[int, bool, Any]]:
+    if not jobs:
+        return
+    if backend.workers == 1 or len(jobs) == 1:
+        if setup is not None:
+            setup(*setup_args)
+        for item in enumerate(jobs):
+            yield _call(fn, item)
+        return
+    pool = get_context("spawn").Pool(min(backend.workers, len(jobs)), setup, setup_args)
+    try:
+        yield from pool.imap_unordered(functools.partial(_call, fn), enumerate(jobs))
+    except BaseException:
+        pool.terminate()  # Ctrl-C, or the driver's own error: nothing more is handed back
+        pool.join()
+        raise
+    pool.close()
+    pool.join()
+
+
+def import_ray() -> Any:
+    """The ``ray`` module, or :class:`BackendUnavailableError` saying how to install it."""
+    try:
+        import ray
+    except ImportError:
+        raise BackendUnavailableError(
+            "--backend ray needs Ray: pip install 'glovebox[ray]' (or `make`, which installs every extra)"
+        ) from None
+    return ray
+
+
+def _connect(ray: Any, backend: Backend) -> bool:
+    """Join or start Ray unless this process already has; True if this call started it."""
+    if ray.is_initialized():
+        return False
+    address = backend.address or os.environ.get("RAY_ADDRESS")
+    try:
+        if address:
+            ray.init(address=address, log_to_driver=False)
+        else:
+            ray.init(num_cpus=backend.workers, include_dashboard=False, log_to_driver=False)
+    except ConnectionError as error:
+        raise BackendUnavailableError(f"cannot join the Ray cluster at {address}: {error}") from None
+    return True
+
+
+#: The setup this Ray worker process has run (a key per run), so it runs once per process.
+_RAY_SET_UP: set[str] = set()
+
+
+def _ray_job(fn: Callable[[Any], Any], item: tuple[int, Any], holder: list[Any], key: str) -> tuple[int, bool, Any]:
+    """One job in a Ray worker: the run's setup first if this process has not run it yet."""
+    if key not in _RAY_SET_UP:
+        import ray
+
+        # The reference sits in a list so Ray does not fetch it for every task, only here.
+        setup, setup_args = ray.get(holder[0])
+        if setup is not None:
+            setup(*setup_args)
+        _RAY_SET_UP.add(key)
+    return _call(fn, item)
+
+
+def _run_ray(
+    fn: Callable[[Any], Any],
+    jobs: Sequence[Any],
+    backend: Backend,
+    setup: Callable[..., None] | None,
+    setup_args: tuple[Any, ...],
+) -> Iterator[tuple[int, bool, Any]]:
+    ray = import_ray()
+    if not jobs:
+        return
+    started = _connect(ray, backend)
+    pending: dict[Any, int] = {}
+    try:
+        task = ray.remote(num_cpus=1, max_retries=backend.max_retries)(_ray_job)
+        holder = [ray.put((setup, setup_args))]
+        key = uuid.uuid4().hex
+        capacity = max(1, int(ray.cluster_resources().get("CPU", 1)))
+        queue = iter(enumerate(jobs))
+
+        def submit(count: int) -> None:
+            for item in queue:
+                pending[task.remote(fn, item, holder, key)] = item[0]
+                count -= 1
+                if count == 0:
+                    return
+
+        submit(_IN_FLIGHT_PER_CPU * capacity)
+        while pending:
+            (ref,), _ = ray.wait(list(pending), num_returns=1)
+            index = pending.pop(ref)
+            try:
+                outcome = ray.get(ref)
+            except ray.exceptions.RayError as error:  # the worker died more often than max_retries
+                outcome = (index, False, (f"{type(error).__name__}: {str(error).splitlines()[0]}", "ray"))
+            submit(1)
+            yield outcome
+    except BaseException:
+        for ref in pending:
+            ray.cancel(ref, force=True)
+        raise
+    finally:
+        if started:
+            ray.shutdown()
