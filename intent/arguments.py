@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 from collections.abc import Callable
 
+from scaleout import add_backend_options
+
 
 def at_least(minimum: int) -> Callable[[str], int]:
     """An argparse ``type``: an integer no smaller than ``minimum`` (seeds: 0, counts: 1)."""
@@ -40,11 +42,13 @@ def add_run_options(
     out_help: str = "output folder",
     seed_help: str | None = None,
     workers_default: int | None = None,
+    backend: bool = False,
 ) -> None:
     """The options the long-running commands share: ``--out``, ``--seed``, ``--workers``, ``--quiet``.
 
     ``out_default`` None makes ``--out`` required; ``seed_help`` None leaves out ``--seed`` (0 by
-    default), ``workers_default`` None leaves out ``--workers`` (processes).
+    default), ``workers_default`` None leaves out ``--workers`` (processes); ``backend`` adds
+    ``--backend local|ray`` and ``--ray-address`` (:func:`scaleout.add_backend_options`).
     """
     if out_default is None:
         parser.add_argument("--out", required=True, help=out_help)
@@ -54,6 +58,11 @@ def add_run_options(
         parser.add_argument("--seed", type=at_least(0), default=0, help=f"{seed_help} (default: 0)")
     if workers_default is not None:
         parser.add_argument(
-            "--workers", type=at_least(1), default=workers_default, help=f"processes (default: {workers_default})"
+            "--workers",
+            type=at_least(1),
+            default=workers_default,
+            help=f"processes, or with --backend ray the CPUs of the Ray instance it starts (default: {workers_default})",
         )
+    if backend:
+        add_backend_options(parser)
     parser.add_argument("--quiet", action="store_true", help="no progress bar")

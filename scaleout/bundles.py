@@ -6,6 +6,7 @@ import hashlib
 import os
 import shutil
 import tempfile
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -24,17 +25,17 @@ class FileBundle:
     is_folder: bool
 
     @classmethod
-    def of(cls, path: Path | str) -> FileBundle:
-        """Read ``path`` (a file, or a folder with everything under it) into memory."""
+    def of(cls, path: Path | str, *, only: Sequence[str] | None = None) -> FileBundle:
+        """Read ``path`` (a file, or a folder with everything under it) into memory.
+
+        ``only``: for a folder, just these relative paths (those that exist).
+        """
         source = Path(path)
         if source.is_file():
             return cls(((source.name, source.read_bytes()),), is_folder=False)
         if source.is_dir():
-            files = tuple(
-                (item.relative_to(source).as_posix(), item.read_bytes())
-                for item in sorted(source.rglob("*"))
-                if item.is_file()
-            )
+            items = sorted(source.rglob("*")) if only is None else sorted(source / name for name in only)
+            files = tuple((item.relative_to(source).as_posix(), item.read_bytes()) for item in items if item.is_file())
             return cls(files, is_folder=True)
         raise FileNotFoundError(f"{source}: no such file or folder to send to the workers")
 

@@ -66,7 +66,14 @@ def _evaluate(args: argparse.Namespace) -> int:
     cache = out / EPISODE_CACHE
     if args.fresh:
         cache.unlink(missing_ok=True)
-    results = run_study(plan, workers=args.workers, progress=not args.quiet, cache=cache)
+    results = run_study(
+        plan,
+        workers=args.workers,
+        progress=not args.quiet,
+        cache=cache,
+        backend=args.backend,
+        ray_address=args.ray_address,
+    )
     paths = write_results(results, out)
     plot = plot_effort(results, out / "effort.png")
     print(markdown_table(results))
@@ -205,7 +212,7 @@ def add_assist_commands(commands: argparse._SubParsersAction) -> None:
         "level the shipped model and thresholds were tuned at), high or a number; with --assist the default is "
         "the level the learned assist was trained at",
     )
-    add_run_options(evaluate, out_default="effort_study", seed_help="first seed", workers_default=1)
+    add_run_options(evaluate, out_default="effort_study", seed_help="first seed", workers_default=1, backend=True)
     evaluate.set_defaults(handler=_evaluate)
 
     tune = commands.add_parser(

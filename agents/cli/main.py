@@ -10,6 +10,7 @@ person's own session at the master.
 from __future__ import annotations
 
 import argparse
+import os
 import subprocess
 import sys
 from collections.abc import Sequence
@@ -23,6 +24,7 @@ from glovebox_env.operators.variability import DEFAULT_VARIABILITY, MAX_VARIABIL
 from intent.arguments import add_run_options
 from intent.cli import add_intent_commands
 from intent.output_paths import writable_folder
+from scaleout import JobsFailedError
 
 #: The demo's subset of the study: a post-in (whose start looks like two other tasks'), a carry, a
 #: probe insertion and the grid survey, by a held-out operator, under every condition.
@@ -101,6 +103,13 @@ def _child(command: list[str], path: Path) -> str:
     return f"skipped: no OpenGL rendering here ({reason}); on Linux install libosmesa6 and set MUJOCO_GL=osmesa"
 
 
+def _where_run(args: argparse.Namespace) -> str:
+    if args.backend != "ray":
+        return f"{args.workers} worker(s)"
+    address = args.ray_address or os.environ.get("RAY_ADDRESS")
+    return f"the Ray cluster at {address}" if address else f"a local Ray instance of {args.workers} CPU(s)"
+
+
 def _generate(args: argparse.Namespace) -> int:
     import time
 
@@ -116,12 +125,14 @@ def _generate(args: argparse.Namespace) -> int:
         fidelity=args.fidelity,
         variability=args.variability,
         progress=not args.quiet,
+        backend=args.backend,
+        ray_address=args.ray_address,
     )
     wall = time.perf_counter() - start
     simulated = sum(float(row["duration_s"]) for row in rows)
     failed = [row["file"] for row in rows if row["success"] != "True"]
     print(f"{len(rows)} files in {args.out} ({args.out}/manifest.csv), {simulated:.0f} s simulated")
-    print(f"this run: {wall:.1f} s wall on {args.workers} worker(s)")
+    print(f"this run: {wall:.1f} s wall on {_where_run(args)}")
     if failed:
         print(f"unsuccessful trials (kept, marked in the manifest): {', '.join(failed)}")
     return 0
@@ -194,7 +205,7 @@ def build_parser() -> argparse.ArgumentParser:
         f"default) or high (stress tests), or a number from 0 (low) to {MAX_VARIABILITY:g}; recorded per file in "
         "the manifest",
     )
-    add_run_options(generate, out_default=None, seed_help="base seed", workers_default=1)
+    add_run_options(generate, out_default=None, seed_help="base seed", workers_default=1, backend=True)
     generate.set_defaults(handler=_generate)
     add_intent_commands(commands)
     add_assist_commands(commands)
@@ -215,6 +226,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return int(args.handler(args))
     except (ValueError, OSError) as error:  # RecordingError, ModelFileError, ConfigurationError are ValueErrors
         parser.exit(2, f"glovebox: error: {error}\n")
+    except JobsFailedError as error:  # the other jobs' results are written; a rerun retries these
+        parser.exit(1, f"glovebox: {error}\n")
 
 
 if __name__ == "__main__":

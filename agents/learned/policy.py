@@ -19,6 +19,8 @@ from agents.episode.effort_episode import EpisodeMetrics
 from glovebox_env.errors import ConfigurationError
 
 ALGORITHM_CLASSES = ("ppo", "sac")
+#: The files of a ``train-assist`` folder that :meth:`LearnedAssistPolicy.load` reads.
+ASSIST_FILES = ("settings.json", "normalization.npz", "policy.zip")
 
 
 @dataclass(frozen=True)

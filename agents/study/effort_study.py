@@ -18,17 +18,15 @@ import os
 import textwrap
 from collections.abc import Sequence
 from dataclasses import dataclass, fields
-from multiprocessing import get_context
 from pathlib import Path
 
 import numpy as np
-from tqdm import tqdm
 
 from agents.autocomplete.arbiter import ArbiterParams
 from agents.autocomplete.kinematics import ArmKinematics
 from agents.episode.effort_episode import CONDITIONS, EPISODE_LIMIT_S, EpisodeMetrics, run_episode
 from agents.episode.hooks import RecognizerSource
-from agents.learned.policy import LearnedAssistPolicy, run_learned_episode
+from agents.learned.policy import ASSIST_FILES, LearnedAssistPolicy, run_learned_episode
 from glovebox_env.errors import ConfigurationError
 from glovebox_env.operators import NAMED_PERSONAS
 from glovebox_env.operators.persona import Persona
@@ -37,6 +35,7 @@ from glovebox_env.sim.physics import GloveboxPhysics
 from intent.metrics import mean_interval
 from intent.model import IntentModel
 from intent.online import OnlineRecognizer
+from scaleout import Backend, FileBundle, run_jobs
 
 #: Metrics in the summary table: (field, heading, format).
 SUMMARY_METRICS: tuple[tuple[str, str, str], ...] = (
@@ -136,15 +135,18 @@ _WORKER: dict[str, object] = {}
 
 
 def _init_worker(
-    model_path: Path | None, arbiter: ArbiterParams, assist_path: Path | None = None, variability: str = "low"
+    model: FileBundle | None, arbiter: ArbiterParams, assist: FileBundle | None = None, variability: str = "low"
 ) -> None:
+    """A worker's recogniser, arbiter and assist, from files sent by value (no shared filesystem)."""
     import torch
 
     torch.set_num_threads(1)
     _WORKER["kinematics"] = ArmKinematics(GloveboxPhysics())
-    _WORKER["intent"] = None if model_path is None else RecognizerSource(OnlineRecognizer(IntentModel.load(model_path)))
+    _WORKER["intent"] = (
+        None if model is None else RecognizerSource(OnlineRecognizer(IntentModel.load(model.materialise())))
+    )
     _WORKER["arbiter"] = arbiter
-    _WORKER["assist"] = None if assist_path is None else LearnedAssistPolicy.load(assist_path)
+    _WORKER["assist"] = None if assist is None else LearnedAssistPolicy.load(assist.materialise())
     _WORKER["variability"] = variability
 
 
@@ -211,9 +213,20 @@ def _read_cache(path: Path, fingerprint: str) -> dict[tuple[str, str, str, int],
 
 
 def run_study(
-    plan: StudyPlan, *, workers: int = 1, progress: bool = True, cache: Path | None = None
+    plan: StudyPlan,
+    *,
+    workers: int = 1,
+    progress: bool = True,
+    cache: Path | None = None,
+    backend: str = "local",
+    ray_address: str | None = None,
 ) -> list[EpisodeMetrics]:
     """Run every episode of ``plan``; results in the plan's job order.
+
+    The episodes run on ``backend`` (:data:`scaleout.BACKENDS`) with ``workers`` processes or Ray
+    CPUs (``ray_address``: a cluster to join); the model and the learned assist travel to the
+    workers by value. Episodes that raise are listed in :class:`scaleout.JobsFailedError` once the
+    others are kept.
 
     ``cache``: a JSON-lines file (:data:`EPISODE_CACHE` in the output folder) to which each
     finished episode is appended, flushed to disk as it ends; episodes already there for the
@@ -239,13 +252,10 @@ def run_study(
     fingerprint = plan_fingerprint(plan) if cache is not None else ""
     done = _read_cache(cache, fingerprint) if cache is not None else {}
     todo = [job for job in jobs if job not in done]
-    bar = tqdm(
-        total=len(jobs), initial=len(jobs) - len(todo), desc="effort study", unit="episode", disable=not progress
-    )
 
-    def keep(job: tuple[str, str, str, int], metrics: EpisodeMetrics) -> None:
+    def keep(index: int, metrics: EpisodeMetrics) -> None:
+        job = todo[index]
         done[job] = metrics
-        bar.update()
         if cache is None:
             return
         with cache.open("a", encoding="utf-8") as stream:
@@ -253,17 +263,21 @@ def run_study(
             stream.flush()
             os.fsync(stream.fileno())
 
-    if todo and workers <= 1:
-        _init_worker(plan.model_path, plan.arbiter, plan.assist_path, plan.variability)
-        for job in todo:
-            keep(job, _run_job(job))
-    elif todo:
-        with get_context("spawn").Pool(
-            workers, _init_worker, (plan.model_path, plan.arbiter, plan.assist_path, plan.variability)
-        ) as pool:
-            for job, metrics in zip(todo, pool.imap(_run_job, todo), strict=True):
-                keep(job, metrics)
-    bar.close()
+    model_file = None if plan.model_path is None else FileBundle.of(plan.model_path)
+    assist = None if plan.assist_path is None else FileBundle.of(plan.assist_path, only=ASSIST_FILES)
+    run_jobs(
+        _run_job,
+        todo,
+        keep,
+        backend=Backend(backend, workers=workers, address=ray_address),
+        setup=_init_worker,
+        setup_args=(model_file, plan.arbiter, assist, plan.variability),
+        desc="effort study",
+        unit="episode",
+        progress=progress,
+        done_before=len(jobs) - len(todo),
+        describe=lambda job: "episode {} {} {} seed {}".format(*job),
+    )
     return [done[job] for job in jobs]
 
 
