@@ -68,6 +68,11 @@ class Backend:
         if self.max_retries < 0:
             raise ValueError(f"max_retries must be at least 0, got {self.max_retries}")
 
+    def check_available(self) -> None:
+        """Raise :class:`BackendUnavailableError` now, before a command writes anything, if it cannot run."""
+        if self.name == "ray":
+            import_ray()
+
 
 @dataclass(frozen=True)
 class JobFailure:
@@ -158,6 +163,7 @@ def run_jobs(
     raised; ``on_result``'s own errors and Ctrl-C stop the run at once.
     """
     backend = backend or Backend()
+    backend.check_available()
     failures: list[JobFailure] = []
     with tqdm(total=done_before + len(jobs), initial=done_before, desc=desc, unit=unit, disable=not progress) as bar:
         runner = _run_ray if backend.name == "ray" else _run_local
@@ -218,7 +224,8 @@ def _connect(ray: Any, backend: Backend) -> bool:
         if address:
             ray.init(address=address, log_to_driver=False)
         else:
-            ray.init(num_cpus=backend.workers, include_dashboard=False, log_to_driver=False)
+            # "local": a new instance even where another one runs on this machine
+            ray.init(address="local", num_cpus=backend.workers, include_dashboard=False, log_to_driver=False)
     except ConnectionError as error:
         raise BackendUnavailableError(f"cannot join the Ray cluster at {address}: {error}") from None
     return True

@@ -228,6 +228,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.exit(2, f"glovebox: error: {error}\n")
     except JobsFailedError as error:  # the other jobs' results are written; a rerun retries these
         parser.exit(1, f"glovebox: {error}\n")
+    except KeyboardInterrupt:
+        parser.exit(130, "glovebox: interrupted; what was written is complete (the sweeps resume when rerun)\n")
 
 
 if __name__ == "__main__":

@@ -248,6 +248,8 @@ def run_study(
         missing = [task for task in plan.tasks if task not in model.label_map.names]
         if missing:
             raise ConfigurationError(f"the intent model knows no tasks {missing}; its classes: {model.label_map.names}")
+    runner = Backend(backend, workers=workers, address=ray_address)
+    runner.check_available()
     jobs = plan.jobs()
     fingerprint = plan_fingerprint(plan) if cache is not None else ""
     done = _read_cache(cache, fingerprint) if cache is not None else {}
@@ -269,7 +271,7 @@ def run_study(
         _run_job,
         todo,
         keep,
-        backend=Backend(backend, workers=workers, address=ray_address),
+        backend=runner,
         setup=_init_worker,
         setup_args=(model_file, plan.arbiter, assist, plan.variability),
         desc="effort study",

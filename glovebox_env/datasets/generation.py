@@ -483,6 +483,8 @@ def generate(
     level = specs[0].variability
     if workers < 1:
         raise ConfigurationError(f"workers must be at least 1, got {workers}")
+    runner = Backend(backend, workers=workers, address=ray_address)
+    runner.check_available()
     existing = read_manifest(out) if out.is_dir() else []
     other = sorted({row["fidelity"] for row in existing} - {fidelity})
     if other:
@@ -517,7 +519,7 @@ def generate(
         run_trial,
         todo,
         keep,
-        backend=Backend(backend, workers=workers, address=ray_address),
+        backend=runner,
         desc=f"generate {preset}",
         unit="trial",
         progress=progress,

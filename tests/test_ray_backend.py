@@ -1,0 +1,142 @@
+"""``--backend ray`` writes what ``local`` writes, byte for byte, and survives a killed worker and Ctrl-C.
+
+The tests start a local Ray instance of 2 CPUs themselves and shut it down after; without the
+``[ray]`` extra they skip, saying so.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+ray = pytest.importorskip("ray", reason="the [ray] extra is not installed (pip install 'glovebox[ray]')")
+psutil = pytest.importorskip("psutil", reason="psutil (installed with Ray) finds the Ray workers to kill")
+
+from agents.cli.main import main  # noqa: E402
+from glovebox_env.datasets.generation import generate, run_trial, trial_specs  # noqa: E402
+from glovebox_env.datasets.manifest import read_manifest  # noqa: E402
+from scaleout import Backend, JobsFailedError, run_jobs  # noqa: E402
+
+pytestmark = pytest.mark.integration
+
+#: A small generation: data 3, one trial of each persona, at the fast fidelity.
+GENERATION = {"preset": "data3", "trials": 1, "seed": 21, "fidelity": "fast"}
+TRIALS = len(trial_specs(**GENERATION))
+#: Ray names a worker process after the task it is running.
+JOB_PROCESS = "ray::_ray_job"
+
+
+@pytest.fixture(scope="module", autouse=True)
+def local_ray():
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    yield
+    ray.shutdown()
+
+
+@pytest.fixture(scope="module")
+def local_generation(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("local")
+    generate(out=out, workers=2, progress=False, **GENERATION)
+    return out
+
+
+def _files(folder: Path) -> dict[str, bytes]:
+    return {path.name: path.read_bytes() for path in sorted(folder.iterdir()) if path.is_file()}
+
+
+def _busy_job_workers() -> list[psutil.Process]:
+    found = []
+    for process in psutil.process_iter(["cmdline"]):
+        cmdline = process.info["cmdline"] or []
+        if cmdline and cmdline[0] == JOB_PROCESS:
+            found.append(process)
+    return found
+
+
+def test_generate_on_ray_writes_the_local_files_byte_for_byte(local_generation, tmp_path):
+    rows = generate(out=tmp_path, workers=2, backend="ray", progress=False, **GENERATION)
+    assert len(rows) == TRIALS
+    assert _files(tmp_path) == _files(local_generation)
+
+
+def test_a_worker_killed_mid_trial_is_retried_and_nothing_is_lost_or_duplicated(local_generation, tmp_path):
+    killed: list[int] = []
+    errors: list[BaseException] = []
+
+    def driver() -> None:
+        try:
+            generate(out=tmp_path, workers=2, backend="ray", progress=False, **GENERATION)
+        except BaseException as error:
+            errors.append(error)
+
+    thread = threading.Thread(target=driver)
+    thread.start()
+    deadline = time.monotonic() + 60.0
+    while not killed and thread.is_alive() and time.monotonic() < deadline:
+        for process in _busy_job_workers():
+            if time.time() - process.create_time() > 0.5:  # mid-trial, not just started
+                process.kill()
+                killed.append(process.pid)
+                break
+        time.sleep(0.05)
+    thread.join(timeout=300)
+    assert killed, "no Ray worker was seen running a trial"
+    assert not thread.is_alive() and errors == []
+    rows = read_manifest(tmp_path)
+    assert sorted(row["file"] for row in rows) == sorted({row["file"] for row in rows})  # each once
+    assert _files(tmp_path) == _files(local_generation)
+
+
+def test_failed_trials_on_ray_are_summarised_and_the_others_kept(tmp_path):
+    specs = trial_specs("data3", trials=1, seed=21, fidelity="fast", variability="low")[:2]
+    broken = dataclasses.replace(specs[1], task="no_such_task")
+    finished: dict[int, object] = {}
+    with pytest.raises(JobsFailedError) as caught:
+        run_jobs(
+            run_trial,
+            [specs[0], broken],
+            finished.__setitem__,
+            backend=Backend("ray"),
+            progress=False,
+            describe=lambda spec: f"trial {spec.task}",
+        )
+    assert list(finished) == [0]
+    (failure,) = caught.value.failures
+    assert failure.index == 1 and failure.job == "trial no_such_task" and "no_such_task" in failure.error
+
+
+def test_evaluate_on_ray_writes_the_local_episodes_csv(tmp_path):
+    study = ["evaluate", "--tasks", "post_in", "--personas", "steady", "--conditions", "unassisted,intent"]
+    study += ["--seeds", "1", "--quiet"]
+    assert main([*study, "--out", str(tmp_path / "local"), "--workers", "2"]) == 0
+    assert main([*study, "--out", str(tmp_path / "ray"), "--workers", "2", "--backend", "ray"]) == 0
+    local, on_ray = ((tmp_path / side / "episodes.csv").read_bytes() for side in ("local", "ray"))
+    assert on_ray == local and len(local.splitlines()) == 3
+
+
+def test_ctrl_c_on_ray_leaves_only_complete_files_and_a_rerun_finishes(local_generation, tmp_path):
+    command = [sys.executable, "-m", "agents.cli.main", "generate", "--backend", "ray", "--workers", "2", "--quiet"]
+    command += [f"--{name}={value}" for name, value in GENERATION.items()] + ["--out", str(tmp_path)]
+    child = subprocess.Popen(command, stderr=subprocess.PIPE, text=True, env={**os.environ, "RAY_ADDRESS": ""})
+    deadline = time.monotonic() + 120.0
+    while not (tmp_path / "manifest.csv").exists() and time.monotonic() < deadline and child.poll() is None:
+        time.sleep(0.05)
+    assert child.poll() is None, f"the run ended before it could be interrupted: {child.stderr.read()}"
+    child.send_signal(signal.SIGINT)
+    child.wait(timeout=60)
+    assert child.returncode != 0
+    written = read_manifest(tmp_path)
+    assert 1 <= len(written) < TRIALS
+    assert sorted(path.name for path in tmp_path.iterdir()) == sorted(["manifest.csv", *(r["file"] for r in written)])
+    for row in written:  # every file it kept is whole: the same bytes as the uninterrupted run's
+        assert (tmp_path / row["file"]).read_bytes() == (local_generation / row["file"]).read_bytes()
+    generate(out=tmp_path, workers=2, backend="ray", progress=False, **GENERATION)
+    assert _files(tmp_path) == _files(local_generation)

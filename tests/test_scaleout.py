@@ -1,0 +1,128 @@
+"""The job runner: every job's result reaches the driver, failures are named, files travel by value."""
+
+from __future__ import annotations
+
+import math
+import sys
+
+import pytest
+
+from agents.cli.main import main
+from scaleout import Backend, FileBundle, JobsFailedError, run_jobs
+from scaleout.runner import BackendUnavailableError, import_ray
+
+
+def _collect(jobs, **kwargs) -> dict[int, float]:
+    results: dict[int, float] = {}
+    run_jobs(math.sqrt, jobs, results.__setitem__, progress=False, **kwargs)
+    return results
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_every_result_reaches_the_driver_under_its_job_index(workers):
+    jobs = [float(n * n) for n in range(7)]
+    assert _collect(jobs, backend=Backend(workers=workers)) == {n: float(n) for n in range(7)}
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_a_failing_job_is_named_and_the_others_still_finish(workers):
+    results: dict[int, float] = {}
+    with pytest.raises(JobsFailedError) as caught:
+        run_jobs(
+            math.sqrt,
+            [4.0, -1.0, 9.0, -4.0],
+            results.__setitem__,
+            backend=Backend(workers=workers),
+            progress=False,
+            describe=lambda value: f"sqrt of {value}",
+        )
+    assert results == {0: 2.0, 2: 3.0}
+    failures = caught.value.failures
+    assert [failure.index for failure in failures] == [1, 3]
+    assert failures[0].job == "sqrt of -1.0" and failures[0].error == "ValueError: math domain error"
+    assert str(caught.value).startswith("2 of 4 jobs failed:\n  sqrt of -1.0: ValueError: math domain error")
+
+
+def test_one_local_worker_sets_up_once_before_its_first_job():
+    calls: list[str] = []
+
+    def job(value: int) -> int:
+        calls.append(f"job {value}")
+        return value
+
+    run_jobs(job, [1, 2], lambda *_: None, setup=lambda tag: calls.append(tag), setup_args=("setup",), progress=False)
+    assert calls == ["setup", "job 1", "job 2"]
+
+
+def test_ctrl_c_in_the_driver_stops_the_worker_pool():
+    def interrupted(index: int, value: float) -> None:
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        run_jobs(math.sqrt, [1.0] * 20, interrupted, backend=Backend(workers=2), progress=False)
+
+
+@pytest.mark.parametrize(
+    ("settings", "message"),
+    [
+        ({"name": "dask"}, "unknown backend 'dask'"),
+        ({"workers": 0}, "workers must be at least 1"),
+        ({"address": "10.0.0.1:6379"}, "a Ray address needs --backend ray"),
+        ({"name": "ray", "max_retries": -1}, "max_retries must be at least 0"),
+    ],
+)
+def test_bad_backend_settings_are_refused(settings, message):
+    with pytest.raises(ValueError, match=message):
+        Backend(**settings)
+
+
+def test_without_ray_the_ray_backend_says_what_to_install(monkeypatch, tmp_path, capsys):
+    monkeypatch.setitem(sys.modules, "ray", None)  # `import ray` raises ImportError
+    with pytest.raises(BackendUnavailableError, match=r"pip install 'glovebox\[ray\]'"):
+        import_ray()
+    with pytest.raises(SystemExit) as exit_status:
+        main(["generate", "--preset", "data3", "--trials", "1", "--out", str(tmp_path / "g"), "--backend", "ray"])
+    assert exit_status.value.code == 2
+    error = capsys.readouterr().err.strip()
+    assert error.startswith("glovebox: error: --backend ray needs Ray") and "\n" not in error
+
+
+def test_a_file_bundle_carries_a_folder_by_value(tmp_path):
+    source = tmp_path / "run"
+    (source / "checkpoints").mkdir(parents=True)
+    (source / "policy.zip").write_bytes(b"\x00weights")
+    (source / "settings.json").write_text('{"seed": 3}')
+    (source / "checkpoints" / "step_10.zip").write_bytes(b"older")
+    bundle = FileBundle.of(source)
+    assert [name for name, _ in bundle.files] == ["checkpoints/step_10.zip", "policy.zip", "settings.json"]
+    copy = bundle.materialise()
+    assert copy != source and FileBundle.of(copy) == bundle and bundle.materialise() == copy
+    picked = FileBundle.of(source, only=("settings.json", "policy.zip", "missing.npz"))
+    assert [name for name, _ in picked.files] == ["policy.zip", "settings.json"]
+    assert picked.digest != bundle.digest
+
+
+def test_a_file_bundle_of_one_file_materialises_as_that_file(tmp_path):
+    model = tmp_path / "model.pt"
+    model.write_bytes(b"tensor bytes")
+    copy = FileBundle.of(model).materialise()
+    assert copy.name == "model.pt" and copy.read_bytes() == b"tensor bytes" and copy.parent != tmp_path
+    with pytest.raises(FileNotFoundError, match="no such file or folder"):
+        FileBundle.of(tmp_path / "absent.pt")
+
+
+def test_installing_a_folder_bundle_replaces_the_old_folder_whole(tmp_path):
+    target = tmp_path / "out" / "seed0"
+    FileBundle((("a.txt", b"first"), ("b.txt", b"first")), is_folder=True).install(target)
+    FileBundle((("a.txt", b"second"),), is_folder=True).install(target)
+    assert sorted(path.name for path in target.iterdir()) == ["a.txt"]
+    assert (target / "a.txt").read_bytes() == b"second"
+    assert sorted(path.name for path in target.parent.iterdir()) == ["seed0"]  # no staging left behind
+
+
+def test_a_bundle_entry_outside_its_folder_is_refused(tmp_path):
+    bundle = FileBundle((("../escape.txt", b"x"),), is_folder=True)
+    with pytest.raises(ValueError, match="lies outside"):
+        bundle.install(tmp_path / "target")
+    assert not (tmp_path / "escape.txt").exists()
+    assert sorted(path.name for path in tmp_path.iterdir()) == []
