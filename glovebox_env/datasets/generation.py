@@ -22,6 +22,8 @@ already in the manifest, and refuses to add trials of another fidelity to a fold
 from __future__ import annotations
 
 import csv
+import math
+import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -191,6 +193,9 @@ def _file_name(spec: TrialSpec, task: str) -> str:
     return f"task{label}_trial{spec.trial:02d}.csv"
 
 
+#: Seconds between rewrites of the manifest while trials come in (and once at the end); a run
+#: killed outright re-simulates at most the trials of the last interval, whose files it overwrites.
+MANIFEST_INTERVAL_S = 1.0
 #: Env steps a data-1 waypoint may take before the next is commanded (10 s at 100 Hz).
 WAYPOINT_TIMEOUT_STEPS = 1000
 
@@ -465,8 +470,9 @@ def generate(
 
     The trials run on ``backend`` (:data:`scaleout.BACKENDS`) with ``workers`` processes or Ray
     CPUs (``ray_address``: a cluster to join); each trial's files come back to this process,
-    which writes them and the manifest atomically as each trial ends. Trials that raise are
-    listed in :class:`scaleout.JobsFailedError` once the others are written.
+    which writes them atomically as each trial ends, and the manifest at most every
+    :data:`MANIFEST_INTERVAL_S` and once at the end (Ctrl-C and failures included). Trials that
+    raise are listed in :class:`scaleout.JobsFailedError` once the others are written.
 
     ``fidelity`` names the simulation's fidelity (:data:`~glovebox_env.fidelity.FIDELITIES`),
     ``variability`` the operators' level (``low``, ``realistic``, ``high`` or a number, see
@@ -507,23 +513,31 @@ def generate(
     manifest = [row for row in manifest if str(row["file"]) in done]
     todo = [spec for spec in specs if not _trial_files(spec) <= done]
 
+    rows = {str(row["file"]): row for row in manifest}
+    last_written = -math.inf
+
     def keep(_: int, files: list[RecordedFile]) -> None:
-        nonlocal manifest
+        nonlocal last_written
         for recorded in files:
             write_recording(out, recorded)
-            manifest = [row for row in manifest if row["file"] != recorded.name]
-            manifest.append({"file": recorded.name, **recorded.manifest})
-        write_manifest(out, manifest)
+            rows[recorded.name] = {"file": recorded.name, **recorded.manifest}
+        # Rewriting a 10,000-row manifest per trial would cost more than the trials on a cluster.
+        if time.monotonic() - last_written >= MANIFEST_INTERVAL_S:
+            write_manifest(out, list(rows.values()))
+            last_written = time.monotonic()
 
-    run_jobs(
-        run_trial,
-        todo,
-        keep,
-        backend=runner,
-        desc=f"generate {preset}",
-        unit="trial",
-        progress=progress,
-        done_before=len(specs) - len(todo),
-        describe=lambda spec: f"trial {spec.task} {spec.persona} seed {spec.seed}",
-    )
+    try:
+        run_jobs(
+            run_trial,
+            todo,
+            keep,
+            backend=runner,
+            desc=f"generate {preset}",
+            unit="trial",
+            progress=progress,
+            done_before=len(specs) - len(todo),
+            describe=lambda spec: f"trial {spec.task} {spec.persona} seed {spec.seed}",
+        )
+    finally:  # Ctrl-C and failed trials too: the manifest names every file written
+        write_manifest(out, list(rows.values()))
     return read_manifest(out)
