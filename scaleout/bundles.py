@@ -6,6 +6,7 @@ import hashlib
 import os
 import shutil
 import tempfile
+import uuid
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -72,7 +73,9 @@ class FileBundle:
         if not self.is_folder:
             raise ValueError("install() takes a folder bundle")
         target.parent.mkdir(parents=True, exist_ok=True)
-        staging = Path(tempfile.mkdtemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp"))
+        # mkdir, not mkdtemp: the installed folder gets the umask's permissions, as any other folder.
+        staging = target.with_name(f".{target.name}.{uuid.uuid4().hex}.tmp")
+        staging.mkdir()
         try:
             self.write_to(staging)
             if target.exists():

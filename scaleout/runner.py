@@ -3,7 +3,7 @@
 ``run_jobs(fn, jobs, on_result, backend=...)`` calls ``fn(job)`` for every job, on:
 
 - ``local``: this machine. One worker runs in this process; more are spawned processes
-  (``multiprocessing``, as the package always did).
+  (a ``concurrent.futures`` process pool).
 - ``ray``: a Ray cluster: a local instance of ``workers`` CPUs started for the run, or the
   cluster at ``address`` (``--ray-address``, else ``RAY_ADDRESS``), every node with the package
   installed. Each job is a Ray task of one CPU; a task whose worker process dies (killed, out of
@@ -18,11 +18,12 @@ running and re-raises; what the driver has written by then is complete.
 from __future__ import annotations
 
 import argparse
-import functools
 import os
 import traceback
 import uuid
 from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from multiprocessing import get_context
 from typing import Any, TypeVar
@@ -193,15 +194,23 @@ def _run_local(
         for item in enumerate(jobs):
             yield _call(fn, item)
         return
-    pool = get_context("spawn").Pool(min(backend.workers, len(jobs)), setup, setup_args)
+    # Worker processes that may start processes of their own (train-assist's env processes),
+    # unlike multiprocessing.Pool's daemonic ones; a worker that dies fails its jobs, not the run.
+    pool = ProcessPoolExecutor(min(backend.workers, len(jobs)), get_context("spawn"), setup, setup_args)
+    futures = {pool.submit(_call, fn, item): item[0] for item in enumerate(jobs)}
     try:
-        yield from pool.imap_unordered(functools.partial(_call, fn), enumerate(jobs))
+        for future in as_completed(futures):
+            try:
+                yield future.result()
+            except BrokenProcessPool as error:  # a worker process died: this job is lost, not retried
+                yield futures[future], False, (f"{type(error).__name__}: {error}", "local worker process")
     except BaseException:
-        pool.terminate()  # Ctrl-C, or the driver's own error: nothing more is handed back
-        pool.join()
+        # Ctrl-C, or the driver's own error: stop the workers now rather than after their jobs.
+        for process in list(getattr(pool, "_processes", {}).values()):
+            process.terminate()
+        pool.shutdown(wait=False, cancel_futures=True)
         raise
-    pool.close()
-    pool.join()
+    pool.shutdown()
 
 
 def import_ray() -> Any:

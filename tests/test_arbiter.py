@@ -158,4 +158,27 @@ def test_validation_streams_come_from_the_varied_person_of_the_study():
     # The realistic person waits before moving (motion onset after the recording starts).
     assert len(varied.probabilities) > len(low.probabilities)
     with pytest.raises(ConfigurationError, match="unknown variability 'wild'"):
-        tune_thresholds(model=model, tasks=("place_floor",), personas=[persona], seeds=(0,), variability="wild")
+        tune_thresholds(
+            model_path=SHIPPED_MODEL_PATH, tasks=("place_floor",), personas=[persona], seeds=(0,), variability="wild"
+        )
+    with pytest.raises(ConfigurationError, match=r"tasks \['stack'\] are not among the model's classes"):
+        tune_thresholds(model_path=SHIPPED_MODEL_PATH, tasks=("stack",), personas=[persona], seeds=(0,))
+
+
+@pytest.mark.integration
+def test_tuning_on_two_worker_processes_chooses_as_on_one():
+    from agents.autocomplete.shipped import SHIPPED_MODEL_PATH
+    from agents.study.threshold_tuning import tune_thresholds, validation_personas
+
+    def tune(workers):
+        return tune_thresholds(
+            model_path=SHIPPED_MODEL_PATH,
+            tasks=("place_floor", "post_in"),
+            personas=validation_personas(1),
+            seeds=(0,),
+            progress=False,
+            workers=workers,
+        )
+
+    serial, parallel = tune(1), tune(2)
+    assert parallel == serial  # the same chosen params, sweep rows (in order) and chosen row

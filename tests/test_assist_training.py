@@ -293,3 +293,45 @@ def test_a_finished_overwrite_keeps_only_the_new_run(trained: dict[str, Path], t
     assert not (out / "eval" / "evaluations.npz").exists()  # no evaluation in 64 steps, and none left from before
     settings = json.loads((out / "settings.json").read_text())
     assert settings["training"]["seed"] == 7 != old_settings["training"]["seed"]
+
+
+@pytest.mark.integration
+def test_seeds_train_on_two_workers_into_their_folders_and_a_rerun_keeps_them(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from agents.autocomplete.shipped import SHIPPED_ARBITER_PATH, SHIPPED_MODEL_PATH
+    from agents.learned import training
+    from agents.learned.training import SEEDS_TABLE, train_seeds
+
+    out = tmp_path / "seeds"
+    # Each local worker starts env processes of its own (n_envs 2); files given by path travel as bundles.
+    files = {"model_path": str(SHIPPED_MODEL_PATH), "arbiter_path": str(SHIPPED_ARBITER_PATH)}
+    config = dataclasses.replace(_tiny_config("ppo"), n_envs=2, **files)
+    runs = train_seeds(config, [1, 0], out, workers=2, progress=False)
+    assert [(run.seed, run.trained, run.steps) for run in runs] == [(1, True, 64), (0, True, 64)]
+    for seed in (0, 1):
+        folder = out / f"seed{seed}"
+        assert (folder / "policy.zip").is_file() and (folder / "eval" / "evaluations.npz").is_file()
+        settings = json.loads((folder / "settings.json").read_text())
+        assert settings["training"]["seed"] == seed
+        # settings.json names the files the driver gave, not the workers' copies.
+        assert {name: settings["env"][name] for name in files} == files
+    assert sorted(path.name for path in out.iterdir()) == ["seed0", "seed1", SEEDS_TABLE]  # no staging left
+    with (out / SEEDS_TABLE).open() as stream:
+        rows = list(csv.DictReader(stream))
+    assert [row["seed"] for row in rows] == ["1", "0"] and all(row["steps"] == "64" for row in rows)
+    # The command into the same folder trains neither seed again.
+    monkeypatch.setattr(training, "_train_seed", lambda job: pytest.fail(f"seed {job.seed} trained again"))
+    (out / SEEDS_TABLE).unlink()
+    assert (
+        main(["train-assist", "--seeds", "0,1", "--workers", "2", "--steps", "64", "--out", str(out), "--quiet"]) == 0
+    )
+    printed = capsys.readouterr().out
+    assert "seed 0: held-out evaluation at 64 steps" in printed and printed.count("(already trained, kept)") == 2
+    with (out / SEEDS_TABLE).open() as stream:
+        assert [row["seed"] for row in csv.DictReader(stream)] == ["0", "1"]
+    # --seed and --seeds together are refused.
+    with pytest.raises(SystemExit) as exit_info:
+        main(["train-assist", "--seed", "0", "--seeds", "0,1", "--out", str(out)])
+    assert exit_info.value.code == 2
+    assert "not allowed with argument --seed" in capsys.readouterr().err

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import os
 import sys
 
 import pytest
@@ -126,3 +127,10 @@ def test_a_bundle_entry_outside_its_folder_is_refused(tmp_path):
         bundle.install(tmp_path / "target")
     assert not (tmp_path / "escape.txt").exists()
     assert sorted(path.name for path in tmp_path.iterdir()) == []
+
+
+def test_a_local_worker_that_dies_fails_its_jobs_instead_of_hanging_the_run():
+    with pytest.raises(JobsFailedError) as caught:
+        run_jobs(os._exit, [3, 3], lambda *_: None, backend=Backend(workers=2), progress=False)
+    assert len(caught.value.failures) == 2
+    assert all(failure.error.startswith("BrokenProcessPool") for failure in caught.value.failures)

@@ -24,6 +24,16 @@ def _names(text: str) -> tuple[str, ...]:
     return tuple(name.strip() for name in text.split(",") if name.strip())
 
 
+def _seed_list(text: str) -> tuple[int, ...]:
+    """An argparse ``type``: comma-separated seeds (integers >= 0), each once."""
+    seeds = tuple(at_least(0)(item.strip()) for item in text.split(",") if item.strip())
+    if not seeds:
+        raise argparse.ArgumentTypeError(f"expected comma-separated seeds, got {text!r}")
+    if len(set(seeds)) < len(seeds):
+        raise argparse.ArgumentTypeError(f"a seed is given more than once in {text!r}")
+    return seeds
+
+
 def _evaluate(args: argparse.Namespace) -> int:
     writable_folder(args.out)
     from agents.autocomplete.shipped import SHIPPED_MODEL_PATH, arbiter_params
@@ -112,13 +122,16 @@ def _tune(args: argparse.Namespace) -> int:
     model = IntentModel.load(args.model)
     personas = validation_personas(args.personas)
     params, rows, best = tune_thresholds(
-        model=model,
+        model_path=args.model,
         tasks=tuple(model.label_map.names),
         personas=personas,
         seeds=tuple(range(args.seeds)),
         max_wrong_rate=args.max_wrong_rate,
         variability=args.variability,
         progress=not args.quiet,
+        workers=args.workers,
+        backend=args.backend,
+        ray_address=args.ray_address,
     )
     provenance = {
         "model": str(args.model),
@@ -140,7 +153,11 @@ def _tune(args: argparse.Namespace) -> int:
 
 def _train(args: argparse.Namespace) -> int:
     from agents.learned.curves import evaluations
-    from agents.learned.training import AssistTrainingConfig, train_assist
+    from agents.learned.training import SEEDS_TABLE, AssistTrainingConfig, train_assist, train_seeds
+    from glovebox_env.errors import ConfigurationError
+
+    if args.seeds is None and (args.workers != 1 or args.backend != "local" or args.ray_address):
+        raise ConfigurationError("--workers, --backend and --ray-address apply to --seeds runs (a job per seed)")
 
     config = AssistTrainingConfig(
         algo=args.algo,
@@ -150,7 +167,7 @@ def _train(args: argparse.Namespace) -> int:
         variability=args.variability,
         steps=args.steps,
         n_envs=args.n_envs,
-        seed=args.seed,
+        seed=0 if args.seed is None else args.seed,
         eval_every_steps=args.eval_every,
         checkpoint_every_steps=args.checkpoint_every,
         decision_period_steps=args.decision_period,
@@ -159,6 +176,28 @@ def _train(args: argparse.Namespace) -> int:
         arbiter_path=args.arbiter,
         threads=args.threads,
     )
+    if args.seeds is not None:
+        runs = train_seeds(
+            config,
+            args.seeds,
+            Path(args.out),
+            overwrite=args.overwrite,
+            workers=args.workers,
+            backend=args.backend,
+            ray_address=args.ray_address,
+            progress=not args.quiet,
+        )
+        for run in runs:
+            kept = "" if run.trained else " (already trained, kept)"
+            if run.steps is None:
+                print(f"seed {run.seed}: no held-out evaluation{kept}: {run.folder}")
+            else:
+                print(
+                    f"seed {run.seed}: held-out evaluation at {run.steps} steps: mean return {run.final_return:.2f}, "
+                    f"success {run.final_success:.2f}{kept}: {run.folder}"
+                )
+        print(f"wrote {Path(args.out) / SEEDS_TABLE}")
+        return 0
     out = train_assist(config, Path(args.out), progress=not args.quiet, overwrite=args.overwrite)
     steps, returns, success = evaluations(out)
     if len(steps):
@@ -219,8 +258,9 @@ def add_assist_commands(commands: argparse._SubParsersAction) -> None:
         "tune-arbiter",
         help="choose the arbiter's engage thresholds on validation operators",
         description="Sampled validation operators (neither training nor held-out personas) do every task "
-        "unassisted while the recogniser runs; the engage rule is replayed for each candidate setting and the "
-        "fastest within the wrong-engagement budget is written to OUT (JSON).",
+        "unassisted while the recogniser runs (one job per task, operator and seed, on --workers processes or "
+        "Ray); the engage rule is replayed for each candidate setting and the fastest within the "
+        "wrong-engagement budget is written to OUT (JSON).",
     )
     tune.add_argument("--model", required=True, help="intent model (.pt)")
     tune.add_argument("--personas", type=at_least(1), default=4, help="validation operators (default 4)")
@@ -234,7 +274,7 @@ def add_assist_commands(commands: argparse._SubParsersAction) -> None:
         metavar="LEVEL",
         help=f"how much the validation operators vary, as for generate (default {DEFAULT_VARIABILITY})",
     )
-    add_run_options(tune, out_default=None, out_help="JSON file to write")
+    add_run_options(tune, out_default=None, out_help="JSON file to write", workers_default=1, backend=True)
     tune.set_defaults(handler=_tune)
 
     train = commands.add_parser(
@@ -243,7 +283,10 @@ def add_assist_commands(commands: argparse._SubParsersAction) -> None:
         description="A simulated operator (a training persona per episode) does TASK while the policy acts on the "
         "assist channel: directly, or as a residual correction of the rule-based assist. Writes OUT/policy.zip, "
         "OUT/normalization.npz, OUT/settings.json, checkpoints, the held-out evaluations, TensorBoard logs and "
-        "OUT/learning_curve.png; run the result with `glovebox evaluate --assist OUT`.",
+        "OUT/learning_curve.png; run the result with `glovebox evaluate --assist OUT`. With --seeds A,B,... each "
+        "seed is a job (--workers at once, locally or on Ray) and its run goes to OUT/seedA, OUT/seedB, ... "
+        "(installed whole once it finished; a seed whose folder holds a finished run is kept unless --overwrite), "
+        "and OUT/seeds.csv lists each seed's final held-out evaluation.",
     )
     train.add_argument("--algo", choices=("ppo", "sac"), default="ppo", help="algorithm (default ppo)")
     train.add_argument("--task", default="grid_survey", help="the operator's task (default grid_survey)")
@@ -267,7 +310,13 @@ def add_assist_commands(commands: argparse._SubParsersAction) -> None:
         f"{DEFAULT_VARIABILITY})",
     )
     train.add_argument("--steps", type=int, default=100_000, help="env steps (assist decisions; default 100000)")
-    train.add_argument("--n-envs", type=int, default=1, help="parallel envs, SubprocVecEnv above 1 (default 1)")
+    train.add_argument(
+        "--n-envs",
+        type=int,
+        default=1,
+        help="parallel envs, SubprocVecEnv above 1 (default 1); with --seeds per seed: --workers x --n-envs "
+        "env processes run",
+    )
     train.add_argument(
         "--eval-every", type=int, default=5_000, help="env steps between held-out evaluations (default 5000)"
     )
@@ -291,7 +340,17 @@ def add_assist_commands(commands: argparse._SubParsersAction) -> None:
     train.add_argument(
         "--overwrite",
         action="store_true",
-        help="replace a run already in OUT (its outputs wait in OUT/.replaced_run until the new policy is saved)",
+        help="replace a run already in OUT (its outputs wait in OUT/.replaced_run until the new policy is saved); "
+        "with --seeds, train every seed again, each OUT/seedS replaced whole once its new run is complete",
     )
-    add_run_options(train, out_default=None, seed_help="seed")
+    seeds = train.add_mutually_exclusive_group()
+    # None by default, so that --seed 0 --seeds ... is refused too (argparse sees a default value as not given).
+    seeds.add_argument("--seed", type=at_least(0), default=None, help="seed (default: 0)")
+    seeds.add_argument(
+        "--seeds",
+        type=_seed_list,
+        metavar="A,B,...",
+        help="train one run per seed into OUT/seedA, OUT/seedB, ... and write OUT/seeds.csv (instead of --seed)",
+    )
+    add_run_options(train, out_default=None, workers_default=1, backend=True)
     train.set_defaults(handler=_train)

@@ -15,6 +15,10 @@
 | tensorboard/ | TensorBoard event files (``tensorboard --logdir OUT/tensorboard``) |
 | learning_curve.png, learning_curve.csv | training and held-out evaluation returns against env steps, with the unassisted and (residual, arbitration) rule-based returns on the same held-out episodes |
 
+:func:`train_seeds` trains one such folder per seed, ``OUT/seed{seed}``, as jobs of the
+package's runner (:mod:`scaleout`), and lists each seed's final held-out evaluation in
+``OUT/seeds.csv``.
+
 Observations are normalised by running statistics (SB3's ``VecNormalize``), rewards scaled by
 the running return's spread during training; the evaluation env shares the observation
 statistics and sees raw rewards, so its returns are the env's own.
@@ -22,11 +26,16 @@ statistics and sees raw rewards, so its returns are the env's own.
 
 from __future__ import annotations
 
+import csv
 import json
+import math
+import os
 import platform
 import shutil
+import tempfile
 import time
-from dataclasses import asdict, dataclass
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass, replace
 from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any, cast
@@ -40,6 +49,7 @@ from glovebox_env.fidelity import fidelity_named
 from glovebox_env.operators import HELD_OUT_PERSONAS, TRAINING_PERSONAS
 from glovebox_env.operators.variability import DEFAULT_VARIABILITY, variability_level
 from glovebox_env.tasks.registry import PAPER_TASKS
+from scaleout import Backend, FileBundle, run_jobs
 
 ALGORITHMS = ("ppo", "sac")
 ENV_ID = "GloveboxAssist-v0"
@@ -305,8 +315,21 @@ def env_process_env(**env_kwargs: Any) -> GloveboxAssistEnv:
     return GloveboxAssistEnv(**env_kwargs)
 
 
-def train_assist(config: AssistTrainingConfig, out: Path, *, progress: bool = True, overwrite: bool = False) -> Path:
-    """Train a learned assist; returns ``out`` (see the module docstring for its contents)."""
+def train_assist(
+    config: AssistTrainingConfig,
+    out: Path,
+    *,
+    progress: bool = True,
+    overwrite: bool = False,
+    model_file: Path | None = None,
+    arbiter_file: Path | None = None,
+) -> Path:
+    """Train a learned assist; returns ``out`` (see the module docstring for its contents).
+
+    ``model_file``, ``arbiter_file``: local copies of ``config.model_path`` and
+    ``config.arbiter_path`` to read instead (a worker's materialised bundles); settings.json
+    records the config's own paths, so the folder names the files the driver gave.
+    """
     import torch
     from stable_baselines3 import PPO, SAC
     from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback, EvalCallback
@@ -317,7 +340,12 @@ def train_assist(config: AssistTrainingConfig, out: Path, *, progress: bool = Tr
     from agents.learned.curves import reference_returns, write_learning_curve
     from agents.learned.progress import CycleRestart, ProgressBar
 
-    train_kwargs = config.env_kwargs(personas=TRAINING_PERSONAS)
+    local = replace(
+        config,
+        model_path=config.model_path if model_file is None else str(model_file),
+        arbiter_path=config.arbiter_path if arbiter_file is None else str(arbiter_file),
+    )
+    train_kwargs = local.env_kwargs(personas=TRAINING_PERSONAS)
     GloveboxAssistEnv(
         **train_kwargs
     ).close()  # bad settings (model file, arbiter file) fail here, before OUT is touched
@@ -339,7 +367,7 @@ def train_assist(config: AssistTrainingConfig, out: Path, *, progress: bool = Tr
         ENV_SPEC,
         n_envs=1,
         seed=config.seed + 1,
-        env_kwargs={**config.env_kwargs(personas=HELD_OUT_PERSONAS), "episode_cycle": cycle},
+        env_kwargs={**local.env_kwargs(personas=HELD_OUT_PERSONAS), "episode_cycle": cycle},
     )
     eval_env = VecNormalize(eval_env, training=False, norm_obs=True, norm_reward=False, clip_obs=10.0)
     algorithm = PPO if config.algo == "ppo" else SAC
@@ -373,7 +401,7 @@ def train_assist(config: AssistTrainingConfig, out: Path, *, progress: bool = Tr
     start = time.perf_counter()
     model.learn(total_timesteps=config.steps, callback=callbacks, tb_log_name=config.algo)
     settings = training_settings(config, trained_steps=model.num_timesteps, learn_wall_s=time.perf_counter() - start)
-    settings["reference_returns"] = reference_returns(config.env_kwargs(personas=HELD_OUT_PERSONAS), cycle)
+    settings["reference_returns"] = reference_returns(local.env_kwargs(personas=HELD_OUT_PERSONAS), cycle)
     save_policy(model=model, venv=venv, out=out, settings=settings)
     write_learning_curve(out, references=settings["reference_returns"])
     venv.close()
@@ -381,3 +409,156 @@ def train_assist(config: AssistTrainingConfig, out: Path, *, progress: bool = Tr
     if replaced is not None:
         shutil.rmtree(replaced)
     return out
+
+
+#: The table :func:`train_seeds` writes beside the seeds' folders.
+SEEDS_TABLE = "seeds.csv"
+
+
+@dataclass(frozen=True)
+class SeedRun:
+    """One seed of :func:`train_seeds`: where it is and its final held-out evaluation.
+
+    Attributes:
+        seed: the seed.
+        folder: its run folder (``OUT/seed{seed}``, as :func:`train_assist` writes one).
+        trained: False when a finished run was already there and was kept.
+        steps: env steps at the final held-out evaluation (None: the run had none).
+        final_return: that evaluation's mean return (NaN without one).
+        final_success: its success rate (NaN without one).
+    """
+
+    seed: int
+    folder: Path
+    trained: bool
+    steps: int | None
+    final_return: float
+    final_success: float
+
+
+def seed_folder(out: Path, seed: int) -> Path:
+    """Where :func:`train_seeds` puts ``seed``'s run: ``out/seed{seed}``."""
+    return out / f"seed{seed}"
+
+
+def _finished(folder: Path) -> bool:
+    return (folder / "policy.zip").is_file() and (folder / "settings.json").is_file()
+
+
+#: The local copies of the model and arbiter files a seed worker process materialised.
+_SEED_WORKER: dict[str, Path | None] = {}
+
+
+def _init_seed_worker(model: FileBundle | None, arbiter: FileBundle | None) -> None:
+    """A worker's copies of the intent model and arbiter files sent by value (None: the shipped ones)."""
+    _SEED_WORKER["model"] = None if model is None else model.materialise()
+    _SEED_WORKER["arbiter"] = None if arbiter is None else arbiter.materialise()
+
+
+def _train_seed(config: AssistTrainingConfig) -> tuple[int, FileBundle]:
+    """One seed's run in a worker, in a temporary folder: (seed, everything the run wrote)."""
+    with tempfile.TemporaryDirectory(prefix=f"glovebox_seed{config.seed}_") as scratch:
+        run = train_assist(
+            config,
+            Path(scratch) / "run",
+            progress=False,
+            model_file=_SEED_WORKER.get("model"),
+            arbiter_file=_SEED_WORKER.get("arbiter"),
+        )
+        return config.seed, FileBundle.of(run)
+
+
+def _seed_run(folder: Path, seed: int, *, trained: bool) -> SeedRun:
+    from agents.learned.curves import evaluations
+
+    steps, returns, success = evaluations(folder)
+    if not len(steps):
+        return SeedRun(seed, folder, trained, None, math.nan, math.nan)
+    return SeedRun(seed, folder, trained, int(steps[-1]), float(returns[-1]), float(success[-1]))
+
+
+def _write_seeds_table(path: Path, runs: Sequence[SeedRun]) -> None:
+    """``path`` (CSV: seed, steps, final_return, final_success; blanks without an evaluation), atomically."""
+    staging = path.with_name(f".{path.name}.tmp")
+    with staging.open("w", newline="") as stream:
+        writer = csv.writer(stream)
+        writer.writerow(["seed", "steps", "final_return", "final_success"])
+        for run in runs:
+            if run.steps is None:
+                writer.writerow([run.seed, "", "", ""])
+            else:
+                writer.writerow([run.seed, run.steps, run.final_return, run.final_success])
+    os.replace(staging, path)
+
+
+def train_seeds(
+    config: AssistTrainingConfig,
+    seeds: Sequence[int],
+    out: Path,
+    *,
+    overwrite: bool = False,
+    workers: int = 1,
+    backend: str = "local",
+    ray_address: str | None = None,
+    progress: bool = True,
+) -> list[SeedRun]:
+    """Train ``config`` once per seed, each into ``out/seed{seed}``; the runs in ``seeds``' order.
+
+    Each seed is a job on ``backend`` (:data:`scaleout.BACKENDS`) with ``workers`` processes or
+    Ray CPUs (``ray_address``: a cluster to join); each job runs its own ``config.n_envs`` env
+    processes. The model and arbiter files travel to the workers by value; a worker trains into
+    a temporary folder and sends everything back, and this process installs it as
+    ``out/seed{seed}`` atomically (a complete run or none). A seed whose folder already holds a
+    finished run (policy.zip and settings.json) is kept unless ``overwrite``, which trains it
+    again and replaces the folder whole. Then ``out/seeds.csv`` (:data:`SEEDS_TABLE`) lists
+    every seed's final held-out evaluation. Seeds that raise are listed in
+    :class:`scaleout.JobsFailedError` once the others are installed (no table then; a rerun
+    trains only the missing seeds).
+    """
+    seeds = [int(seed) for seed in seeds]
+    if not seeds:
+        raise ConfigurationError("--seeds must name at least one seed")
+    repeated = sorted({seed for seed in seeds if seeds.count(seed) > 1})
+    if repeated:
+        raise ConfigurationError(f"seeds {repeated} are given more than once")
+    if out.exists() and not out.is_dir():
+        raise ConfigurationError(f"{out} is a file, not a folder")
+    todo = []
+    for seed in seeds:
+        folder = seed_folder(out, seed)
+        if _finished(folder) and not overwrite:
+            continue
+        if folder.exists() and any(folder.iterdir()) and not overwrite:
+            raise ConfigurationError(
+                f"{folder} holds something other than a finished run; move it or pass --overwrite (which replaces it)"
+            )
+        todo.append(replace(config, seed=seed))
+    if todo:
+        # Bad settings (the model file, the arbiter file) fail here, once, before any job runs.
+        GloveboxAssistEnv(**config.env_kwargs(personas=TRAINING_PERSONAS)).close()
+    out.mkdir(parents=True, exist_ok=True)
+
+    def install(index: int, result: tuple[int, FileBundle]) -> None:
+        seed, bundle = result
+        bundle.install(seed_folder(out, seed))
+
+    run_jobs(
+        _train_seed,
+        todo,
+        install,
+        backend=Backend(backend, workers=workers, address=ray_address),
+        setup=_init_seed_worker,
+        setup_args=(
+            None if config.model_path is None else FileBundle.of(config.model_path),
+            None if config.arbiter_path is None else FileBundle.of(config.arbiter_path),
+        ),
+        desc="assist seeds",
+        unit="seed",
+        progress=progress,
+        done_before=len(seeds) - len(todo),
+        describe=lambda job: f"seed {job.seed}",
+    )
+    trained = {job.seed for job in todo}
+    runs = [_seed_run(seed_folder(out, seed), seed, trained=seed in trained) for seed in seeds]
+    _write_seeds_table(out / SEEDS_TABLE, runs)
+    return runs

@@ -18,11 +18,11 @@ import itertools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
 from numpy.typing import NDArray
-from tqdm import tqdm
 
 import glovebox_env  # noqa: F401
 from agents.autocomplete.arbiter import Arbiter, ArbiterEvent, ArbiterParams
@@ -35,6 +35,7 @@ from glovebox_env.operators.persona import Persona
 from glovebox_env.operators.variability import DEFAULT_VARIABILITY, variability_level
 from intent.model import IntentModel
 from intent.online import OnlineRecognizer
+from scaleout import Backend, FileBundle, run_jobs
 
 #: Seed of the validation personas (other seeds give other validation operators).
 VALIDATION_PERSONA_SEED = 2024
@@ -162,24 +163,70 @@ def choose(rows: Sequence[SweepRow], *, max_wrong_rate: float) -> SweepRow:
     return min(allowed, key=lambda row: (row.mean_latency_s, -row.consecutive))
 
 
+#: The intent model a validation worker process loaded (:func:`_init_worker`).
+_WORKER: dict[str, IntentModel] = {}
+
+
+def _init_worker(model: FileBundle) -> None:
+    """A worker's intent model, from its file sent by value (no shared filesystem); torch on one thread."""
+    import torch
+
+    torch.set_num_threads(1)
+    _WORKER["model"] = IntentModel.load(model.materialise())
+
+
+def _record_job(job: tuple[str, Persona, int, str]) -> ProbabilityStream:
+    """One validation episode in a worker: (task, persona, seed, variability) -> its stream."""
+    task, persona, seed, variability = job
+    return record_stream(model=_WORKER["model"], task=task, persona=persona, seed=seed, variability=variability)
+
+
 def tune_thresholds(
     *,
-    model: IntentModel,
+    model_path: Path | str,
     tasks: Sequence[str],
     personas: Sequence[Persona],
     seeds: Sequence[int],
     max_wrong_rate: float = 0.01,
     variability: str = DEFAULT_VARIABILITY,
     progress: bool = True,
+    workers: int = 1,
+    backend: str = "local",
+    ray_address: str | None = None,
 ) -> tuple[ArbiterParams, list[SweepRow], SweepRow]:
-    """Record the validation streams at ``variability``, sweep, and return the chosen ArbiterParams."""
+    """Record the validation streams at ``variability``, sweep, and return the chosen ArbiterParams.
+
+    ``model_path``: the intent model (.pt). One stream per task x persona x seed, recorded on
+    ``backend`` (:data:`scaleout.BACKENDS`) with ``workers`` processes or Ray CPUs (``ray_address``:
+    a cluster to join), the model sent to them by value; the sweep runs here on the streams in
+    that job order, so the choice does not depend on the workers. Streams that fail to record
+    are listed in :class:`scaleout.JobsFailedError`, and nothing is chosen.
+    """
     variability_level(variability)  # an unknown level is named before anything runs
-    jobs = [(task, persona, seed) for task in tasks for persona in personas for seed in seeds]
-    streams = [
-        record_stream(model=model, task=task, persona=persona, seed=seed, variability=variability)
-        for task, persona, seed in tqdm(jobs, desc="validation episodes", disable=not progress)
-    ]
-    rows = sweep(streams, task_names=tuple(model.label_map.names))
+    names = tuple(IntentModel.load(model_path).label_map.names)  # a bad file fails here, once
+    unknown = [task for task in tasks if task not in names]
+    if unknown:
+        raise ConfigurationError(f"tasks {unknown} are not among the model's classes {names}")
+    jobs = [(task, persona, seed, variability) for task in tasks for persona in personas for seed in seeds]
+    recorded: dict[int, ProbabilityStream] = {}
+
+    def keep(index: int, stream: ProbabilityStream) -> None:
+        recorded[index] = stream
+
+    run_jobs(
+        _record_job,
+        jobs,
+        keep,
+        backend=Backend(backend, workers=workers, address=ray_address),
+        setup=_init_worker,
+        setup_args=(FileBundle.of(model_path),),
+        desc="validation episodes",
+        unit="episode",
+        progress=progress,
+        describe=lambda job: f"validation episode {job[0]} {job[1].name} seed {job[2]}",
+    )
+    streams = [recorded[index] for index in range(len(jobs))]
+    rows = sweep(streams, task_names=names)
     best = choose(rows, max_wrong_rate=max_wrong_rate)
     params = ArbiterParams(
         on_threshold=best.on_threshold,
