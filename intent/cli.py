@@ -217,6 +217,9 @@ def _experiments(args: argparse.Namespace) -> int:
         training=TrainingConfig(epochs=args.epochs),
         methods=methods,
         show_progress=not args.quiet,
+        workers=args.workers,
+        backend=args.backend,
+        ray_address=args.ray_address,
     )
     out = Path(args.out)
     paths = write_results(results, out)
@@ -346,14 +349,16 @@ def _add_experiments(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -
         "them): the paper's random 80/10/10, 70/15/15, 60/20/20 splits and grouped splits, over --seeds seeds, for "
         "the CNN, the duration-only control and MiniRocket (if aeon is installed). Writes OUT/summary.md (the table, "
         "beside the paper's F1), OUT/summary.csv, OUT/results.csv, OUT/results.json, OUT/f1_by_experiment.png and "
-        "confusion matrices.",
+        "confusion matrices. Each (experiment, protocol, seed) split is one job: one worker runs them in this process "
+        "(on --threads torch threads); more --workers, or --backend ray, run them in worker processes of one torch "
+        "thread each; this process writes the results, the same for any --workers or --backend.",
     )
     experiments.add_argument("--data", required=True, help="folder holding data1/, data2/, data3/")
     experiments.add_argument("--experiments", default=None, help="comma-separated subset, e.g. E1,E5 (default all)")
     experiments.add_argument("--seeds", type=at_least(1), default=5, help="seeds per protocol (default 5)")
     experiments.add_argument("--epochs", type=int, default=80, help="most epochs per training (default 80)")
     experiments.add_argument("--no-minirocket", action="store_true", help="skip MiniRocket even if aeon is installed")
-    add_run_options(experiments, out_default=None, seed_help="first seed")
+    add_run_options(experiments, out_default=None, seed_help="first seed", workers_default=1, backend=True)
     _add_source_options(experiments)
     experiments.set_defaults(handler=_experiments)
 

@@ -21,12 +21,12 @@ from __future__ import annotations
 
 import csv
 import json
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
-from tqdm import tqdm
 
 from intent.baselines import duration_only_predict, minirocket_available, minirocket_predict
 from intent.metrics import ClassificationScores, mean_interval, score
@@ -37,6 +37,7 @@ from intent.recording import Recording
 from intent.splits import PAPER_SPLITS, Split, grouped_split, random_split
 from intent.standardizer import ChannelStandardizer
 from intent.training import TrainingConfig, train_intent_model
+from scaleout import Backend, run_jobs
 
 GROUPED = "grouped"
 PROTOCOLS: tuple[str, ...] = (*(f"paper {name}" for name in PAPER_SPLITS), GROUPED)
@@ -147,6 +148,145 @@ def _split(protocol: str, recordings: Sequence[Recording], seed: int) -> Split:
     return random_split(labels, PAPER_SPLITS[protocol.removeprefix("paper ")], seed=seed)
 
 
+@dataclass(frozen=True)
+class _Prepared:
+    """What every split of one experiment shares: its trials and the paper's leaked preprocessing."""
+
+    recordings: list[Recording]
+    names: tuple[str, ...]
+    label_map: LabelMap
+    leaked: ChannelStandardizer
+    leaked_length: int
+
+
+#: One job: an experiment, a protocol and a seed; every method runs on its split.
+_Job = tuple[Experiment, str, int]
+
+#: A worker's inputs (set by :func:`_set_up_worker`) and, per experiment, its :class:`_Prepared`.
+_WORKER: dict[str, Any] = {}
+
+
+def _set_up_worker(
+    sources: Mapping[str, Sequence[Recording]], training: TrainingConfig, methods: tuple[str, ...], own_process: bool
+) -> None:
+    """Once per worker process: keep the recordings, the training settings and the methods.
+
+    ``own_process``: the worker is not the driver's process (spawned, or a Ray worker), and trains
+    on one torch thread, since its neighbours use the other cores; one local worker runs in the
+    driver and leaves its threads as they are (``--threads``).
+    """
+    if own_process:
+        import torch
+
+        torch.set_num_threads(1)
+    _WORKER.clear()
+    _WORKER.update(sources=sources, training=training, methods=methods, prepared={})
+
+
+def _prepared(experiment: Experiment) -> _Prepared:
+    """The experiment's trials, labels and leaked preprocessing, computed once per worker."""
+    cache: dict[Experiment, _Prepared] = _WORKER["prepared"]
+    if experiment not in cache:
+        recordings = experiment_recordings(experiment, _WORKER["sources"])
+        names = tuple(name for name, _ in experiment.classes)
+        cache[experiment] = _Prepared(
+            recordings,
+            names,
+            LabelMap(tuple(range(1, len(names) + 1)), names),
+            ChannelStandardizer.fit(recordings),  # the paper's: statistics over all trials
+            padded_length([r.data.shape[0] for r in recordings]),  # and padding sized on all
+        )
+    return cache[experiment]
+
+
+def _run_split(job: _Job) -> list[RunResult]:
+    """Every method on one (experiment, protocol, seed) split; runs in a worker."""
+    experiment, protocol, seed = job
+    prepared = _prepared(experiment)
+    training: TrainingConfig = _WORKER["training"]
+    recordings, names = prepared.recordings, prepared.names
+    train, validation, test = _split(protocol, recordings, seed).take(recordings)
+    grouped = protocol == GROUPED
+    standardizer = ChannelStandardizer.fit(train) if grouped else prepared.leaked
+    length = padded_length([r.data.shape[0] for r in train]) if grouped else prepared.leaked_length
+    true = np.array([r.label - 1 for r in test])
+    train_targets = np.array([r.label - 1 for r in train])
+    results = []
+    for method in _WORKER["methods"]:
+        if method == "minirocket" and not minirocket_available():
+            continue
+        if method == "cnn":
+            model, _ = train_intent_model(
+                train,
+                validation,
+                net_config=IntentNetConfig(
+                    num_classes=len(names),
+                    in_channels=len(recordings[0].channels),
+                    head="flatten",
+                    length_frames=length,
+                ),
+                training=TrainingConfig(**{**training.__dict__, "seed": seed, "min_prefix_fraction": 1.0}),
+                label_map=prepared.label_map,
+                standardizer=standardizer,
+                progress=False,
+            )
+            predicted = model.predict_proba(test).argmax(axis=1)
+        elif method == "duration_only":
+            predicted = duration_only_predict(train, train_targets, test)
+        else:
+            predicted = minirocket_predict(
+                train, train_targets, test, length_frames=length, seed=seed, standardizer=standardizer
+            )
+        results.append(RunResult(experiment.name, protocol, method, seed, score(true, predicted, names)))
+    return results
+
+
+def _run(
+    experiments: Sequence[Experiment],
+    sources: Mapping[str, Sequence[Recording]],
+    *,
+    seeds: Sequence[int],
+    protocols: Sequence[str],
+    training: TrainingConfig | None,
+    methods: Sequence[str],
+    workers: int,
+    backend: str,
+    ray_address: str | None,
+    show_progress: bool,
+) -> list[RunResult]:
+    """Each (experiment, protocol, seed) as one job; results in that order, then the methods'."""
+    unknown = sorted(set(protocols) - set(PROTOCOLS)) + sorted(set(methods) - set(METHODS))
+    if unknown:
+        raise ValueError(
+            f"unknown protocols or methods {unknown}; protocols: {list(PROTOCOLS)}, methods: {list(METHODS)}"
+        )
+    for experiment in experiments:
+        experiment_recordings(experiment, sources)  # a missing data set or task fails here, before any job
+    where = Backend(backend, workers=workers, address=ray_address)
+    jobs: list[_Job] = [
+        (experiment, protocol, seed) for experiment in experiments for protocol in protocols for seed in seeds
+    ]
+    # As run_jobs does: one local worker, or a single job, runs in this process.
+    own_process = where.name == "ray" or (where.workers > 1 and len(jobs) > 1)
+    done: dict[int, list[RunResult]] = {}
+    try:
+        run_jobs(
+            _run_split,
+            jobs,
+            done.__setitem__,
+            backend=where,
+            setup=_set_up_worker,
+            setup_args=(sources, training or TrainingConfig(), tuple(methods), own_process),
+            desc="E1-E8",
+            unit="split",
+            progress=show_progress,
+            describe=lambda job: f"{job[0].name} {job[1]} seed {job[2]}",
+        )
+    finally:
+        _WORKER.clear()  # one local worker kept its inputs in this process
+    return [result for index in range(len(jobs)) for result in done[index]]
+
+
 def run_experiment(
     experiment: Experiment,
     sources: Mapping[str, Sequence[Recording]],
@@ -155,58 +295,24 @@ def run_experiment(
     protocols: Sequence[str] = PROTOCOLS,
     training: TrainingConfig | None = None,
     methods: Sequence[str] = METHODS,
-    progress: Callable[[], None] | None = None,
+    workers: int = 1,
+    backend: str = "local",
+    ray_address: str | None = None,
+    show_progress: bool = False,
 ) -> list[RunResult]:
-    """Every protocol x seed x method of one experiment."""
-    unknown = sorted(set(protocols) - set(PROTOCOLS)) + sorted(set(methods) - set(METHODS))
-    if unknown:
-        raise ValueError(
-            f"unknown protocols or methods {unknown}; protocols: {list(PROTOCOLS)}, methods: {list(METHODS)}"
-        )
-    recordings = experiment_recordings(experiment, sources)
-    names = tuple(name for name, _ in experiment.classes)
-    label_map = LabelMap(tuple(range(1, len(names) + 1)), names)
-    leaked = ChannelStandardizer.fit(recordings)  # the paper's: statistics over all trials
-    leaked_length = padded_length([r.data.shape[0] for r in recordings])  # and padding sized on all
-    training = training or TrainingConfig()
-    results = []
-    for protocol in protocols:
-        for seed in seeds:
-            train, validation, test = _split(protocol, recordings, seed).take(recordings)
-            grouped = protocol == GROUPED
-            standardizer = ChannelStandardizer.fit(train) if grouped else leaked
-            length = padded_length([r.data.shape[0] for r in train]) if grouped else leaked_length
-            true = np.array([r.label - 1 for r in test])
-            train_targets = np.array([r.label - 1 for r in train])
-            for method in methods:
-                if method == "minirocket" and not minirocket_available():
-                    continue
-                if method == "cnn":
-                    model, _ = train_intent_model(
-                        train,
-                        validation,
-                        net_config=IntentNetConfig(
-                            num_classes=len(names),
-                            in_channels=len(recordings[0].channels),
-                            head="flatten",
-                            length_frames=length,
-                        ),
-                        training=TrainingConfig(**{**training.__dict__, "seed": seed, "min_prefix_fraction": 1.0}),
-                        label_map=label_map,
-                        standardizer=standardizer,
-                        progress=False,
-                    )
-                    predicted = model.predict_proba(test).argmax(axis=1)
-                elif method == "duration_only":
-                    predicted = duration_only_predict(train, train_targets, test)
-                else:
-                    predicted = minirocket_predict(
-                        train, train_targets, test, length_frames=length, seed=seed, standardizer=standardizer
-                    )
-                results.append(RunResult(experiment.name, protocol, method, seed, score(true, predicted, names)))
-            if progress is not None:
-                progress()
-    return results
+    """Every protocol x seed x method of one experiment, as :func:`run_experiments` runs them."""
+    return _run(
+        [experiment],
+        sources,
+        seeds=seeds,
+        protocols=protocols,
+        training=training,
+        methods=methods,
+        workers=workers,
+        backend=backend,
+        ray_address=ray_address,
+        show_progress=show_progress,
+    )
 
 
 def run_experiments(
@@ -218,25 +324,37 @@ def run_experiments(
     training: TrainingConfig | None = None,
     methods: Sequence[str] = METHODS,
     show_progress: bool = True,
+    workers: int = 1,
+    backend: str = "local",
+    ray_address: str | None = None,
 ) -> list[RunResult]:
-    """Several experiments, with one progress bar over every (experiment, protocol, seed)."""
+    """Several experiments; results by experiment, protocol, seed, then method, however they ran.
+
+    Each (experiment, protocol, seed) is one job of :func:`scaleout.run_jobs` on ``backend``
+    (:data:`scaleout.BACKENDS`) with ``workers`` processes or Ray CPUs (``ray_address``: a cluster
+    to join). One local worker runs the jobs in this process, as the package always did; more,
+    or Ray, get the recordings by value once per worker process, derive each experiment's trials
+    and the paper's leaked standardiser there, and train on one torch thread each. The results
+    come back to this process, which alone writes (:func:`write_results`); they are the same for
+    any backend and worker count. Unknown names, protocols or methods, and a missing data set,
+    fail before any job runs; jobs that raise are listed in :class:`scaleout.JobsFailedError`
+    once the others have run (and nothing is returned).
+    """
     unknown = [name for name in names if name not in EXPERIMENTS]
     if unknown:
         raise ValueError(f"unknown experiments {unknown}; valid: {list(EXPERIMENTS)}")
-    total = len(names) * len(protocols) * len(seeds)
-    results: list[RunResult] = []
-    with tqdm(total=total, desc="E1-E8", unit="split", disable=not show_progress) as bar:
-        for name in names:
-            results += run_experiment(
-                EXPERIMENTS[name],
-                sources,
-                seeds=seeds,
-                protocols=protocols,
-                training=training,
-                methods=methods,
-                progress=lambda: bar.update(1),
-            )
-    return results
+    return _run(
+        [EXPERIMENTS[name] for name in names],
+        sources,
+        seeds=seeds,
+        protocols=protocols,
+        training=training,
+        methods=methods,
+        workers=workers,
+        backend=backend,
+        ray_address=ray_address,
+        show_progress=show_progress,
+    )
 
 
 def summary_rows(results: Sequence[RunResult]) -> list[dict[str, object]]:

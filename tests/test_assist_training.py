@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import dataclasses
 import json
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -335,3 +336,28 @@ def test_seeds_train_on_two_workers_into_their_folders_and_a_rerun_keeps_them(
         main(["train-assist", "--seed", "0", "--seeds", "0,1", "--out", str(out)])
     assert exit_info.value.code == 2
     assert "not allowed with argument --seed" in capsys.readouterr().err
+
+
+@pytest.mark.integration
+def test_an_assist_bundle_carries_the_files_its_env_names(trained: dict[str, Path], tmp_path: Path) -> None:
+    """A worker with no shared filesystem rebuilds the trained env from copies sent by value."""
+    from agents.autocomplete.shipped import SHIPPED_MODEL_PATH
+    from agents.learned.policy import AssistBundle, LearnedAssistPolicy
+
+    folder = tmp_path / "assist"
+    shutil.copytree(trained["ppo"], folder)
+    model = tmp_path / "own_model.pt"
+    shutil.copyfile(SHIPPED_MODEL_PATH, model)
+    settings = json.loads((folder / "settings.json").read_text())
+    settings["env"]["model_path"] = str(model)
+    (folder / "settings.json").write_text(json.dumps(settings))
+    bundle = AssistBundle.of(folder)
+    shutil.rmtree(folder)
+    model.unlink()  # gone on "this machine": the worker has only the bundle
+    policy = bundle.load()
+    copied = Path(policy.env_kwargs["model_path"])
+    assert copied.read_bytes() == SHIPPED_MODEL_PATH.read_bytes() and copied.parent != tmp_path
+    original = LearnedAssistPolicy.load(trained["ppo"])
+    observation = np.zeros(original.normalizer.mean.shape)
+    assert np.array_equal(policy.act(observation), original.act(observation))
+    policy.make_env().close()  # the env builds from the copies

@@ -92,6 +92,37 @@ def test_experiments_write_the_table_beside_the_paper(small_data2, tmp_path, cap
     assert "data3: missing" in capsys.readouterr().err
 
 
+@pytest.mark.integration
+def test_experiments_give_the_same_results_on_one_worker_and_on_two(small_data2, tmp_path):
+    from intent.experiments import PROTOCOLS, run_experiments, write_results
+    from intent.training import TrainingConfig
+
+    _, recordings = small_data2
+    methods = ("cnn", "duration_only")
+
+    def run(workers, protocols=PROTOCOLS):
+        return run_experiments(
+            {"data2": recordings},
+            names=("E1",),
+            seeds=(3,),
+            protocols=protocols,
+            training=TrainingConfig(epochs=2),
+            methods=methods,
+            show_progress=False,
+            workers=workers,
+        )
+
+    with pytest.raises(ValueError, match="unknown protocols or methods"):  # refused before any job runs
+        run(2, protocols=("paper 50/50",))
+    serial, parallel = run(1), run(2)
+    assert parallel == serial
+    assert [(r.protocol, r.method) for r in serial] == [(p, m) for p in PROTOCOLS for m in methods]
+    written = [
+        write_results(results, tmp_path / name) for name, results in (("serial", serial), ("parallel", parallel))
+    ]
+    assert all(written[0][kind].read_bytes() == written[1][kind].read_bytes() for kind in written[0])
+
+
 def test_bad_input_ends_with_one_line_naming_the_problem(tmp_path, capsys):
     with pytest.raises(SystemExit) as exit_info:
         main(["intent", "evaluate", "--model", str(tmp_path / "none.pt"), "--data", str(tmp_path)])

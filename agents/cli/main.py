@@ -226,7 +226,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return int(args.handler(args))
     except (ValueError, OSError) as error:  # RecordingError, ModelFileError, ConfigurationError are ValueErrors
         parser.exit(2, f"glovebox: error: {error}\n")
-    except JobsFailedError as error:  # the other jobs' results are written; a rerun retries these
+    except JobsFailedError as error:  # the resuming sweeps kept the other jobs' results
         parser.exit(1, f"glovebox: {error}\n")
     except KeyboardInterrupt:
         parser.exit(130, "glovebox: interrupted; what was written is complete (the sweeps resume when rerun)\n")

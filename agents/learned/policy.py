@@ -17,10 +17,13 @@ from numpy.typing import NDArray
 
 from agents.episode.effort_episode import EpisodeMetrics
 from glovebox_env.errors import ConfigurationError
+from scaleout import FileBundle
 
 ALGORITHM_CLASSES = ("ppo", "sac")
 #: The files of a ``train-assist`` folder that :meth:`LearnedAssistPolicy.load` reads.
 ASSIST_FILES = ("settings.json", "normalization.npz", "policy.zip")
+#: The env settings of a trained assist that name files it needs.
+ASSIST_INPUT_SETTINGS = ("model_path", "arbiter_path")
 
 
 @dataclass(frozen=True)
@@ -153,6 +156,36 @@ class LearnedAssistPolicy:
         if personas is not None:
             kwargs["personas"] = list(personas)
         return GloveboxAssistEnv(**kwargs)
+
+
+@dataclass(frozen=True)
+class AssistBundle:
+    """A trained assist carried to a worker by value: its folder's files and the files its env names.
+
+    ``inputs`` maps each env setting that names a file (:data:`ASSIST_INPUT_SETTINGS`: the
+    recogniser's model, the arbiter's thresholds) to that file, so a worker with no shared
+    filesystem rebuilds the same env.
+    """
+
+    folder: FileBundle
+    inputs: tuple[tuple[str, FileBundle], ...]
+
+    @classmethod
+    def of(cls, path: Path | str) -> AssistBundle:
+        policy = LearnedAssistPolicy.load(path)
+        inputs = tuple(
+            (name, FileBundle.of(policy.env_kwargs[name]))
+            for name in ASSIST_INPUT_SETTINGS
+            if policy.env_kwargs.get(name)
+        )
+        return cls(FileBundle.of(path, only=ASSIST_FILES), inputs)
+
+    def load(self) -> LearnedAssistPolicy:
+        """The policy from this process's copies, its env settings pointing at them."""
+        policy = LearnedAssistPolicy.load(self.folder.materialise())
+        for name, bundle in self.inputs:
+            policy.env_kwargs[name] = str(bundle.materialise())
+        return policy
 
 
 def run_learned_episode(

@@ -26,7 +26,7 @@ from agents.autocomplete.arbiter import ArbiterParams
 from agents.autocomplete.kinematics import ArmKinematics
 from agents.episode.effort_episode import CONDITIONS, EPISODE_LIMIT_S, EpisodeMetrics, run_episode
 from agents.episode.hooks import RecognizerSource
-from agents.learned.policy import ASSIST_FILES, LearnedAssistPolicy, run_learned_episode
+from agents.learned.policy import AssistBundle, LearnedAssistPolicy, run_learned_episode
 from glovebox_env.errors import ConfigurationError
 from glovebox_env.operators import NAMED_PERSONAS
 from glovebox_env.operators.persona import Persona
@@ -135,7 +135,7 @@ _WORKER: dict[str, object] = {}
 
 
 def _init_worker(
-    model: FileBundle | None, arbiter: ArbiterParams, assist: FileBundle | None = None, variability: str = "low"
+    model: FileBundle | None, arbiter: ArbiterParams, assist: AssistBundle | None = None, variability: str = "low"
 ) -> None:
     """A worker's recogniser, arbiter and assist, from files sent by value (no shared filesystem)."""
     import torch
@@ -146,7 +146,7 @@ def _init_worker(
         None if model is None else RecognizerSource(OnlineRecognizer(IntentModel.load(model.materialise())))
     )
     _WORKER["arbiter"] = arbiter
-    _WORKER["assist"] = None if assist is None else LearnedAssistPolicy.load(assist.materialise())
+    _WORKER["assist"] = None if assist is None else assist.load()
     _WORKER["variability"] = variability
 
 
@@ -266,7 +266,7 @@ def run_study(
             os.fsync(stream.fileno())
 
     model_file = None if plan.model_path is None else FileBundle.of(plan.model_path)
-    assist = None if plan.assist_path is None else FileBundle.of(plan.assist_path, only=ASSIST_FILES)
+    assist = None if plan.assist_path is None else AssistBundle.of(plan.assist_path)
     run_jobs(
         _run_job,
         todo,
