@@ -5,7 +5,8 @@ Two sweeps, each run through the function its command calls:
 - ``generate --preset operators`` (:func:`~glovebox_env.datasets.generation.generate`): every
   task by every named operator, ``--trials`` each, at ``--fidelity``;
 - ``evaluate --seeds 2`` (:func:`~agents.study.effort_study.run_study`): the held-out operators
-  on ``--tasks`` under the study's conditions, with the shipped model and thresholds.
+  on ``--tasks`` (all seven) under the study's four conditions, with the shipped model and
+  thresholds, as the command runs it.
 
 Each sweep runs on each backend with 1 and 2 workers, into a fresh folder, timed from the call to
 its return as the command would be (a Ray run includes starting its local instance of that many
@@ -14,13 +15,16 @@ in-process local run of 1 worker follows an untimed warm-up trial, as every work
 loading the compiled loops once. Reported per backend: jobs per second with 1 and 2 workers and
 the scaling efficiency, rate(2) / (2 x rate(1)).
 
-Ray's overhead per job: the generation sweep once more on the warm one-CPU Ray instance (its
-worker already started and imported), against the warm in-process local run:
-(wall(ray, warm) - wall(local)) / jobs, as a share of the mean job time wall(local) / jobs.
+The runner's cost per job, on one worker: the first 48 generation trials and 32 study episodes
+through :func:`scaleout.run_jobs`, each job timing itself in its worker, on a one-CPU Ray instance
+(its worker warmed by two jobs) and in this process (local, one worker). The cost is what the
+driver's wall time adds to the jobs' own: (wall - sum of job times) / jobs, shipping the job out,
+its result back and the driver's writes; measured within one run, so the machine's drift does
+not enter it. Also the time to start the Ray instance, paid once per command.
 
 The outputs of every run are compared byte for byte with the local run of 1 worker.
 
-Usage: python benchmarks/scaling.py [--trials 2] [--fidelity fast] [--tasks post_in,place_floor]
+Usage: python benchmarks/scaling.py [--trials 3] [--fidelity fast] [--tasks post_in,...] [--seeds 2]
 """
 
 from __future__ import annotations
@@ -32,13 +36,48 @@ import time
 from collections.abc import Callable
 from datetime import date
 from pathlib import Path
+from typing import Any
 
 import ray
 
 from agents.autocomplete.shipped import SHIPPED_MODEL_PATH, arbiter_params
+from agents.episode.effort_episode import STUDY_CONDITIONS
+from agents.study import effort_study
 from agents.study.effort_study import StudyPlan, run_study
-from glovebox_env.datasets.generation import generate, run_trial, trial_specs
+from glovebox_env.datasets.generation import TrialSpec, generate, generate_trial, run_trial, trial_specs
 from glovebox_env.operators import HELD_OUT_PERSONAS
+from glovebox_env.tasks.registry import PAPER_TASKS
+from scaleout import Backend, FileBundle, run_jobs
+
+
+def timed_trial(spec: TrialSpec) -> tuple[float, object]:
+    """A generation job that also gives its own time in the worker [s]."""
+    start = time.perf_counter()
+    files = generate_trial(spec)
+    return time.perf_counter() - start, files
+
+
+def timed_episode(job: tuple[str, str, str, int]) -> tuple[float, object]:
+    """A study job (after the study's worker setup) that also gives its own time in the worker [s]."""
+    start = time.perf_counter()
+    metrics = effort_study._run_job(job)
+    return time.perf_counter() - start, metrics
+
+
+def _timed_sweeps(
+    plan: StudyPlan, generation: dict[str, Any]
+) -> dict[str, tuple[Any, list[Any], Any, tuple[Any, ...]]]:
+    """Per sweep: the timed job function, its first jobs, the worker setup and its arguments."""
+    model = FileBundle.of(plan.model_path) if plan.model_path is not None else None
+    return {
+        "generate": (timed_trial, trial_specs(**generation)[:48], None, ()),
+        "evaluate": (
+            timed_episode,
+            plan.jobs()[:32],
+            effort_study._init_worker,
+            (model, plan.arbiter, None, plan.variability),
+        ),
+    }
 
 
 def _files(folder: Path) -> dict[str, bytes]:
@@ -47,10 +86,10 @@ def _files(folder: Path) -> dict[str, bytes]:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--trials", type=int, default=2, help="trials per operator and task (default 2)")
+    parser.add_argument("--trials", type=int, default=3, help="trials per operator and task (default 3, the preset's)")
     parser.add_argument("--fidelity", default="fast", help="the generation's fidelity (default fast)")
     parser.add_argument(
-        "--tasks", default="post_in,place_floor", help="the study's tasks (default post_in,place_floor)"
+        "--tasks", default=",".join(PAPER_TASKS), help="the study's tasks, comma-separated (default: all seven)"
     )
     parser.add_argument("--seeds", type=int, default=2, help="the study's seeds (default 2)")
     args = parser.parse_args()
@@ -58,7 +97,7 @@ def main() -> None:
     plan = StudyPlan(
         tasks=tuple(args.tasks.split(",")),
         personas=HELD_OUT_PERSONAS,
-        conditions=("unassisted", "intent", "oracle"),
+        conditions=STUDY_CONDITIONS,
         seeds=tuple(range(args.seeds)),
         model_path=SHIPPED_MODEL_PATH,
         arbiter=arbiter_params(),
@@ -92,28 +131,38 @@ def main() -> None:
                     f"{sweep}: {backend} x{workers}: {counts[sweep]} jobs in {walls[sweep, backend, workers]:.1f} s, {rate:.3f} jobs/s",
                     flush=True,
                 )
-    # Ray's cost per job on warm workers: a one-CPU instance, started and imported by a first run.
-    print("Ray overhead per job: a warm one-CPU instance", flush=True)
+    # Ray's cost per job: each job times itself in its worker; what the driver's wall adds to the
+    # jobs' own time is the runner's, measured in one run, unmoved by the machine's drift.
+    print("cost per job: one worker, local in this process and a warm one-CPU Ray instance", flush=True)
     started = time.perf_counter()
     ray.init(address="local", num_cpus=1, include_dashboard=False, log_to_driver=False)
     init_s = time.perf_counter() - started
-    runs["generate"]("ray", 1, root / "warm_up")
-    (root / "warm").mkdir()
-    start = time.perf_counter()
-    runs["generate"]("ray", 1, root / "warm")
-    warm_wall = time.perf_counter() - start
+    costs: dict[tuple[str, str], tuple[float, float, int]] = {}
+    for backend in ("ray", "local"):  # Ray first: the local run's imports are long done
+        for sweep, (fn, jobs, setup, setup_args) in _timed_sweeps(plan, generation).items():
+            runner = Backend(backend, workers=1)
+            run_jobs(fn, jobs[:2], lambda *_: None, backend=runner, setup=setup, setup_args=setup_args, progress=False)
+            own: list[float] = []
+            start = time.perf_counter()
+            run_jobs(
+                fn,
+                jobs,
+                lambda _, result: own.append(result[0]),  # noqa: B023  (used within this iteration)
+                backend=runner,
+                setup=setup,
+                setup_args=setup_args,
+                progress=False,
+            )
+            costs[sweep, backend] = (time.perf_counter() - start, sum(own), len(jobs))
     ray.shutdown()
-    outputs["warm", "ray", 1] = _files(root / "warm")
 
-    reference = walls["generate", "local", 1]
-    jobs = counts["generate"]
-    overhead = (warm_wall - reference) / jobs
     identical = all(
         files == outputs["evaluate" if sweep == "evaluate" else "generate", "local", 1]
         for (sweep, _, _), files in outputs.items()
     )
     print(
-        f"\n{date.today()}, {platform.processor() or platform.machine()}, {jobs} generation trials at {args.fidelity}"
+        f"\n{date.today()}, {platform.processor() or platform.machine()}: generation at {args.fidelity}, "
+        f"the study on {len(plan.tasks)} tasks, {args.seeds} seeds"
     )
     print("| sweep | backend | 1 worker, jobs/s | 2 workers, jobs/s | scaling efficiency |")
     print("|---|---|---|---|---|")
@@ -121,10 +170,14 @@ def main() -> None:
         for backend in ("local", "ray"):
             one, two = (counts[sweep] / walls[sweep, backend, workers] for workers in (1, 2))
             print(f"| {sweep} ({counts[sweep]} jobs) | {backend} | {one:.3f} | {two:.3f} | {two / (2 * one):.2f} |")
-    print(
-        f"\nRay per job, warm: {overhead * 1e3:+.0f} ms on a mean job of {reference / jobs:.2f} s "
-        f"({100 * overhead / (reference / jobs):+.1f} %); starting a one-CPU instance: {init_s:.1f} s"
-    )
+    print("\n| sweep | backend | jobs | mean job s | runner's cost per job ms | share of a job |")
+    print("|---|---|---|---|---|---|")
+    for (sweep, backend), (wall, own, count) in costs.items():
+        per_job = (wall - own) / count
+        print(
+            f"| {sweep} | {backend} | {count} | {own / count:.2f} | {per_job * 1e3:.1f} | {100 * per_job / (own / count):.1f} % |"
+        )
+    print(f"starting a one-CPU Ray instance: {init_s:.1f} s")
     print(f"every run's files byte-identical to local x1: {identical}")
 
 

@@ -22,6 +22,7 @@ already in the manifest, and refuses to add trials of another fidelity to a fold
 from __future__ import annotations
 
 import csv
+import io
 import math
 import time
 from collections.abc import Callable, Sequence
@@ -413,17 +414,35 @@ def run_trial(spec: TrialSpec, hooks: Sequence[EpisodeHook] = ()) -> list[Record
     return files
 
 
+def recording_text(recorded: RecordedFile) -> str:
+    """A trial file's CSV text: the channels' header, then the rows rounded to 6 decimals."""
+    stream = io.StringIO(newline="")
+    writer = csv.writer(stream)
+    writer.writerow(recorded.channels)
+    writer.writerows(np.round(recorded.rows, 6).tolist())
+    return stream.getvalue()
+
+
 def write_recording(directory: Path, recorded: RecordedFile) -> Path:
     """Write one trial file atomically; returns its path."""
     path = directory / recorded.name
-
-    def write(stream: object) -> None:
-        writer = csv.writer(stream)  # type: ignore[arg-type]
-        writer.writerow(recorded.channels)
-        writer.writerows(np.round(recorded.rows, 6).tolist())
-
-    write_atomic(path, write)
+    text = recording_text(recorded)
+    write_atomic(path, lambda stream: stream.write(text))
     return path
+
+
+@dataclass(frozen=True)
+class FormattedFile:
+    """A trial's file as a worker hands it back: its name, CSV text and manifest row."""
+
+    name: str
+    text: str
+    manifest: dict[str, object]
+
+
+def generate_trial(spec: TrialSpec) -> list[FormattedFile]:
+    """One job of :func:`generate`: the trial's files, formatted in the worker, not by the driver."""
+    return [FormattedFile(file.name, recording_text(file), file.manifest) for file in run_trial(spec)]
 
 
 def _check_same_trials(existing: list[dict[str, str]], specs: list[TrialSpec], *, path: Path) -> None:
@@ -516,11 +535,11 @@ def generate(
     rows = {str(row["file"]): row for row in manifest}
     last_written = -math.inf
 
-    def keep(_: int, files: list[RecordedFile]) -> None:
+    def keep(_: int, files: list[FormattedFile]) -> None:
         nonlocal last_written
-        for recorded in files:
-            write_recording(out, recorded)
-            rows[recorded.name] = {"file": recorded.name, **recorded.manifest}
+        for formatted in files:
+            write_atomic(out / formatted.name, lambda stream, text=formatted.text: stream.write(text))
+            rows[formatted.name] = {"file": formatted.name, **formatted.manifest}
         # Rewriting a 10,000-row manifest per trial would cost more than the trials on a cluster.
         if time.monotonic() - last_written >= MANIFEST_INTERVAL_S:
             write_manifest(out, list(rows.values()))
@@ -528,7 +547,7 @@ def generate(
 
     try:
         run_jobs(
-            run_trial,
+            generate_trial,
             todo,
             keep,
             backend=runner,
