@@ -30,11 +30,14 @@ lint: $(STAMP)
 typecheck: $(STAMP)
 	$(BIN)/mypy
 
+# Two test processes, a test file each at a time (its module fixtures computed once).
+XDIST := -n 2 --dist loadfile
+
 pytest: $(STAMP)
-	$(BIN)/python -m pytest --durations=15
+	$(BIN)/python -m pytest $(XDIST) --durations=15
 
 slow: $(STAMP)
-	$(BIN)/python -m pytest -m slow --durations=15
+	$(BIN)/python -m pytest $(XDIST) -m slow --durations=15
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/env_step_throughput.py

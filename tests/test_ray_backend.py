@@ -125,7 +125,14 @@ def test_evaluate_on_ray_writes_the_local_episodes_csv(tmp_path):
 def test_ctrl_c_on_ray_leaves_only_complete_files_and_a_rerun_finishes(local_generation, tmp_path):
     command = [sys.executable, "-m", "agents.cli.main", "generate", "--backend", "ray", "--workers", "2", "--quiet"]
     command += [f"--{name}={value}" for name, value in GENERATION.items()] + ["--out", str(tmp_path)]
-    child = subprocess.Popen(command, stderr=subprocess.PIPE, text=True, env={**os.environ, "RAY_ADDRESS": ""})
+    child = subprocess.Popen(
+        command,
+        stderr=subprocess.PIPE,
+        text=True,
+        env={**os.environ, "RAY_ADDRESS": ""},
+        # A test runner's worker may ignore SIGINT, and a child would inherit that: restore the default.
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
     deadline = time.monotonic() + 120.0
     while not (tmp_path / "manifest.csv").exists() and time.monotonic() < deadline and child.poll() is None:
         time.sleep(0.05)

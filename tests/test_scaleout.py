@@ -134,3 +134,14 @@ def test_a_local_worker_that_dies_fails_its_jobs_instead_of_hanging_the_run():
         run_jobs(os._exit, [3, 3], lambda *_: None, backend=Backend(workers=2), progress=False)
     assert len(caught.value.failures) == 2
     assert all(failure.error.startswith("BrokenProcessPool") for failure in caught.value.failures)
+
+
+def test_files_written_atomically_get_the_umasks_permissions_not_private_ones(tmp_path):
+    from glovebox_env.datasets.manifest import write_atomic
+
+    target = tmp_path / "trial.csv"
+    write_atomic(target, lambda stream: stream.write("time_s\n0.0\n"))
+    mask = os.umask(0)
+    os.umask(mask)
+    assert target.stat().st_mode & 0o777 == 0o666 & ~mask
+    assert target.read_text() == "time_s\n0.0\n" and sorted(p.name for p in tmp_path.iterdir()) == ["trial.csv"]

@@ -47,6 +47,11 @@ _LEGACY_MANIFESTS: dict[tuple[str, ...], dict[str, str]] = {
 }
 
 
+#: The process's file-creation mask (read once: os.umask can only be read by setting it).
+_UMASK = os.umask(0)
+os.umask(_UMASK)
+
+
 def write_atomic(path: Path, write: object) -> None:
     """Write ``path`` through ``write(stream)`` into a temporary file renamed into place.
 
@@ -54,6 +59,7 @@ def write_atomic(path: Path, write: object) -> None:
     """
     handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
+        os.chmod(temporary, 0o666 & ~_UMASK)  # mkstemp's file is private; the result is an ordinary file
         with os.fdopen(handle, "w", newline="") as stream:
             write(stream)  # type: ignore[operator]
         os.replace(temporary, path)
