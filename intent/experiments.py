@@ -37,7 +37,7 @@ from intent.recording import Recording
 from intent.splits import PAPER_SPLITS, Split, grouped_split, random_split
 from intent.standardizer import ChannelStandardizer
 from intent.training import TrainingConfig, train_intent_model
-from scaleout import Backend, run_jobs
+from scaleout import Backend, in_worker, run_jobs
 
 GROUPED = "grouped"
 PROTOCOLS: tuple[str, ...] = (*(f"paper {name}" for name in PAPER_SPLITS), GROUPED)
@@ -167,15 +167,15 @@ _WORKER: dict[str, Any] = {}
 
 
 def _set_up_worker(
-    sources: Mapping[str, Sequence[Recording]], training: TrainingConfig, methods: tuple[str, ...], own_process: bool
+    sources: Mapping[str, Sequence[Recording]], training: TrainingConfig, methods: tuple[str, ...]
 ) -> None:
     """Once per worker process: keep the recordings, the training settings and the methods.
 
-    ``own_process``: the worker is not the driver's process (spawned, or a Ray worker), and trains
-    on one torch thread, since its neighbours use the other cores; one local worker runs in the
-    driver and leaves its threads as they are (``--threads``).
+    A worker process of its own (spawned, or a Ray worker) trains on one torch thread, since its
+    neighbours use the other cores; one local worker runs in the driver and leaves its threads as
+    they are (``--threads``).
     """
-    if own_process:
+    if in_worker():
         import torch
 
         torch.set_num_threads(1)
@@ -266,8 +266,6 @@ def _run(
     jobs: list[_Job] = [
         (experiment, protocol, seed) for experiment in experiments for protocol in protocols for seed in seeds
     ]
-    # As run_jobs does: one local worker, or a single job, runs in this process.
-    own_process = where.name == "ray" or (where.workers > 1 and len(jobs) > 1)
     done: dict[int, list[RunResult]] = {}
     try:
         run_jobs(
@@ -276,7 +274,7 @@ def _run(
             done.__setitem__,
             backend=where,
             setup=_set_up_worker,
-            setup_args=(sources, training or TrainingConfig(), tuple(methods), own_process),
+            setup_args=(sources, training or TrainingConfig(), tuple(methods)),
             desc="E1-E8",
             unit="split",
             progress=show_progress,

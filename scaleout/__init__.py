@@ -17,6 +17,7 @@ from scaleout.runner import (
     JobsFailedError,
     add_backend_options,
     backend_from_args,
+    in_worker,
     run_jobs,
 )
 
@@ -28,5 +29,6 @@ __all__ = [
     "JobsFailedError",
     "add_backend_options",
     "backend_from_args",
+    "in_worker",
     "run_jobs",
 ]

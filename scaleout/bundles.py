@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import atexit
 import hashlib
 import os
 import shutil
@@ -59,10 +60,12 @@ class FileBundle:
         return folder if self.is_folder else folder / self.files[0][0]
 
     def materialise(self) -> Path:
-        """A copy on this process's local disk (a temporary folder kept until the process ends)."""
+        """A copy on this process's local disk (a temporary folder removed when the process exits)."""
         key = self.digest
         if key not in _MATERIALISED:
-            _MATERIALISED[key] = self.write_to(Path(tempfile.mkdtemp(prefix="glovebox_bundle_")))
+            folder = Path(tempfile.mkdtemp(prefix="glovebox_bundle_"))
+            atexit.register(shutil.rmtree, folder, ignore_errors=True)
+            _MATERIALISED[key] = self.write_to(folder)
         return _MATERIALISED[key]
 
     def install(self, target: Path) -> None:

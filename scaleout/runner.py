@@ -114,14 +114,41 @@ def add_backend_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--ray-address",
         metavar="ADDRESS",
-        help="with --backend ray: the cluster to join (host:port of `ray start --head`; default: $RAY_ADDRESS, "
-        "else a Ray instance of --workers CPUs on this machine)",
+        help="with --backend ray: the cluster to join (host:port of `ray start --head`, or auto for the one "
+        "started on this machine; default: $RAY_ADDRESS, else a new Ray instance of --workers CPUs here)",
     )
 
 
 def backend_from_args(args: argparse.Namespace) -> Backend:
     """The :class:`Backend` that ``--backend``, ``--ray-address`` and ``--workers`` (if any) name."""
     return Backend(name=args.backend, workers=getattr(args, "workers", 1), address=args.ray_address)
+
+
+#: True in a process the runner started for jobs (a pool worker, a Ray worker); False in the driver.
+_IN_WORKER = False
+#: This worker's setup failure, "Type: message" and where, if its setup raised.
+_SETUP_FAILURE: tuple[str, str] | None = None
+
+
+def in_worker() -> bool:
+    """Whether this process is one the runner started for jobs, not the driver.
+
+    A setup that tunes the process for one job at a time (one torch thread, as its neighbours
+    use the other cores) asks this first: one local worker's setup runs in the driver itself.
+    """
+    return _IN_WORKER
+
+
+def _worker_setup(setup: Callable[..., None] | None, *setup_args: Any) -> None:
+    """A spawned worker's first call: mark the process, run the setup, keep its failure for the jobs."""
+    global _IN_WORKER, _SETUP_FAILURE
+    _IN_WORKER = True
+    if setup is None:
+        return
+    try:
+        setup(*setup_args)
+    except Exception as error:
+        _SETUP_FAILURE = (f"worker setup: {type(error).__name__}: {error}", _where(error))
 
 
 def _where(error: BaseException) -> str:
@@ -135,6 +162,8 @@ def _where(error: BaseException) -> str:
 def _call(fn: Callable[[Any], Any], item: tuple[int, Any]) -> tuple[int, bool, Any]:
     """``fn(job)`` as (index, True, result) or, if it raised, (index, False, (error, where))."""
     index, job = item
+    if _SETUP_FAILURE is not None:
+        return index, False, _SETUP_FAILURE
     try:
         return index, True, fn(job)
     except Exception as error:
@@ -195,15 +224,20 @@ def _run_local(
             yield _call(fn, item)
         return
     # Worker processes that may start processes of their own (train-assist's env processes),
-    # unlike multiprocessing.Pool's daemonic ones; a worker that dies fails its jobs, not the run.
-    pool = ProcessPoolExecutor(min(backend.workers, len(jobs)), get_context("spawn"), setup, setup_args)
+    # unlike multiprocessing.Pool's daemonic ones; a worker that dies breaks the pool, and every
+    # unfinished job is then listed as failed (the resuming commands continue on a rerun).
+    initializer: Callable[..., None] = _worker_setup  # typeshed knows initializers of no arguments only
+    pool = ProcessPoolExecutor(min(backend.workers, len(jobs)), get_context("spawn"), initializer, (setup, *setup_args))
     futures = {pool.submit(_call, fn, item): item[0] for item in enumerate(jobs)}
     try:
         for future in as_completed(futures):
             try:
-                yield future.result()
-            except BrokenProcessPool as error:  # a worker process died: this job is lost, not retried
-                yield futures[future], False, (f"{type(error).__name__}: {error}", "local worker process")
+                outcome = future.result()
+            except BrokenProcessPool as error:  # a worker died: the pool, and with it every unfinished job
+                outcome = futures[future], False, (f"{type(error).__name__}: {error}", "local worker process")
+            except Exception as error:  # the job or its result would not pickle
+                outcome = futures[future], False, (f"{type(error).__name__}: {error}", "between processes")
+            yield outcome
     except BaseException:
         # Ctrl-C, or the driver's own error: stop the workers now rather than after their jobs.
         for process in list(getattr(pool, "_processes", {}).values()):
@@ -246,13 +280,13 @@ _RAY_SET_UP: set[str] = set()
 
 def _ray_job(fn: Callable[[Any], Any], item: tuple[int, Any], holder: list[Any], key: str) -> tuple[int, bool, Any]:
     """One job in a Ray worker: the run's setup first if this process has not run it yet."""
+    global _SETUP_FAILURE
     if key not in _RAY_SET_UP:
         import ray
 
+        _SETUP_FAILURE = None  # another run's failed setup says nothing about this one's
         # The reference sits in a list so Ray does not fetch it for every task, only here.
-        setup, setup_args = ray.get(holder[0])
-        if setup is not None:
-            setup(*setup_args)
+        _worker_setup(*ray.get(holder[0]))
         _RAY_SET_UP.add(key)
     return _call(fn, item)
 
@@ -271,7 +305,7 @@ def _run_ray(
     pending: dict[Any, int] = {}
     try:
         task = ray.remote(num_cpus=1, max_retries=backend.max_retries)(_ray_job)
-        holder = [ray.put((setup, setup_args))]
+        holder = [ray.put((setup, *setup_args))]
         key = uuid.uuid4().hex
         capacity = max(1, int(ray.cluster_resources().get("CPU", 1)))
         queue = iter(enumerate(jobs))

@@ -36,7 +36,7 @@ JOB_PROCESS = "ray::_ray_job"
 
 @pytest.fixture(scope="module", autouse=True)
 def local_ray():
-    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    ray.init(address="local", num_cpus=2, include_dashboard=False, log_to_driver=False)
     yield
     ray.shutdown()
 
@@ -53,9 +53,13 @@ def _files(folder: Path) -> dict[str, bytes]:
 
 
 def _busy_job_workers() -> list[psutil.Process]:
+    """This test's Ray workers running a job now (Ray's processes descend from the process that started it)."""
     found = []
-    for process in psutil.process_iter(["cmdline"]):
-        cmdline = process.info["cmdline"] or []
+    for process in psutil.Process().children(recursive=True):
+        try:
+            cmdline = process.cmdline()
+        except psutil.Error:  # ended meanwhile
+            continue
         if cmdline and cmdline[0] == JOB_PROCESS:
             found.append(process)
     return found
@@ -81,17 +85,15 @@ def test_a_worker_killed_mid_trial_is_retried_and_nothing_is_lost_or_duplicated(
     thread.start()
     deadline = time.monotonic() + 60.0
     while not killed and thread.is_alive() and time.monotonic() < deadline:
-        for process in _busy_job_workers():
-            if time.time() - process.create_time() > 0.5:  # mid-trial, not just started
-                process.kill()
-                killed.append(process.pid)
-                break
-        time.sleep(0.05)
+        for process in _busy_job_workers():  # a worker is titled after its task only while it runs one
+            process.kill()
+            killed.append(process.pid)
+            break
+        time.sleep(0.2)
     thread.join(timeout=300)
     assert killed, "no Ray worker was seen running a trial"
     assert not thread.is_alive() and errors == []
-    rows = read_manifest(tmp_path)
-    assert sorted(row["file"] for row in rows) == sorted({row["file"] for row in rows})  # each once
+    # Every trial once, each file and the manifest byte for byte as the run without a kill wrote them.
     assert _files(tmp_path) == _files(local_generation)
 
 
@@ -138,8 +140,8 @@ def test_ctrl_c_on_ray_leaves_only_complete_files_and_a_rerun_finishes(local_gen
         time.sleep(0.05)
     assert child.poll() is None, f"the run ended before it could be interrupted: {child.stderr.read()}"
     child.send_signal(signal.SIGINT)
-    child.wait(timeout=60)
-    assert child.returncode != 0
+    _, errors = child.communicate(timeout=60)
+    assert child.returncode == 130 and "glovebox: interrupted; what was written is complete" in errors
     written = read_manifest(tmp_path)
     assert 1 <= len(written) < TRIALS
     assert sorted(path.name for path in tmp_path.iterdir()) == sorted(["manifest.csv", *(r["file"] for r in written)])

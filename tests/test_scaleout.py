@@ -145,3 +145,10 @@ def test_files_written_atomically_get_the_umasks_permissions_not_private_ones(tm
     os.umask(mask)
     assert target.stat().st_mode & 0o777 == 0o666 & ~mask
     assert target.read_text() == "time_s\n0.0\n" and sorted(p.name for p in tmp_path.iterdir()) == ["trial.csv"]
+
+
+def test_a_worker_whose_setup_fails_names_the_setup_error_for_each_of_its_jobs():
+    with pytest.raises(JobsFailedError) as caught:
+        run_jobs(math.sqrt, [1.0, 4.0], lambda *_: None, backend=Backend(workers=2), setup=math.sqrt,
+                 setup_args=(-1.0,), progress=False)  # fmt: skip
+    assert [failure.error for failure in caught.value.failures] == ["worker setup: ValueError: math domain error"] * 2

@@ -18,6 +18,7 @@ from glovebox_env.operators.variability import DEFAULT_VARIABILITY
 from glovebox_env.tasks.registry import PAPER_TASKS
 from intent.arguments import add_run_options, at_least, unit_fraction
 from intent.output_paths import writable_file, writable_folder
+from scaleout import backend_from_args
 
 
 def _names(text: str) -> tuple[str, ...]:
@@ -71,6 +72,7 @@ def _evaluate(args: argparse.Namespace) -> int:
         assist_path=Path(args.assist) if args.assist else None,
         variability=args.variability or (policy.variability if args.assist else DEFAULT_VARIABILITY),
     )
+    backend_from_args(args).check_available()  # before --fresh forgets anything
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     cache = out / EPISODE_CACHE

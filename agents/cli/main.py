@@ -229,7 +229,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except JobsFailedError as error:  # the resuming sweeps kept the other jobs' results
         parser.exit(1, f"glovebox: {error}\n")
     except KeyboardInterrupt:
-        parser.exit(130, "glovebox: interrupted; what was written is complete (the sweeps resume when rerun)\n")
+        parser.exit(
+            130,
+            "glovebox: interrupted; what was written is complete (generate, evaluate and train-assist --seeds "
+            "continue where they stopped when rerun)\n",
+        )
 
 
 if __name__ == "__main__":

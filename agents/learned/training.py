@@ -29,7 +29,6 @@ from __future__ import annotations
 import csv
 import json
 import math
-import os
 import platform
 import shutil
 import tempfile
@@ -44,6 +43,7 @@ import numpy as np
 
 from agents.learned.action import ASSIST_MODES, RULE_MODES, action_size
 from agents.learned.assist_env import DEFAULT_DECISION_PERIOD_STEPS, DEFAULT_LIMIT_S, GloveboxAssistEnv
+from glovebox_env.datasets.manifest import write_atomic
 from glovebox_env.errors import ConfigurationError
 from glovebox_env.fidelity import fidelity_named
 from glovebox_env.operators import HELD_OUT_PERSONAS, TRAINING_PERSONAS
@@ -479,8 +479,8 @@ def _seed_run(folder: Path, seed: int, *, trained: bool) -> SeedRun:
 
 def _write_seeds_table(path: Path, runs: Sequence[SeedRun]) -> None:
     """``path`` (CSV: seed, steps, final_return, final_success; blanks without an evaluation), atomically."""
-    staging = path.with_name(f".{path.name}.tmp")
-    with staging.open("w", newline="") as stream:
+
+    def write(stream: Any) -> None:
         writer = csv.writer(stream)
         writer.writerow(["seed", "steps", "final_return", "final_success"])
         for run in runs:
@@ -488,7 +488,8 @@ def _write_seeds_table(path: Path, runs: Sequence[SeedRun]) -> None:
                 writer.writerow([run.seed, "", "", ""])
             else:
                 writer.writerow([run.seed, run.steps, run.final_return, run.final_success])
-    os.replace(staging, path)
+
+    write_atomic(path, write)
 
 
 def train_seeds(
@@ -533,7 +534,9 @@ def train_seeds(
                 f"{folder} holds something other than a finished run; move it or pass --overwrite (which replaces it)"
             )
         todo.append(replace(config, seed=seed))
+    runner = Backend(backend, workers=workers, address=ray_address)
     if todo:
+        runner.check_available()
         # Bad settings (the model file, the arbiter file) fail here, once, before any job runs.
         GloveboxAssistEnv(**config.env_kwargs(personas=TRAINING_PERSONAS)).close()
     out.mkdir(parents=True, exist_ok=True)
@@ -546,7 +549,7 @@ def train_seeds(
         _train_seed,
         todo,
         install,
-        backend=Backend(backend, workers=workers, address=ray_address),
+        backend=runner,
         setup=_init_seed_worker,
         setup_args=(
             None if config.model_path is None else FileBundle.of(config.model_path),

@@ -137,7 +137,10 @@ _WORKER: dict[str, object] = {}
 def _init_worker(
     model: FileBundle | None, arbiter: ArbiterParams, assist: AssistBundle | None = None, variability: str = "low"
 ) -> None:
-    """A worker's recogniser, arbiter and assist, from files sent by value (no shared filesystem)."""
+    """A worker's recogniser, arbiter and assist, from files sent by value (no shared filesystem).
+
+    Torch on one thread, in the driver too (one local worker): the same episodes on any backend.
+    """
     import torch
 
     torch.set_num_threads(1)

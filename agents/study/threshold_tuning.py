@@ -168,7 +168,10 @@ _WORKER: dict[str, IntentModel] = {}
 
 
 def _init_worker(model: FileBundle) -> None:
-    """A worker's intent model, from its file sent by value (no shared filesystem); torch on one thread."""
+    """A worker's intent model, from its file sent by value (no shared filesystem); torch on one thread.
+
+    One thread in the driver too (one local worker): the same probabilities on any backend.
+    """
     import torch
 
     torch.set_num_threads(1)
