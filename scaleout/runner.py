@@ -18,6 +18,7 @@ running and re-raises; what the driver has written by then is complete.
 from __future__ import annotations
 
 import argparse
+import collections
 import os
 import traceback
 import uuid
@@ -36,6 +37,8 @@ BACKENDS = ("local", "ray")
 DEFAULT_MAX_RETRIES = 3
 #: Jobs kept in flight per cluster CPU, so a long sweep does not hold every job in Ray's store.
 _IN_FLIGHT_PER_CPU = 2
+#: Finished jobs between looks at the cluster's size.
+_RESIZE_EVERY = 32
 
 J = TypeVar("J")
 R = TypeVar("R")
@@ -49,15 +52,17 @@ class BackendUnavailableError(OSError):
 class Backend:
     """Where jobs run: ``name`` one of :data:`BACKENDS`.
 
-    ``workers``: processes for ``local``; the CPUs of the Ray instance started for the run for
-    ``ray`` (a cluster joined at ``address`` uses all of its own CPUs). ``max_retries``: Ray's
-    reruns of a job whose worker process died.
+    ``workers``: processes for ``local``; for ``ray``, the jobs at once on the Ray instance started
+    for the run (a cluster joined at ``address`` uses all of its own CPUs). ``max_retries``:
+    Ray's reruns of a job whose worker process died. ``cpus_per_job``: the CPUs Ray reserves for
+    each job (a job that starts processes of its own); the local backend runs one job a worker.
     """
 
     name: str = "local"
     workers: int = 1
     address: str | None = None
     max_retries: int = DEFAULT_MAX_RETRIES
+    cpus_per_job: int = 1
 
     def __post_init__(self) -> None:
         if self.name not in BACKENDS:
@@ -68,6 +73,8 @@ class Backend:
             raise ValueError("a Ray address needs --backend ray")
         if self.max_retries < 0:
             raise ValueError(f"max_retries must be at least 0, got {self.max_retries}")
+        if self.cpus_per_job < 1:
+            raise ValueError(f"cpus_per_job must be at least 1, got {self.cpus_per_job}")
 
     def check_available(self) -> None:
         """Raise :class:`BackendUnavailableError` now, before a command writes anything, if it cannot run."""
@@ -268,7 +275,12 @@ def _connect(ray: Any, backend: Backend) -> bool:
             ray.init(address=address, log_to_driver=False)
         else:
             # "local": a new instance even where another one runs on this machine
-            ray.init(address="local", num_cpus=backend.workers, include_dashboard=False, log_to_driver=False)
+            ray.init(
+                address="local",
+                num_cpus=backend.workers * backend.cpus_per_job,
+                include_dashboard=False,
+                log_to_driver=False,
+            )
     except ConnectionError as error:
         raise BackendUnavailableError(f"cannot join the Ray cluster at {address}: {error}") from None
     return True
@@ -304,20 +316,24 @@ def _run_ray(
     started = _connect(ray, backend)
     pending: dict[Any, int] = {}
     try:
-        task = ray.remote(num_cpus=1, max_retries=backend.max_retries)(_ray_job)
+        task = ray.remote(num_cpus=backend.cpus_per_job, max_retries=backend.max_retries)(_ray_job)
         holder = [ray.put((setup, *setup_args))]
         key = uuid.uuid4().hex
-        capacity = max(1, int(ray.cluster_resources().get("CPU", 1)))
-        queue = iter(enumerate(jobs))
+        waiting = collections.deque(enumerate(jobs))
 
-        def submit(count: int) -> None:
-            for item in queue:
+        def in_flight() -> int:
+            """Jobs to keep submitted: a few per slot of the cluster as it is now (nodes may join)."""
+            cpus = int(ray.cluster_resources().get("CPU", 1))
+            return max(1, _IN_FLIGHT_PER_CPU * cpus // backend.cpus_per_job)
+
+        def submit(target: int) -> None:
+            while waiting and len(pending) < target:
+                item = waiting.popleft()
                 pending[task.remote(fn, item, holder, key)] = item[0]
-                count -= 1
-                if count == 0:
-                    return
 
-        submit(_IN_FLIGHT_PER_CPU * capacity)
+        target = in_flight()
+        submit(target)
+        finished = 0
         while pending:
             (ref,), _ = ray.wait(list(pending), num_returns=1)
             index = pending.pop(ref)
@@ -325,7 +341,10 @@ def _run_ray(
                 outcome = ray.get(ref)
             except ray.exceptions.RayError as error:  # the worker died more often than max_retries
                 outcome = (index, False, (f"{type(error).__name__}: {str(error).splitlines()[0]}", "ray"))
-            submit(1)
+            finished += 1
+            if finished % _RESIZE_EVERY == 0:
+                target = in_flight()
+            submit(target)
             yield outcome
     except BaseException:
         for ref in pending:

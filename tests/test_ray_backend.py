@@ -149,3 +149,11 @@ def test_ctrl_c_on_ray_leaves_only_complete_files_and_a_rerun_finishes(local_gen
         assert (tmp_path / row["file"]).read_bytes() == (local_generation / row["file"]).read_bytes()
     generate(out=tmp_path, workers=2, backend="ray", progress=False, **GENERATION)
     assert _files(tmp_path) == _files(local_generation)
+
+
+def test_jobs_that_need_two_cpus_each_are_scheduled_on_a_two_cpu_instance():
+    import math
+
+    results: dict[int, float] = {}
+    run_jobs(math.sqrt, [1.0, 4.0, 9.0], results.__setitem__, backend=Backend("ray", cpus_per_job=2), progress=False)
+    assert results == {0: 1.0, 1: 2.0, 2: 3.0}

@@ -152,3 +152,8 @@ def test_a_worker_whose_setup_fails_names_the_setup_error_for_each_of_its_jobs()
         run_jobs(math.sqrt, [1.0, 4.0], lambda *_: None, backend=Backend(workers=2), setup=math.sqrt,
                  setup_args=(-1.0,), progress=False)  # fmt: skip
     assert [failure.error for failure in caught.value.failures] == ["worker setup: ValueError: math domain error"] * 2
+
+
+def test_cpus_per_job_must_be_positive():
+    with pytest.raises(ValueError, match="cpus_per_job must be at least 1"):
+        Backend("ray", cpus_per_job=0)

@@ -534,7 +534,8 @@ def train_seeds(
                 f"{folder} holds something other than a finished run; move it or pass --overwrite (which replaces it)"
             )
         todo.append(replace(config, seed=seed))
-    runner = Backend(backend, workers=workers, address=ray_address)
+    # On Ray a seed holds a CPU for each of its env processes.
+    runner = Backend(backend, workers=workers, address=ray_address, cpus_per_job=config.n_envs)
     if todo:
         runner.check_available()
         # Bad settings (the model file, the arbiter file) fail here, once, before any job runs.
