@@ -1,6 +1,7 @@
 """The operator-effort study: every task x persona x condition x seed, summarised with CIs.
 
-Episodes run in worker processes (``workers``), each loading the intent model once. The
+Episodes are jobs of the package's runner (:mod:`scaleout`: local processes or Ray), each worker
+loading the intent model once from a copy sent by value. The
 summary pools a task's episodes over the personas and seeds asked for; each metric is a mean
 with a 95 % t-interval (none over a single episode), and the assisted conditions carry their
 % change against unassisted. :func:`markdown_table` is every metric (summary.md);
