@@ -4,10 +4,11 @@ Runs whole episodes (persona "steady", seeds 0, 1, 2) after one warm-up step (wh
 compiles the haptic loop) and times, per 10 ms control step: the haptic loop with the MuJoCo
 steps it makes (the buttons and state hand-over in Python, then the compiled ticks: force
 rendering, hand, master, slave controller and physics, plus the once-per-step Jacobian work),
-the operator's decision, and the rest of ``env.step`` (contacts, grasp, task scoring,
-radiation, observation, info, wrappers). For scale it also times the same number of bare
-``mj_step`` calls on the same model from the episode's start state. The timers themselves add
-a few microseconds per step.
+split into the episode's own ``mj_step`` calls (MuJoCo's own timer, ``mjTIMER_STEP``) and the
+loop around them; the operator's decision; and the rest of ``env.step`` (contacts, grasp, task
+scoring, radiation, observation, info, wrappers). For scale it also times the same number of
+bare ``mj_step`` calls on the same model from the episode's start state. The timers themselves
+add a few microseconds per step.
 
 A second table isolates the loop: ``TeleopLoop.run`` with the hand still, against bare
 ``mj_step(model, data, n)`` (n physics steps per control step) from a copy of the same state,
@@ -54,7 +55,7 @@ def breakdown(task: str, fidelity: str, *, seeds: int = 3) -> tuple[float, dict[
     env.reset(seed=0)
     env.step(np.zeros(ACTION_SIZE))  # warm-up: loads (or compiles) the haptic loop
     SECONDS["teleop"] = 0.0
-    steps, operator_s = 0, 0.0
+    steps, operator_s, episode_physics = 0, 0.0, 0.0
     start = time.perf_counter()
     for seed in range(seeds):
         observation, _ = env.reset(seed=seed)
@@ -68,6 +69,8 @@ def breakdown(task: str, fidelity: str, *, seeds: int = 3) -> tuple[float, dict[
             observation, _, terminated, truncated, _ = env.step(action)
             steps += 1
             done = terminated or truncated
+        # MuJoCo's timer of mj_step's wall time; reset zeroes it.
+        episode_physics += core.physics.data.timer[mujoco.mjtTimer.mjTIMER_STEP].duration
     wall = time.perf_counter() - start
     physics = env.unwrapped.physics
     env.reset(seed=0)
@@ -81,6 +84,7 @@ def breakdown(task: str, fidelity: str, *, seeds: int = 3) -> tuple[float, dict[
     parts = {
         "bare mj_step": bare * per_step,
         "haptic loop with physics": SECONDS["teleop"] * per_step,
+        "episode mj_step": episode_physics * per_step,
         "operator": operator_s * per_step,
         "rest of env.step": (wall - SECONDS["teleop"] - operator_s) * per_step,
         "total": wall * per_step,
@@ -127,15 +131,16 @@ def main() -> None:
     args = parser.parse_args()
     TeleopLoop.run = _timed(TeleopLoop.run, "teleop")  # type: ignore[method-assign]
     print(
-        "| fidelity | task | real time | haptic loop with physics us | operator us | rest of env.step us | total us "
-        "| bare mj_step us |"
+        "| fidelity | task | real time | haptic loop with physics us | of which the episode's mj_step us "
+        "| operator us | rest of env.step us | total us | bare mj_step us |"
     )
-    print("|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|")
     for fidelity in args.fidelity.split(","):
         for task in args.tasks.split(","):
             factor, parts = breakdown(task, fidelity)
             cells = " | ".join(
-                f"{parts[key]:.0f}" for key in ("haptic loop with physics", "operator", "rest of env.step", "total")
+                f"{parts[key]:.0f}"
+                for key in ("haptic loop with physics", "episode mj_step", "operator", "rest of env.step", "total")
             )
             print(f"| {fidelity} | {task} | {factor:.1f}x | {cells} | {parts['bare mj_step']:.0f} |")
     print("\n| fidelity | TeleopLoop.run us | bare mj_step us | loop beyond its physics us |")

@@ -9,6 +9,10 @@
   installed. Each job is a Ray task of one CPU; a task whose worker process dies (killed, out of
   memory, a lost node) is run again by Ray, up to ``max_retries`` times.
 
+On either, a job whose worker process dies runs again, up to ``max_retries`` times: Ray reruns
+the task; a local pool that lost a worker is replaced by a new one, which runs every job the old
+one had not finished.
+
 Either way ``on_result(index, result)`` runs in the driver as each job finishes, so the driver
 is the only writer of the output folder. A job that raises does not stop the others: once every
 job has run, :class:`JobsFailedError` lists the failed ones and why. Ctrl-C cancels what is still
@@ -54,7 +58,8 @@ class Backend:
 
     ``workers``: processes for ``local``; for ``ray``, the jobs at once on the Ray instance started
     for the run (a cluster joined at ``address`` uses all of its own CPUs). ``max_retries``:
-    Ray's reruns of a job whose worker process died. ``cpus_per_job``: the CPUs Ray reserves for
+    the reruns of a job whose worker process died (on ``local``: of every job unfinished when a
+    worker of the pool died). ``cpus_per_job``: the CPUs Ray reserves for
     each job (a job that starts processes of its own); the local backend runs one job a worker.
     """
 
@@ -231,17 +236,45 @@ def _run_local(
             yield _call(fn, item)
         return
     # Worker processes that may start processes of their own (train-assist's env processes),
-    # unlike multiprocessing.Pool's daemonic ones; a worker that dies breaks the pool, and every
-    # unfinished job is then listed as failed (the resuming commands continue on a rerun).
+    # unlike multiprocessing.Pool's daemonic ones. A worker that dies breaks the whole pool: a
+    # new pool then runs every job that had not finished, each up to max_retries more times.
+    remaining = list(enumerate(jobs))
+    reruns: collections.Counter[int] = collections.Counter()
+    while remaining:
+        broken: list[tuple[int, Any]] = []
+        for index, ok, value in _run_pool(fn, remaining, backend, setup, setup_args):
+            if not ok and value[1] == _DEAD_WORKER:
+                if reruns[index] < backend.max_retries:
+                    reruns[index] += 1
+                    broken.append((index, jobs[index]))
+                    continue
+                value = (f"{value[0]} (run {reruns[index] + 1} times)", value[1])
+            yield index, ok, value
+        remaining = broken
+
+
+#: Where a job was when its worker process died (the failure's ``where``).
+_DEAD_WORKER = "local worker process"
+
+
+def _run_pool(
+    fn: Callable[[Any], Any],
+    items: Sequence[tuple[int, Any]],
+    backend: Backend,
+    setup: Callable[..., None] | None,
+    setup_args: tuple[Any, ...],
+) -> Iterator[tuple[int, bool, Any]]:
+    """One process pool over ``items`` (index, job); a job lost with a dead worker fails at :data:`_DEAD_WORKER`."""
     initializer: Callable[..., None] = _worker_setup  # typeshed knows initializers of no arguments only
-    pool = ProcessPoolExecutor(min(backend.workers, len(jobs)), get_context("spawn"), initializer, (setup, *setup_args))
-    futures = {pool.submit(_call, fn, item): item[0] for item in enumerate(jobs)}
+    workers = min(backend.workers, len(items))
+    pool = ProcessPoolExecutor(workers, get_context("spawn"), initializer, (setup, *setup_args))
+    futures = {pool.submit(_call, fn, item): item[0] for item in items}
     try:
         for future in as_completed(futures):
             try:
                 outcome = future.result()
             except BrokenProcessPool as error:  # a worker died: the pool, and with it every unfinished job
-                outcome = futures[future], False, (f"{type(error).__name__}: {error}", "local worker process")
+                outcome = futures[future], False, (f"{type(error).__name__}: {error}", _DEAD_WORKER)
             except Exception as error:  # the job or its result would not pickle
                 outcome = futures[future], False, (f"{type(error).__name__}: {error}", "between processes")
             yield outcome

@@ -3,8 +3,12 @@
 from __future__ import annotations
 
 import math
+import multiprocessing
 import os
+import signal
 import sys
+import threading
+import time
 
 import pytest
 
@@ -129,11 +133,37 @@ def test_a_bundle_entry_outside_its_folder_is_refused(tmp_path):
     assert sorted(path.name for path in tmp_path.iterdir()) == []
 
 
-def test_a_local_worker_that_dies_fails_its_jobs_instead_of_hanging_the_run():
+def test_jobs_that_always_kill_their_local_worker_fail_after_their_reruns_instead_of_hanging_the_run():
     with pytest.raises(JobsFailedError) as caught:
-        run_jobs(os._exit, [3, 3], lambda *_: None, backend=Backend(workers=2), progress=False)
+        run_jobs(os._exit, [3, 3], lambda *_: None, backend=Backend(workers=2, max_retries=1), progress=False)
     assert len(caught.value.failures) == 2
-    assert all(failure.error.startswith("BrokenProcessPool") for failure in caught.value.failures)
+    for failure in caught.value.failures:
+        assert failure.error.startswith("BrokenProcessPool") and failure.error.endswith("(run 2 times)")
+        assert failure.where == "local worker process"
+
+
+def test_the_jobs_of_a_killed_local_worker_run_again_on_a_new_pool():
+    killed: list[int] = []
+
+    def kill_a_worker() -> None:
+        deadline = time.monotonic() + 60.0
+        while not killed and time.monotonic() < deadline:
+            workers = multiprocessing.active_children()
+            if len(workers) == 2:  # the pool is up and busy with the first two sleeps
+                time.sleep(0.5)
+                os.kill(workers[0].pid, signal.SIGKILL)
+                killed.append(workers[0].pid)
+            time.sleep(0.05)
+
+    killer = threading.Thread(target=kill_a_worker)
+    killer.start()
+    results: dict[int, object] = {}
+    try:
+        run_jobs(time.sleep, [1.5] * 4, results.__setitem__, backend=Backend(workers=2), progress=False)
+    finally:
+        killer.join()
+    assert killed, "no pool worker appeared to kill"
+    assert results == {index: None for index in range(4)}  # every job ran to its end, once in the results
 
 
 def test_files_written_atomically_get_the_umasks_permissions_not_private_ones(tmp_path):

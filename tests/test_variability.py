@@ -519,3 +519,15 @@ def test_realistic_data2_leaks_far_less_of_the_task_through_its_duration(tmp_pat
         scores[level] = _e5_duration_only(folder)
     assert scores["low"] >= 0.85, scores
     assert scores["realistic"] <= 0.75 and scores["realistic"] <= scores["low"] - 0.15, scores
+
+
+def test_the_operators_report_measures_the_same_trials_in_the_same_order_on_two_workers(monkeypatch):
+    from glovebox_env.datasets import realism
+
+    chosen = realism.trial_specs("operators", trials=1, seed=0, fidelity="fast", variability="low")[:3]
+    # The specs are made in the driver and sent to the workers as jobs, so a shorter list suffices.
+    monkeypatch.setattr(realism, "trial_specs", lambda *args, **kwargs: list(chosen))
+    one = realism.measure_levels(["low"], trials=1, workers=1, progress=False)
+    two = realism.measure_levels(["low"], trials=1, workers=2, progress=False)
+    assert [(measure.task, measure.persona) for measure in one] == [(spec.task, spec.persona) for spec in chosen]
+    assert one == two

@@ -10,6 +10,7 @@ from glovebox_env.fidelity import FIDELITIES
 from glovebox_env.operators.variability import VARIABILITY_LEVELS, variability_level
 from intent.arguments import add_run_options, at_least
 from intent.output_paths import writable_folder
+from scaleout import backend_from_args
 
 
 def _levels(text: str) -> list[str]:
@@ -29,6 +30,7 @@ def _report(args: argparse.Namespace) -> int:
     from glovebox_env.datasets.realism import markdown_table, measure_levels, summary_rows, write_report
 
     writable_folder(args.out)
+    backend_from_args(args).check_available()
     start = time.perf_counter()
     measures = measure_levels(
         args.variability,
@@ -36,6 +38,8 @@ def _report(args: argparse.Namespace) -> int:
         seed=args.seed,
         fidelity=args.fidelity,
         workers=args.workers,
+        backend=args.backend,
+        ray_address=args.ray_address,
         progress=not args.quiet,
     )
     paths = write_report(measures, Path(args.out))
@@ -73,5 +77,5 @@ def add_operator_commands(commands: argparse._SubParsersAction[argparse.Argument
     report.add_argument(
         "--fidelity", choices=list(FIDELITIES), default="fast", help="simulation fidelity (default: fast)"
     )
-    add_run_options(report, out_default="report/operators", seed_help="base seed", workers_default=1)
+    add_run_options(report, out_default="report/operators", seed_help="base seed", workers_default=1, backend=True)
     report.set_defaults(handler=_report)

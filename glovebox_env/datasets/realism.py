@@ -27,15 +27,14 @@ import itertools
 import math
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, replace
-from multiprocessing import get_context
 from pathlib import Path
 
 import numpy as np
-from tqdm import tqdm
 
 from glovebox_env.datasets.generation import TrialSpec, run_trial, trial_specs
 from glovebox_env.episode import Episode, EpisodeHook
 from glovebox_env.operators.variability import HumanRange, variability_name
+from scaleout import Backend, run_jobs
 
 #: Below both, the TCP counts as still [m/s], [rad/s].
 STILL_SPEED_M_S = 0.01
@@ -173,26 +172,32 @@ def measure_levels(
     seed: int = 0,
     fidelity: str = "fast",
     workers: int = 1,
+    backend: str = "local",
+    ray_address: str | None = None,
     progress: bool = True,
 ) -> list[TrialMeasures]:
-    """Every task by every named operator, ``trials`` times, at each level; the measures of each recorded task."""
+    """Every task by every named operator, ``trials`` times, at each level; the measures of each recorded task.
+
+    The trials run on ``backend`` (``local`` processes or Ray, :mod:`scaleout`) with ``workers``;
+    the measures come back in the trials' order whatever the order they finish in.
+    """
     specs = [
         replace(spec, variability=variability_name(level))
         for level in levels
         for spec in trial_specs("operators", trials=trials, seed=seed, fidelity=fidelity, variability=level)
     ]
-    measures: list[TrialMeasures] = []
-    with tqdm(total=len(specs), desc="operators report", unit="trial", disable=not progress) as bar:
-        if workers == 1:
-            for spec in specs:
-                measures.extend(measure_trial(spec))
-                bar.update(1)
-        else:
-            with get_context("spawn").Pool(workers) as pool:
-                for result in pool.imap(measure_trial, specs):
-                    measures.extend(result)
-                    bar.update(1)
-    return measures
+    by_trial: dict[int, list[TrialMeasures]] = {}
+    run_jobs(
+        measure_trial,
+        specs,
+        by_trial.__setitem__,
+        backend=Backend(backend, workers=workers, address=ray_address),
+        desc="operators report",
+        unit="trial",
+        progress=progress,
+        describe=lambda spec: f"{spec.task} by {spec.persona}, trial {spec.trial} at {spec.variability}",
+    )
+    return [measure for index in range(len(specs)) for measure in by_trial[index]]
 
 
 def _cv(values: Sequence[float]) -> float:
