@@ -6,10 +6,10 @@ function the ``glovebox generate`` workers run) at each fidelity
 untimed trial of the preset (a worker pays for loading the compiled haptic loop and hotspot fit
 once, at its first trial, not per trial). Each preset's trials run ``--rounds`` times and the
 fastest round counts (as timeit does: this shared machine's load only ever slows a round). For
-scale
-it also times raw ``mj_step`` at each fidelity's physics timestep on the same model, from the
-home keyframe with the arm still, and gives each preset's rate as a ratio to it. The operators
-run at each ``--variability`` level (data 1 has no operator: one level).
+scale it also times raw ``mj_step`` at each fidelity's physics timestep on the same model, from
+the home keyframe with the arm still, the fastest of three runs just before each preset (a
+shared machine's speed drifts within a run), and gives each preset's rate as a ratio to that.
+The operators run at each ``--variability`` level (data 1 has no operator: one level).
 
 An episode's own ``mj_step`` calls cost more than that baseline's (contacts, a grasped
 payload, an arm in motion), so each preset's row also gives, from MuJoCo's own timer of
@@ -38,29 +38,42 @@ PRESETS = ("data1", "data2", "data3")
 
 
 class PhysicsTimer(EpisodeHook):
-    """Sums the wall time MuJoCo itself measured in ``mj_step`` over the episodes it watches [s]."""
+    """Sums the wall time MuJoCo itself measured in ``mj_step`` over the episodes it watches [s].
+
+    Counted from each episode's start, after the env's reset: the steps a task's reset takes to
+    settle its scene are not the episode's.
+    """
 
     def __init__(self) -> None:
-        self.data: list[mujoco.MjData] = []
+        self.started: list[tuple[mujoco.MjData, float]] = []
 
     def on_start(self, episode: Episode) -> None:
-        self.data.append(episode.core.physics.data)
+        data = episode.core.physics.data
+        self.started.append((data, _step_seconds(data)))
 
     @property
     def seconds(self) -> float:
-        """``mj_step``'s wall time in every watched episode since its reset (which zeroes the timer) [s]."""
-        return sum(data.timer[mujoco.mjtTimer.mjTIMER_STEP].duration for data in self.data)
+        """``mj_step``'s wall time in every watched episode since its start [s]."""
+        return sum(_step_seconds(data) - start for data, start in self.started)
 
 
-def raw_real_time_factor(fidelity: Fidelity, *, steps: int = 20000) -> float:
-    """Simulated s per wall s of bare ``mj_step`` from the home keyframe at ``fidelity``'s physics."""
+def _step_seconds(data: mujoco.MjData) -> float:
+    """MuJoCo's own running total of ``mj_step``'s wall time in ``data`` [s] (a reset zeroes it)."""
+    return float(data.timer[mujoco.mjtTimer.mjTIMER_STEP].duration)
+
+
+def raw_real_time_factor(fidelity: Fidelity, *, steps: int = 20000, runs: int = 3) -> float:
+    """Simulated s per wall s of bare ``mj_step`` from the home keyframe at ``fidelity``'s physics, fastest of ``runs``."""
     timestep_s = fidelity.clocks.physics_timestep_s
     physics = GloveboxPhysics(timestep_s=timestep_s, sleep_resting_bodies=fidelity.sleep_resting_bodies)
-    physics.reset_to_home()
-    physics.forward()
-    start = time.perf_counter()
-    mujoco.mj_step(physics.model, physics.data, steps)
-    return steps * timestep_s / (time.perf_counter() - start)
+    best_wall = float("inf")
+    for _ in range(runs):
+        physics.reset_to_home()
+        physics.forward()
+        start = time.perf_counter()
+        mujoco.mj_step(physics.model, physics.data, steps)
+        best_wall = min(best_wall, time.perf_counter() - start)
+    return steps * timestep_s / best_wall
 
 
 def preset_real_time_factor(
@@ -96,31 +109,34 @@ def main() -> None:
     ceilings: dict[tuple[str, str], list[str]] = {}
     for fidelity in fidelities:
         settings = fidelity_named(fidelity)
-        raw = raw_real_time_factor(settings)
         print(
             f"{fidelity}: raw mj_step at {settings.clocks.physics_timestep_s * 1e3:g} ms "
-            f"(sleeping bodies: {settings.sleep_resting_bodies}): {raw:.1f} simulated s per wall s"
+            f"(sleeping bodies: {settings.sleep_resting_bodies}), timed before each preset"
         )
         for level in levels:
-            table[fidelity, level] = [f"{raw:.1f}x"]
-            ceilings[fidelity, level] = []
+            table[fidelity, level], ceilings[fidelity, level], raws = [], [], []
             for preset in PRESETS:
                 if preset == "data1" and level != levels[0]:  # no operator: the first level's figure stands
-                    table[fidelity, level].append(table[fidelity, levels[0]][1])
+                    table[fidelity, level].append(table[fidelity, levels[0]][0])
                     ceilings[fidelity, level].append(ceilings[fidelity, levels[0]][0])
                     continue
+                # Just before the preset: a shared machine's speed drifts within a run.
+                raw = raw_real_time_factor(settings)
+                raws.append(raw)
                 count, simulated, wall, physics = preset_real_time_factor(
                     preset, trials=args.trials, fidelity=fidelity, rounds=args.rounds, variability=level
                 )
                 rate = simulated / wall
                 ceiling = simulated / physics / raw
                 print(
-                    f"{fidelity}, {level}: {preset}: {count} trials, {simulated:.0f} s simulated in {wall:.1f} s wall: "
-                    f"{rate:.1f}x real time per core, {rate / raw:.2f} of raw mj_step; mj_step {physics:.1f} s "
-                    f"({physics / wall:.0%} of the wall time), physics ceiling {ceiling:.2f} of raw mj_step"
+                    f"{fidelity}, {level}: {preset}: raw mj_step {raw:.1f}x; {count} trials, {simulated:.0f} s "
+                    f"simulated in {wall:.1f} s wall: {rate:.1f}x real time per core, {rate / raw:.2f} of raw "
+                    f"mj_step; mj_step {physics:.1f} s ({physics / wall:.0%} of the wall time), physics ceiling "
+                    f"{ceiling:.2f} of raw mj_step"
                 )
                 table[fidelity, level].append(f"{rate:.1f}x ({rate / raw:.2f})")
                 ceilings[fidelity, level].append(f"{physics / wall:.0%} / {ceiling:.2f}")
+            table[fidelity, level].insert(0, f"{min(raws):.1f}-{max(raws):.1f}x")
     print("\n| fidelity | variability | raw mj_step | " + " | ".join(PRESETS) + " (ratio to raw) |")
     print("|---" * (len(PRESETS) + 3) + "|")
     for (fidelity, level), cells in table.items():

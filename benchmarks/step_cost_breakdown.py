@@ -60,6 +60,9 @@ def breakdown(task: str, fidelity: str, *, seeds: int = 3) -> tuple[float, dict[
     for seed in range(seeds):
         observation, _ = env.reset(seed=seed)
         core = env.unwrapped
+        # MuJoCo's own total of mj_step's wall time, from here (a task's reset may settle its
+        # scene with a few steps of its own).
+        physics_at_start = core.physics.data.timer[mujoco.mjtTimer.mjTIMER_STEP].duration
         operator = HumanOperator.for_env(core, persona=NAMED_PERSONAS["steady"], rng=np.random.default_rng(seed))
         done = False
         while not done:
@@ -69,8 +72,7 @@ def breakdown(task: str, fidelity: str, *, seeds: int = 3) -> tuple[float, dict[
             observation, _, terminated, truncated, _ = env.step(action)
             steps += 1
             done = terminated or truncated
-        # MuJoCo's timer of mj_step's wall time; reset zeroes it.
-        episode_physics += core.physics.data.timer[mujoco.mjtTimer.mjTIMER_STEP].duration
+        episode_physics += core.physics.data.timer[mujoco.mjtTimer.mjTIMER_STEP].duration - physics_at_start
     wall = time.perf_counter() - start
     physics = env.unwrapped.physics
     env.reset(seed=0)

@@ -1,7 +1,7 @@
 """The package's one job runner: a sweep's independent jobs on local processes or on a Ray cluster.
 
 The sweeps (``generate``, ``evaluate``, ``intent experiments``, ``tune-arbiter``,
-``train-assist --seeds``) hand their jobs to :func:`run_jobs`, which runs them on the backend the
+``train-assist --seeds``, ``operators report``) hand their jobs to :func:`run_jobs`, which runs them on the backend the
 user picked (``--backend local|ray``) and hands each result back to the driver, in the order they
 finish. The driver alone writes the output folder, so workers need no shared filesystem; files
 the workers need (a model, a trained assist) travel as :class:`FileBundle` values.

@@ -6,12 +6,13 @@
   (a ``concurrent.futures`` process pool).
 - ``ray``: a Ray cluster: a local instance of ``workers`` CPUs started for the run, or the
   cluster at ``address`` (``--ray-address``, else ``RAY_ADDRESS``), every node with the package
-  installed. Each job is a Ray task of one CPU; a task whose worker process dies (killed, out of
-  memory, a lost node) is run again by Ray, up to ``max_retries`` times.
+  installed. Each job is a Ray task of one CPU.
 
-On either, a job whose worker process dies runs again, up to ``max_retries`` times: Ray reruns
-the task; a local pool that lost a worker is replaced by a new one, which runs every job the old
-one had not finished.
+A job whose worker process dies (killed, out of memory, a lost node) runs again, up to
+``max_retries`` times: Ray reruns the task; a local pool of two or more workers that lost one is
+replaced by a new pool, which runs every job the old one had not finished (only the jobs that had
+started count a rerun). One local worker runs the jobs in this process, where a crash ends the
+command.
 
 Either way ``on_result(index, result)`` runs in the driver as each job finishes, so the driver
 is the only writer of the output folder. A job that raises does not stop the others: once every
@@ -24,12 +25,13 @@ from __future__ import annotations
 import argparse
 import collections
 import os
+import sys
 import traceback
 import uuid
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from multiprocessing import get_context
 from typing import Any, TypeVar
 
@@ -37,7 +39,7 @@ from tqdm import tqdm
 
 #: The backends a command's ``--backend`` takes; ``local`` is the default.
 BACKENDS = ("local", "ray")
-#: How often Ray runs a job again after its worker process died.
+#: How often a job runs again after its worker process died (Ray, or a local pool of two or more).
 DEFAULT_MAX_RETRIES = 3
 #: Jobs kept in flight per cluster CPU, so a long sweep does not hold every job in Ray's store.
 _IN_FLIGHT_PER_CPU = 2
@@ -140,6 +142,8 @@ def backend_from_args(args: argparse.Namespace) -> Backend:
 _IN_WORKER = False
 #: This worker's setup failure, "Type: message" and where, if its setup raised.
 _SETUP_FAILURE: tuple[str, str] | None = None
+#: In a local pool's worker: where it announces each job it starts (see _run_pool).
+_STARTED: Any = None
 
 
 def in_worker() -> bool:
@@ -163,6 +167,13 @@ def _worker_setup(setup: Callable[..., None] | None, *setup_args: Any) -> None:
         _SETUP_FAILURE = (f"worker setup: {type(error).__name__}: {error}", _where(error))
 
 
+def _pool_worker_setup(started: Any, setup: Callable[..., None] | None, *setup_args: Any) -> None:
+    """A local pool worker's first call: keep the queue it announces its jobs on, then set up."""
+    global _STARTED
+    _STARTED = started
+    _worker_setup(setup, *setup_args)
+
+
 def _where(error: BaseException) -> str:
     frames = traceback.extract_tb(error.__traceback__)
     if not frames:
@@ -176,6 +187,8 @@ def _call(fn: Callable[[Any], Any], item: tuple[int, Any]) -> tuple[int, bool, A
     index, job = item
     if _SETUP_FAILURE is not None:
         return index, False, _SETUP_FAILURE
+    if _STARTED is not None:
+        _STARTED.put(index)
     try:
         return index, True, fn(job)
     except Exception as error:
@@ -237,24 +250,43 @@ def _run_local(
         return
     # Worker processes that may start processes of their own (train-assist's env processes),
     # unlike multiprocessing.Pool's daemonic ones. A worker that dies breaks the whole pool: a
-    # new pool then runs every job that had not finished, each up to max_retries more times.
+    # new pool then runs every job that had not finished. A job that had started when a pool
+    # broke counts one rerun (it may be the one that killed its worker); one still queued runs
+    # again without counting.
     remaining = list(enumerate(jobs))
-    reruns: collections.Counter[int] = collections.Counter()
+    deaths: collections.Counter[int] = collections.Counter()
     while remaining:
-        broken: list[tuple[int, Any]] = []
-        for index, ok, value in _run_pool(fn, remaining, backend, setup, setup_args):
-            if not ok and value[1] == _DEAD_WORKER:
-                if reruns[index] < backend.max_retries:
-                    reruns[index] += 1
-                    broken.append((index, jobs[index]))
-                    continue
-                value = (f"{value[0]} (run {reruns[index] + 1} times)", value[1])
-            yield index, ok, value
-        remaining = broken
+        lost = _LostJobs()
+        yield from _run_pool(fn, remaining, backend, setup, setup_args, lost)
+        # If no unfinished job had started, the workers died before any (in their setup):
+        # count it against them all, so the reruns end.
+        charged = lost.started or set(lost.unfinished)
+        for index in charged & set(lost.unfinished):
+            deaths[index] += 1
+        remaining = []
+        for index in sorted(lost.unfinished):
+            if deaths[index] > backend.max_retries:
+                times = "time" if deaths[index] == 1 else "times"
+                error = f"{lost.unfinished[index]} (its worker died {deaths[index]} {times})"
+                yield index, False, (error, _DEAD_WORKER)
+            else:
+                remaining.append((index, jobs[index]))
+        if remaining:
+            tqdm.write(
+                f"a local worker died: {len(remaining)} unfinished jobs run again on a new pool", file=sys.stderr
+            )
 
 
 #: Where a job was when its worker process died (the failure's ``where``).
 _DEAD_WORKER = "local worker process"
+
+
+@dataclass
+class _LostJobs:
+    """What a broken pool left: the unfinished jobs (index -> the pool's error), those that had started."""
+
+    unfinished: dict[int, str] = field(default_factory=dict)
+    started: set[int] = field(default_factory=set)
 
 
 def _run_pool(
@@ -263,27 +295,40 @@ def _run_pool(
     backend: Backend,
     setup: Callable[..., None] | None,
     setup_args: tuple[Any, ...],
+    lost: _LostJobs,
 ) -> Iterator[tuple[int, bool, Any]]:
-    """One process pool over ``items`` (index, job); a job lost with a dead worker fails at :data:`_DEAD_WORKER`."""
-    initializer: Callable[..., None] = _worker_setup  # typeshed knows initializers of no arguments only
-    workers = min(backend.workers, len(items))
-    pool = ProcessPoolExecutor(workers, get_context("spawn"), initializer, (setup, *setup_args))
-    futures = {pool.submit(_call, fn, item): item[0] for item in items}
+    """One process pool over ``items`` (index, job): each finished job's outcome; the jobs a dead worker took with it go to ``lost``."""
+    context = get_context("spawn")
+    started = context.SimpleQueue()  # each worker puts a job's index on it as the job starts
+    pool: ProcessPoolExecutor | None = None
     try:
+        initializer: Callable[..., None] = _pool_worker_setup  # typeshed knows initializers of no arguments only
+        pool = ProcessPoolExecutor(
+            min(backend.workers, len(items)), context, initializer, (started, setup, *setup_args)
+        )
+        futures = {pool.submit(_call, fn, item): item[0] for item in items}
         for future in as_completed(futures):
+            while not started.empty():  # keep the pipe drained; the indices matter after a break
+                lost.started.add(started.get())
             try:
                 outcome = future.result()
             except BrokenProcessPool as error:  # a worker died: the pool, and with it every unfinished job
-                outcome = futures[future], False, (f"{type(error).__name__}: {error}", _DEAD_WORKER)
+                lost.unfinished[futures[future]] = f"{type(error).__name__}: {error}"
+                continue
             except Exception as error:  # the job or its result would not pickle
                 outcome = futures[future], False, (f"{type(error).__name__}: {error}", "between processes")
             yield outcome
+        while not started.empty():
+            lost.started.add(started.get())
     except BaseException:
         # Ctrl-C, or the driver's own error: stop the workers now rather than after their jobs.
-        for process in list(getattr(pool, "_processes", {}).values()):
-            process.terminate()
-        pool.shutdown(wait=False, cancel_futures=True)
+        if pool is not None:
+            for process in list(getattr(pool, "_processes", {}).values()):
+                process.terminate()
+            pool.shutdown(wait=False, cancel_futures=True)
         raise
+    finally:
+        started.close()
     pool.shutdown()
 
 

@@ -6,8 +6,10 @@ Imported as ``from helpers import ...``: pytest puts ``tests/`` on the import pa
 from __future__ import annotations
 
 import functools
+import os
 import subprocess
 import sys
+import time
 
 import numpy as np
 
@@ -65,3 +67,11 @@ def gl_unavailable_reason() -> str | None:
         return None
     detail = (probe.stderr.strip().splitlines() or ["no output"])[-1]
     return f"no OpenGL backend for offscreen rendering ({detail}); install libosmesa6 and set MUJOCO_GL=osmesa"
+
+
+def sleep_or_die(seconds: float) -> float:
+    """A job for the runner's tests: sleeps ``seconds`` and returns them; a negative value kills its process."""
+    if seconds < 0.0:
+        os._exit(3)
+    time.sleep(seconds)
+    return seconds

@@ -11,6 +11,7 @@ import threading
 import time
 
 import pytest
+from helpers import sleep_or_die
 
 from agents.cli.main import main
 from scaleout import Backend, FileBundle, JobsFailedError, run_jobs
@@ -85,11 +86,15 @@ def test_without_ray_the_ray_backend_says_what_to_install(monkeypatch, tmp_path,
     monkeypatch.setitem(sys.modules, "ray", None)  # `import ray` raises ImportError
     with pytest.raises(BackendUnavailableError, match=r"pip install 'glovebox\[ray\]'"):
         import_ray()
-    with pytest.raises(SystemExit) as exit_status:
-        main(["generate", "--preset", "data3", "--trials", "1", "--out", str(tmp_path / "g"), "--backend", "ray"])
-    assert exit_status.value.code == 2
-    error = capsys.readouterr().err.strip()
-    assert error.startswith("glovebox: error: --backend ray needs Ray") and "\n" not in error
+    for command in (
+        ["generate", "--preset", "data3", "--trials", "1", "--out", str(tmp_path / "g")],
+        ["operators", "report", "--variability", "low", "--out", str(tmp_path / "r")],
+    ):
+        with pytest.raises(SystemExit) as exit_status:
+            main([*command, "--backend", "ray"])
+        assert exit_status.value.code == 2
+        error = capsys.readouterr().err.strip()
+        assert error.startswith("glovebox: error: --backend ray needs Ray") and "\n" not in error
 
 
 def test_a_file_bundle_carries_a_folder_by_value(tmp_path):
@@ -138,8 +143,21 @@ def test_jobs_that_always_kill_their_local_worker_fail_after_their_reruns_instea
         run_jobs(os._exit, [3, 3], lambda *_: None, backend=Backend(workers=2, max_retries=1), progress=False)
     assert len(caught.value.failures) == 2
     for failure in caught.value.failures:
-        assert failure.error.startswith("BrokenProcessPool") and failure.error.endswith("(run 2 times)")
+        assert failure.error.startswith("BrokenProcessPool") and failure.error.endswith("(its worker died 2 times)")
         assert failure.where == "local worker process"
+
+
+def test_a_job_that_kills_its_local_worker_fails_alone_and_the_others_finish():
+    calls: list[int] = []
+
+    def keep(index: int, value: float) -> None:
+        calls.append(index)
+
+    with pytest.raises(JobsFailedError) as caught:
+        run_jobs(sleep_or_die, [-1.0] + [0.2] * 5, keep, backend=Backend(workers=2, max_retries=2), progress=False)
+    assert [failure.index for failure in caught.value.failures] == [0]
+    assert caught.value.failures[0].error.endswith("(its worker died 3 times)")
+    assert sorted(calls) == [1, 2, 3, 4, 5]  # each once, though their pools broke under them
 
 
 def test_the_jobs_of_a_killed_local_worker_run_again_on_a_new_pool():
@@ -157,13 +175,15 @@ def test_the_jobs_of_a_killed_local_worker_run_again_on_a_new_pool():
 
     killer = threading.Thread(target=kill_a_worker)
     killer.start()
-    results: dict[int, object] = {}
+    calls: list[int] = []
     try:
-        run_jobs(time.sleep, [1.5] * 4, results.__setitem__, backend=Backend(workers=2), progress=False)
+        run_jobs(
+            time.sleep, [1.5] * 4, lambda index, _: calls.append(index), backend=Backend(workers=2), progress=False
+        )
     finally:
         killer.join()
     assert killed, "no pool worker appeared to kill"
-    assert results == {index: None for index in range(4)}  # every job ran to its end, once in the results
+    assert sorted(calls) == [0, 1, 2, 3]  # every job ran to its end, and reached the driver once
 
 
 def test_files_written_atomically_get_the_umasks_permissions_not_private_ones(tmp_path):

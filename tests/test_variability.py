@@ -10,7 +10,7 @@ or fires always, fails.
 import importlib.util
 import itertools
 import math
-from dataclasses import replace
+from dataclasses import astuple, replace
 from pathlib import Path
 
 import numpy as np
@@ -521,6 +521,7 @@ def test_realistic_data2_leaks_far_less_of_the_task_through_its_duration(tmp_pat
     assert scores["realistic"] <= 0.75 and scores["realistic"] <= scores["low"] - 0.15, scores
 
 
+@pytest.mark.integration
 def test_the_operators_report_measures_the_same_trials_in_the_same_order_on_two_workers(monkeypatch):
     from glovebox_env.datasets import realism
 
@@ -530,4 +531,4 @@ def test_the_operators_report_measures_the_same_trials_in_the_same_order_on_two_
     one = realism.measure_levels(["low"], trials=1, workers=1, progress=False)
     two = realism.measure_levels(["low"], trials=1, workers=2, progress=False)
     assert [(measure.task, measure.persona) for measure in one] == [(spec.task, spec.persona) for spec in chosen]
-    assert one == two
+    np.testing.assert_equal([astuple(measure) for measure in two], [astuple(measure) for measure in one])  # NaN == NaN
