@@ -60,9 +60,9 @@ class Backend:
 
     ``workers``: processes for ``local``; for ``ray``, the jobs at once on the Ray instance started
     for the run (a cluster joined at ``address`` uses all of its own CPUs). ``max_retries``:
-    the reruns of a job whose worker process died (on ``local``: of every job unfinished when a
-    worker of the pool died). ``cpus_per_job``: the CPUs Ray reserves for
-    each job (a job that starts processes of its own); the local backend runs one job a worker.
+    the reruns of a job whose worker process died (on ``local``, a job that had started when a
+    worker of its pool died). ``cpus_per_job``: the CPUs Ray reserves for each job (a job that
+    starts processes of its own); the local backend runs one job a worker.
     """
 
     name: str = "local"
@@ -258,10 +258,10 @@ def _run_local(
     while remaining:
         lost = _LostJobs()
         yield from _run_pool(fn, remaining, backend, setup, setup_args, lost)
-        # If no unfinished job had started, the workers died before any (in their setup):
+        # If no unfinished job had started, a worker died outside any job (in its setup):
         # count it against them all, so the reruns end.
-        charged = lost.started or set(lost.unfinished)
-        for index in charged & set(lost.unfinished):
+        unfinished = set(lost.unfinished)
+        for index in (lost.started & unfinished) or unfinished:
             deaths[index] += 1
         remaining = []
         for index in sorted(lost.unfinished):
