@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import atexit
+import glob
 import hashlib
 import os
 import shutil
@@ -71,11 +72,15 @@ class FileBundle:
     def install(self, target: Path) -> None:
         """Write a folder bundle as ``target`` atomically: complete, or not there at all.
 
-        An existing ``target`` is replaced only once the new one is complete.
+        An existing ``target`` is replaced only once the new one is complete. Staging folders
+        that an install of the same target killed mid-way left beside it are removed first.
         """
         if not self.is_folder:
             raise ValueError("install() takes a folder bundle")
         target.parent.mkdir(parents=True, exist_ok=True)
+        # What an install of this target killed mid-way left (the driver is the folder's one writer).
+        for stale in target.parent.glob(f".{glob.escape(target.name)}.*.tmp"):
+            shutil.rmtree(stale, ignore_errors=True)
         # mkdir, not mkdtemp: the installed folder gets the umask's permissions, as any other folder.
         staging = target.with_name(f".{target.name}.{uuid.uuid4().hex}.tmp")
         staging.mkdir()

@@ -130,6 +130,15 @@ def test_installing_a_folder_bundle_replaces_the_old_folder_whole(tmp_path):
     assert sorted(path.name for path in target.parent.iterdir()) == ["seed0"]  # no staging left behind
 
 
+def test_installing_a_folder_bundle_clears_what_a_killed_install_of_it_left(tmp_path):
+    target = tmp_path / "out" / "seed0"
+    (tmp_path / "out" / ".seed0.0123abcd.tmp" / "checkpoints").mkdir(parents=True)  # staging of a killed install
+    (tmp_path / "out" / ".seed1.4567cdef.tmp").mkdir()  # another seed's, left alone
+    FileBundle((("a.txt", b"new"),), is_folder=True).install(target)
+    assert sorted(path.name for path in target.parent.iterdir()) == [".seed1.4567cdef.tmp", "seed0"]
+    assert (target / "a.txt").read_bytes() == b"new"
+
+
 def test_a_bundle_entry_outside_its_folder_is_refused(tmp_path):
     bundle = FileBundle((("../escape.txt", b"x"),), is_folder=True)
     with pytest.raises(ValueError, match="lies outside"):
