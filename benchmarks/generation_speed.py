@@ -117,7 +117,7 @@ def main() -> None:
             table[fidelity, level], ceilings[fidelity, level], raws = [], [], []
             for preset in PRESETS:
                 if preset == "data1" and level != levels[0]:  # no operator: the first level's figure stands
-                    table[fidelity, level].append(table[fidelity, levels[0]][0])
+                    table[fidelity, level].append(table[fidelity, levels[0]][1])  # [0]: its raw mj_step
                     ceilings[fidelity, level].append(ceilings[fidelity, levels[0]][0])
                     continue
                 # Just before the preset: a shared machine's speed drifts within a run.
