@@ -15,6 +15,26 @@ from pathlib import Path
 
 #: Folders a worker process has materialised, by digest: each bundle is written once per process.
 _MATERIALISED: dict[str, Path] = {}
+#: A materialised copy's folder name in the temporary folder: this, the writer's process id, "_".
+_COPY_PREFIX = "glovebox_bundle_"
+
+
+def _process_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # another user's process
+        return True
+    return True
+
+
+def _remove_dead_processes_copies() -> None:
+    """Remove the materialised copies, in this machine's temporary folder, of processes no longer running."""
+    for folder in Path(tempfile.gettempdir()).glob(f"{_COPY_PREFIX}*_*"):
+        pid = folder.name[len(_COPY_PREFIX) :].split("_", 1)[0]
+        if pid.isdigit() and not _process_alive(int(pid)):
+            shutil.rmtree(folder, ignore_errors=True)
 
 
 @dataclass(frozen=True)
@@ -61,10 +81,16 @@ class FileBundle:
         return folder if self.is_folder else folder / self.files[0][0]
 
     def materialise(self) -> Path:
-        """A copy on this process's local disk (a temporary folder removed when the process exits)."""
+        """A copy on this process's local disk (a temporary folder removed when the process exits).
+
+        A worker killed outside Python's exit (SIGKILL, a terminated pool) cannot remove its
+        copies: each process removes those of dead processes before it writes its first.
+        """
         key = self.digest
         if key not in _MATERIALISED:
-            folder = Path(tempfile.mkdtemp(prefix="glovebox_bundle_"))
+            if not _MATERIALISED:
+                _remove_dead_processes_copies()
+            folder = Path(tempfile.mkdtemp(prefix=f"{_COPY_PREFIX}{os.getpid()}_"))
             atexit.register(shutil.rmtree, folder, ignore_errors=True)
             _MATERIALISED[key] = self.write_to(folder)
         return _MATERIALISED[key]

@@ -25,6 +25,7 @@ from __future__ import annotations
 import argparse
 import collections
 import os
+import pickle
 import sys
 import traceback
 import uuid
@@ -195,6 +196,32 @@ def _call(fn: Callable[[Any], Any], item: tuple[int, Any]) -> tuple[int, bool, A
         return index, False, (f"{type(error).__name__}: {error}", _where(error))
 
 
+def _call_pickled(fn: Callable[[Any], Any], item: tuple[int, Any]) -> tuple[int, bool, Any]:
+    """:func:`_call` in a worker process, with the result pickled there.
+
+    A result that will not pickle, or not unpickle in the driver, then fails its own job with a
+    plain message, and breaks no local pool.
+    """
+    index, ok, value = _call(fn, item)
+    if not ok:
+        return index, ok, value
+    try:
+        return index, True, pickle.dumps(value, protocol=pickle.HIGHEST_PROTOCOL)
+    except Exception as error:
+        return index, False, (f"its result would not pickle: {type(error).__name__}: {error}", "worker")
+
+
+def _unpickled(outcome: tuple[int, bool, Any]) -> tuple[int, bool, Any]:
+    """A :func:`_call_pickled` outcome with its result unpickled, or the job's failure to unpickle."""
+    index, ok, value = outcome
+    if not ok:
+        return outcome
+    try:
+        return index, True, pickle.loads(value)
+    except Exception as error:
+        return index, False, (f"its result would not unpickle here: {type(error).__name__}: {error}", "driver")
+
+
 def run_jobs(
     fn: Callable[[J], R],
     jobs: Sequence[J],
@@ -306,16 +333,16 @@ def _run_pool(
         pool = ProcessPoolExecutor(
             min(backend.workers, len(items)), context, initializer, (started, setup, *setup_args)
         )
-        futures = {pool.submit(_call, fn, item): item[0] for item in items}
+        futures = {pool.submit(_call_pickled, fn, item): item[0] for item in items}
         for future in as_completed(futures):
             while not started.empty():  # keep the pipe drained; the indices matter after a break
                 lost.started.add(started.get())
             try:
-                outcome = future.result()
+                outcome = _unpickled(future.result())
             except BrokenProcessPool as error:  # a worker died: the pool, and with it every unfinished job
                 lost.unfinished[futures[future]] = f"{type(error).__name__}: {error}"
                 continue
-            except Exception as error:  # the job or its result would not pickle
+            except Exception as error:  # the job would not pickle
                 outcome = futures[future], False, (f"{type(error).__name__}: {error}", "between processes")
             yield outcome
         while not started.empty():
@@ -378,7 +405,7 @@ def _ray_job(fn: Callable[[Any], Any], item: tuple[int, Any], holder: list[Any],
         # The reference sits in a list so Ray does not fetch it for every task, only here.
         _worker_setup(*ray.get(holder[0]))
         _RAY_SET_UP.add(key)
-    return _call(fn, item)
+    return _call_pickled(fn, item)
 
 
 def _run_ray(
@@ -416,7 +443,7 @@ def _run_ray(
             (ref,), _ = ray.wait(list(pending), num_returns=1)
             index = pending.pop(ref)
             try:
-                outcome = ray.get(ref)
+                outcome = _unpickled(ray.get(ref))
             except ray.exceptions.RayError as error:  # the worker died more often than max_retries
                 outcome = (index, False, (f"{type(error).__name__}: {str(error).splitlines()[0]}", "ray"))
             finished += 1

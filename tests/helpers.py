@@ -9,7 +9,9 @@ import functools
 import os
 import subprocess
 import sys
+import threading
 import time
+from typing import Any
 
 import numpy as np
 
@@ -75,3 +77,24 @@ def sleep_or_die(seconds: float) -> float:
         os._exit(3)
     time.sleep(seconds)
     return seconds
+
+
+def _refuse_to_load() -> None:
+    raise RuntimeError("refused to load")
+
+
+class _RefusesToLoad:
+    """Pickles, but raises when unpickled (a class the driver cannot rebuild)."""
+
+    def __reduce__(self) -> tuple[Any, tuple[()]]:
+        return _refuse_to_load, ()
+
+
+def result_that_will_not_travel(value: float) -> object:
+    """A job for the runner's tests: ``value`` itself; -1 gives a result that pickles but will not
+    unpickle, -2 one that will not pickle at all (a lock)."""
+    if value == -1.0:
+        return _RefusesToLoad()
+    if value == -2.0:
+        return threading.Lock()
+    return value

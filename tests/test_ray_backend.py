@@ -36,7 +36,17 @@ JOB_PROCESS = "ray::_ray_job"
 
 @pytest.fixture(scope="module", autouse=True)
 def local_ray():
-    ray.init(address="local", num_cpus=2, include_dashboard=False, log_to_driver=False)
+    # The workers import the tests' helpers (jobs of the runner's own tests) as the driver does.
+    tests = str(Path(__file__).resolve().parent)
+    path = os.environ.get("PYTHONPATH")
+    os.environ["PYTHONPATH"] = tests if not path else f"{tests}{os.pathsep}{path}"
+    try:
+        ray.init(address="local", num_cpus=2, include_dashboard=False, log_to_driver=False)
+    finally:
+        if path is None:
+            del os.environ["PYTHONPATH"]
+        else:
+            os.environ["PYTHONPATH"] = path
     yield
     ray.shutdown()
 
@@ -157,3 +167,18 @@ def test_jobs_that_need_two_cpus_each_are_scheduled_on_a_two_cpu_instance():
     results: dict[int, float] = {}
     run_jobs(math.sqrt, [1.0, 4.0, 9.0], results.__setitem__, backend=Backend("ray", cpus_per_job=2), progress=False)
     assert results == {0: 1.0, 1: 2.0, 2: 3.0}
+
+
+def test_a_result_that_will_not_travel_back_from_ray_fails_its_own_job_with_a_plain_message():
+    from helpers import result_that_will_not_travel
+
+    results: dict[int, object] = {}
+    with pytest.raises(JobsFailedError) as caught:
+        run_jobs(result_that_will_not_travel, [1.0, -1.0, -2.0, 2.0], results.__setitem__,
+                 backend=Backend("ray", workers=2), progress=False)  # fmt: skip
+    assert results == {0: 1.0, 3: 2.0}
+    unloadable, unpicklable = caught.value.failures
+    assert (unloadable.index, unloadable.where) == (1, "driver")
+    assert unloadable.error == "its result would not unpickle here: RuntimeError: refused to load"
+    assert (unpicklable.index, unpicklable.where) == (2, "worker")
+    assert unpicklable.error.startswith("its result would not pickle: TypeError: cannot pickle")

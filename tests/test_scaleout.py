@@ -11,7 +11,7 @@ import threading
 import time
 
 import pytest
-from helpers import sleep_or_die
+from helpers import result_that_will_not_travel, sleep_or_die
 
 from agents.cli.main import main
 from scaleout import Backend, FileBundle, JobsFailedError, run_jobs
@@ -216,3 +216,38 @@ def test_a_worker_whose_setup_fails_names_the_setup_error_for_each_of_its_jobs()
 def test_cpus_per_job_must_be_positive():
     with pytest.raises(ValueError, match="cpus_per_job must be at least 1"):
         Backend("ray", cpus_per_job=0)
+
+
+def test_a_result_that_will_not_travel_back_fails_its_own_job_and_the_pool_goes_on():
+    results: dict[int, object] = {}
+    with pytest.raises(JobsFailedError) as caught:
+        run_jobs(result_that_will_not_travel, [1.0, -1.0, 2.0, -2.0, 3.0], results.__setitem__,
+                 backend=Backend(workers=2, max_retries=0), progress=False)  # fmt: skip
+    assert results == {0: 1.0, 2: 2.0, 4: 3.0}  # no pool broke: max_retries=0 would have failed them
+    unloadable, unpicklable = caught.value.failures
+    assert unloadable.index == 1 and unloadable.where == "driver"
+    assert unloadable.error == "its result would not unpickle here: RuntimeError: refused to load"
+    assert unpicklable.index == 3
+    assert unpicklable.error.startswith("its result would not pickle: TypeError: cannot pickle")
+
+
+def test_a_process_removes_the_bundle_copies_of_dead_processes_before_its_first(tmp_path, monkeypatch):
+    import subprocess
+    import tempfile
+
+    from scaleout import bundles
+
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
+    monkeypatch.setattr(bundles, "_MATERIALISED", {})
+    finished = subprocess.Popen([sys.executable, "-c", "pass"])
+    finished.wait()  # reaped: its process id names no process now
+    dead = tmp_path / f"glovebox_bundle_{finished.pid}_abc"
+    alive = tmp_path / f"glovebox_bundle_{os.getppid()}_abc"
+    unrelated = tmp_path / "glovebox_bundle_notapid"
+    for folder in (dead, alive, unrelated):
+        (folder / "inner").mkdir(parents=True)
+    (tmp_path / "model.pt").write_bytes(b"weights")
+    copy = FileBundle.of(tmp_path / "model.pt").materialise()
+    assert not dead.exists() and alive.exists() and unrelated.exists()
+    assert copy.read_bytes() == b"weights"
+    assert copy.parent.parent == tmp_path and copy.parent.name.startswith(f"glovebox_bundle_{os.getpid()}_")
