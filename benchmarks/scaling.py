@@ -8,11 +8,13 @@ Two sweeps, each run through the function its command calls:
   on ``--tasks`` (all seven) under the study's four conditions, with the shipped model and
   thresholds, as the command runs it.
 
-Each sweep runs on each backend with 1 and 2 workers, into a fresh folder, timed from the call to
-its return as the command would be (a Ray run includes starting its local instance of that many
+Each sweep runs on each backend with 1 and 2 workers, into a fresh folder each time, timed from
+the call to its return as the command would be (a Ray run includes starting its local instance of that many
 CPUs and its workers' first imports; a local run of 2 includes spawning its processes). The
 in-process local run of 1 worker follows an untimed warm-up trial, as every worker pays for
-loading the compiled loops once. Reported per backend: jobs per second with 1 and 2 workers and
+loading the compiled loops once. With ``--rounds`` above 1 the runs of 1 and 2 workers alternate
+and the fastest of each counts (as timeit's: a shared machine's load only ever slows a run, and
+its speed drifts over minutes). Reported per backend: jobs per second with 1 and 2 workers and
 the scaling efficiency, rate(2) / (2 x rate(1)).
 
 The runner's cost per job, on one worker: the first 48 generation trials and 32 study episodes
@@ -25,6 +27,7 @@ not enter it. Also the time to start the Ray instance, paid once per command.
 The outputs of every run are compared byte for byte with the local run of 1 worker.
 
 Usage: python benchmarks/scaling.py [--trials 3] [--fidelity fast] [--tasks post_in,...] [--seeds 2]
+       [--rounds 1] [--sweeps generate,evaluate]
 """
 
 from __future__ import annotations
@@ -92,7 +95,15 @@ def main() -> None:
         "--tasks", default=",".join(PAPER_TASKS), help="the study's tasks, comma-separated (default: all seven)"
     )
     parser.add_argument("--seeds", type=int, default=2, help="the study's seeds (default 2)")
+    parser.add_argument(
+        "--rounds", type=int, default=1, help="runs of each configuration, the fastest counts (default 1)"
+    )
+    parser.add_argument("--sweeps", default="generate,evaluate", help="comma-separated sweeps (default both)")
     args = parser.parse_args()
+    sweeps = args.sweeps.split(",")
+    unknown = sorted(set(sweeps) - {"generate", "evaluate"})
+    if unknown or args.rounds < 1:
+        parser.error(f"unknown sweeps {unknown}" if unknown else "--rounds must be at least 1")
     root = Path(tempfile.mkdtemp(prefix="glovebox_scaling_"))
     plan = StudyPlan(
         tasks=tuple(args.tasks.split(",")),
@@ -104,7 +115,7 @@ def main() -> None:
     )
     generation = {"preset": "operators", "trials": args.trials, "fidelity": args.fidelity, "seed": 0}
     counts = {"generate": len(trial_specs(**generation)), "evaluate": len(plan.jobs())}
-    runs: dict[str, Callable[[str, int, Path], object]] = {
+    all_runs: dict[str, Callable[[str, int, Path], object]] = {
         "generate": lambda backend, workers, out: generate(
             out=out, workers=workers, backend=backend, progress=False, **generation
         ),
@@ -114,23 +125,29 @@ def main() -> None:
             )
         ),
     }
+    runs = {sweep: run for sweep, run in all_runs.items() if sweep in sweeps}
     run_trial(trial_specs("data3", trials=1, seed=99, fidelity=args.fidelity)[0])  # warm-up: compiled loops
     walls: dict[tuple[str, str, int], float] = {}
     outputs: dict[tuple[str, str, int], dict[str, bytes]] = {}
     for sweep, run in runs.items():
         for backend in ("local", "ray"):
-            for workers in (1, 2):
-                out = root / f"{sweep}_{backend}_{workers}"
-                out.mkdir()
-                start = time.perf_counter()
-                run(backend, workers, out)
-                walls[sweep, backend, workers] = time.perf_counter() - start
-                outputs[sweep, backend, workers] = _files(out)
-                rate = counts[sweep] / walls[sweep, backend, workers]
-                print(
-                    f"{sweep}: {backend} x{workers}: {counts[sweep]} jobs in {walls[sweep, backend, workers]:.1f} s, {rate:.3f} jobs/s",
-                    flush=True,
-                )
+            for round_ in range(args.rounds):
+                for workers in (1, 2):
+                    out = root / f"{sweep}_{backend}_{workers}_{round_}"
+                    out.mkdir()
+                    start = time.perf_counter()
+                    run(backend, workers, out)
+                    wall = time.perf_counter() - start
+                    key = (sweep, backend, workers)
+                    walls[key] = min(wall, walls.get(key, float("inf")))
+                    files = _files(out)
+                    if outputs.setdefault(key, files) != files:
+                        raise SystemExit(f"{sweep} on {backend} x{workers}: round {round_ + 1} wrote other files")
+                    print(
+                        f"{sweep}: {backend} x{workers}, round {round_ + 1}: {counts[sweep]} jobs in {wall:.1f} s, "
+                        f"{counts[sweep] / wall:.3f} jobs/s",
+                        flush=True,
+                    )
     # Ray's cost per job: each job times itself in its worker; what the driver's wall adds to the
     # jobs' own time is the runner's, measured in one run, unmoved by the machine's drift.
     print("cost per job: one worker, local in this process and a warm one-CPU Ray instance", flush=True)
@@ -140,6 +157,8 @@ def main() -> None:
     costs: dict[tuple[str, str], tuple[float, float, int]] = {}
     for backend in ("ray", "local"):  # Ray first: the local run's imports are long done
         for sweep, (fn, jobs, setup, setup_args) in _timed_sweeps(plan, generation).items():
+            if sweep not in sweeps:
+                continue
             runner = Backend(backend, workers=1)
             run_jobs(fn, jobs[:2], lambda *_: None, backend=runner, setup=setup, setup_args=setup_args, progress=False)
             own: list[float] = []
@@ -156,13 +175,10 @@ def main() -> None:
             costs[sweep, backend] = (time.perf_counter() - start, sum(own), len(jobs))
     ray.shutdown()
 
-    identical = all(
-        files == outputs["evaluate" if sweep == "evaluate" else "generate", "local", 1]
-        for (sweep, _, _), files in outputs.items()
-    )
+    identical = all(files == outputs[sweep, "local", 1] for (sweep, _, _), files in outputs.items())
     print(
         f"\n{date.today()}, {platform.processor() or platform.machine()}: generation at {args.fidelity}, "
-        f"the study on {len(plan.tasks)} tasks, {args.seeds} seeds"
+        f"the study on {len(plan.tasks)} tasks, {args.seeds} seeds; the fastest of {args.rounds} rounds"
     )
     print("| sweep | backend | 1 worker, jobs/s | 2 workers, jobs/s | scaling efficiency |")
     print("|---|---|---|---|---|")

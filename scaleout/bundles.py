@@ -6,35 +6,68 @@ import atexit
 import glob
 import hashlib
 import os
+import re
 import shutil
 import tempfile
+import time
 import uuid
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+try:
+    import fcntl
+except ImportError:  # not on Windows: copies a killed worker left stay in its temporary folder
+    fcntl = None  # type: ignore[assignment]
+
 #: Folders a worker process has materialised, by digest: each bundle is written once per process.
 _MATERIALISED: dict[str, Path] = {}
 #: A materialised copy's folder name in the temporary folder: this, the writer's process id, "_".
 _COPY_PREFIX = "glovebox_bundle_"
+#: A copy's folder with no owner this much older than its last change is removed [s]; the age
+#: covers the instant between a folder's creation and its owner's lock on it.
+_ORPHAN_AGE_S = 60.0
+#: The open folders whose locks say that this process still uses its copies (held until it exits).
+_OWNED: list[int] = []
 
 
-def _process_alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:  # another user's process
-        return True
-    return True
+def _own(folder: Path) -> None:
+    """Lock ``folder`` for this process's lifetime: the kernel drops the lock however it ends."""
+    if fcntl is None:
+        return
+    descriptor = os.open(folder, os.O_RDONLY | os.O_DIRECTORY)
+    fcntl.flock(descriptor, fcntl.LOCK_EX)
+    _OWNED.append(descriptor)
 
 
-def _remove_dead_processes_copies() -> None:
-    """Remove the materialised copies, in this machine's temporary folder, of processes no longer running."""
+def _remove_orphaned_copies() -> None:
+    """Remove the copies in this machine's temporary folder whose process ended without removing them.
+
+    A copy is an orphan when no process holds its folder's lock: the kernel drops a process's
+    locks when it ends, however it ends, and a lock holds across containers that share the folder
+    on one machine, where process ids do not. Other users' copies cannot be opened, and stay.
+    """
+    if fcntl is None:
+        return
+    now = time.time()
     for folder in Path(tempfile.gettempdir()).glob(f"{_COPY_PREFIX}*_*"):
-        pid = folder.name[len(_COPY_PREFIX) :].split("_", 1)[0]
-        if pid.isdigit() and not _process_alive(int(pid)):
+        if re.fullmatch(rf"{_COPY_PREFIX}[0-9]+_.*", folder.name) is None:
+            continue  # not a copy this module wrote
+        try:
+            if now - folder.lstat().st_mtime < _ORPHAN_AGE_S or not folder.is_dir() or folder.is_symlink():
+                continue
+            descriptor = os.open(folder, os.O_RDONLY | os.O_DIRECTORY)
+        except OSError:
+            continue  # gone meanwhile, or another user's
+        try:
+            fcntl.flock(descriptor, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            os.close(descriptor)
+            continue  # its process runs
+        try:
             shutil.rmtree(folder, ignore_errors=True)
+        finally:
+            os.close(descriptor)
 
 
 @dataclass(frozen=True)
@@ -84,13 +117,16 @@ class FileBundle:
         """A copy on this process's local disk (a temporary folder removed when the process exits).
 
         A worker killed outside Python's exit (SIGKILL, a terminated pool) cannot remove its
-        copies: each process removes those of dead processes before it writes its first.
+        copies: each process holds a lock on its copies' folders, and removes the unlocked ones
+        that others left before it writes its first.
         """
         key = self.digest
-        if key not in _MATERIALISED:
+        # A copy that went (a clean-up of the temporary folder in a long-lived worker) is written again.
+        if key not in _MATERIALISED or not _MATERIALISED[key].exists():
             if not _MATERIALISED:
-                _remove_dead_processes_copies()
+                _remove_orphaned_copies()
             folder = Path(tempfile.mkdtemp(prefix=f"{_COPY_PREFIX}{os.getpid()}_"))
+            _own(folder)
             atexit.register(shutil.rmtree, folder, ignore_errors=True)
             _MATERIALISED[key] = self.write_to(folder)
         return _MATERIALISED[key]

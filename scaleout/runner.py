@@ -10,8 +10,8 @@
 
 A job whose worker process dies (killed, out of memory, a lost node) runs again, up to
 ``max_retries`` times: Ray reruns the task; a local pool of two or more workers that lost one is
-replaced by a new pool, which runs every job the old one had not finished (only the jobs that had
-started count a rerun). One local worker runs the jobs in this process, where a crash ends the
+replaced by a new pool, which runs every job the old one had not finished (only the job whose
+worker died counts a rerun). One local worker runs the jobs in this process, where a crash ends the
 command.
 
 Either way ``on_result(index, result)`` runs in the driver as each job finishes, so the driver
@@ -26,6 +26,7 @@ import argparse
 import collections
 import os
 import pickle
+import signal
 import sys
 import traceback
 import uuid
@@ -61,9 +62,10 @@ class Backend:
 
     ``workers``: processes for ``local``; for ``ray``, the jobs at once on the Ray instance started
     for the run (a cluster joined at ``address`` uses all of its own CPUs). ``max_retries``:
-    the reruns of a job whose worker process died (on ``local``, a job that had started when a
-    worker of its pool died). ``cpus_per_job``: the CPUs Ray reserves for each job (a job that
-    starts processes of its own); the local backend runs one job a worker.
+    the reruns of a job whose worker process died (on ``local``, the job running on the worker
+    that died, or, where that cannot be told, every job that had started). ``cpus_per_job``: the
+    CPUs Ray reserves for each job (a job that starts processes of its own); the local backend
+    runs one job a worker.
     """
 
     name: str = "local"
@@ -189,24 +191,26 @@ def _call(fn: Callable[[Any], Any], item: tuple[int, Any]) -> tuple[int, bool, A
     if _SETUP_FAILURE is not None:
         return index, False, _SETUP_FAILURE
     if _STARTED is not None:
-        _STARTED.put(index)
+        _STARTED.put((os.getpid(), index))
     try:
         return index, True, fn(job)
     except Exception as error:
         return index, False, (f"{type(error).__name__}: {error}", _where(error))
 
 
-def _call_pickled(fn: Callable[[Any], Any], item: tuple[int, Any]) -> tuple[int, bool, Any]:
-    """:func:`_call` in a worker process, with the result pickled there.
+def _call_pickled(
+    fn: Callable[[Any], Any], item: tuple[int, Any], dumps: Callable[..., bytes] = pickle.dumps
+) -> tuple[int, bool, Any]:
+    """:func:`_call` in a worker process, with the result pickled there by ``dumps``.
 
     A result that will not pickle, or not unpickle in the driver, then fails its own job with a
-    plain message, and breaks no local pool.
+    plain message, and breaks no local pool. The cost is a copy of the result's bytes on either side.
     """
     index, ok, value = _call(fn, item)
     if not ok:
         return index, ok, value
     try:
-        return index, True, pickle.dumps(value, protocol=pickle.HIGHEST_PROTOCOL)
+        return index, True, dumps(value, protocol=pickle.HIGHEST_PROTOCOL)
     except Exception as error:
         return index, False, (f"its result would not pickle: {type(error).__name__}: {error}", "worker")
 
@@ -277,18 +281,17 @@ def _run_local(
         return
     # Worker processes that may start processes of their own (train-assist's env processes),
     # unlike multiprocessing.Pool's daemonic ones. A worker that dies breaks the whole pool: a
-    # new pool then runs every job that had not finished. A job that had started when a pool
-    # broke counts one rerun (it may be the one that killed its worker); one still queued runs
-    # again without counting.
+    # new pool then runs every job that had not finished. The job whose worker died counts one
+    # rerun; the others, stopped with the pool or still queued, run again without counting.
     remaining = list(enumerate(jobs))
     deaths: collections.Counter[int] = collections.Counter()
     while remaining:
         lost = _LostJobs()
         yield from _run_pool(fn, remaining, backend, setup, setup_args, lost)
-        # If no unfinished job had started, a worker died outside any job (in its setup):
-        # count it against them all, so the reruns end.
+        # Where the dead worker's job cannot be told, every job that had started counts; where
+        # none had, a worker died outside any job (in its setup): all count, so the reruns end.
         unfinished = set(lost.unfinished)
-        for index in (lost.started & unfinished) or unfinished:
+        for index in (lost.killers & unfinished) or (lost.started & unfinished) or unfinished:
             deaths[index] += 1
         remaining = []
         for index in sorted(lost.unfinished):
@@ -310,10 +313,15 @@ _DEAD_WORKER = "local worker process"
 
 @dataclass
 class _LostJobs:
-    """What a broken pool left: the unfinished jobs (index -> the pool's error), those that had started."""
+    """What a broken pool left.
+
+    ``unfinished``: index -> the pool's error; ``started``: the jobs that had started;
+    ``killers``: those running on a worker that died of itself, not stopped by the pool.
+    """
 
     unfinished: dict[int, str] = field(default_factory=dict)
     started: set[int] = field(default_factory=set)
+    killers: set[int] = field(default_factory=set)
 
 
 def _run_pool(
@@ -326,7 +334,8 @@ def _run_pool(
 ) -> Iterator[tuple[int, bool, Any]]:
     """One process pool over ``items`` (index, job): each finished job's outcome; the jobs a dead worker took with it go to ``lost``."""
     context = get_context("spawn")
-    started = context.SimpleQueue()  # each worker puts a job's index on it as the job starts
+    started = context.SimpleQueue()  # each worker puts (its process id, a job's index) on it as the job starts
+    announced: list[tuple[int, int]] = []
     pool: ProcessPoolExecutor | None = None
     try:
         initializer: Callable[..., None] = _pool_worker_setup  # typeshed knows initializers of no arguments only
@@ -334,9 +343,11 @@ def _run_pool(
             min(backend.workers, len(items)), context, initializer, (started, setup, *setup_args)
         )
         futures = {pool.submit(_call_pickled, fn, item): item[0] for item in items}
+        # Its processes by id, all spawned by now (one per submission up to the pool's size).
+        workers = dict(getattr(pool, "_processes", {}))
         for future in as_completed(futures):
             while not started.empty():  # keep the pipe drained; the indices matter after a break
-                lost.started.add(started.get())
+                announced.append(started.get())
             try:
                 outcome = _unpickled(future.result())
             except BrokenProcessPool as error:  # a worker died: the pool, and with it every unfinished job
@@ -345,8 +356,9 @@ def _run_pool(
             except Exception as error:  # the job would not pickle
                 outcome = futures[future], False, (f"{type(error).__name__}: {error}", "between processes")
             yield outcome
+        pool.shutdown()  # after a break: once the pool has stopped its other workers
         while not started.empty():
-            lost.started.add(started.get())
+            announced.append(started.get())
     except BaseException:
         # Ctrl-C, or the driver's own error: stop the workers now rather than after their jobs.
         if pool is not None:
@@ -356,7 +368,15 @@ def _run_pool(
         raise
     finally:
         started.close()
-    pool.shutdown()
+    if lost.unfinished:
+        lost.started = {index for _, index in announced}
+        running = dict(announced)  # each worker's last job
+        # The pool stops its other workers with SIGTERM; a worker that exited otherwise died of itself.
+        lost.killers = {
+            running[pid]
+            for pid, process in workers.items()
+            if pid in running and process.exitcode not in (None, 0, -signal.SIGTERM)
+        }
 
 
 def import_ray() -> Any:
@@ -405,7 +425,9 @@ def _ray_job(fn: Callable[[Any], Any], item: tuple[int, Any], holder: list[Any],
         # The reference sits in a list so Ray does not fetch it for every task, only here.
         _worker_setup(*ray.get(holder[0]))
         _RAY_SET_UP.add(key)
-    return _call_pickled(fn, item)
+    from ray import cloudpickle  # Ray's own pickler: results as Ray would carry them (closures too)
+
+    return _call_pickled(fn, item, cloudpickle.dumps)
 
 
 def _run_ray(

@@ -98,3 +98,18 @@ def result_that_will_not_travel(value: float) -> object:
     if value == -2.0:
         return threading.Lock()
     return value
+
+
+def die_when_marked(job: tuple[str, str]) -> str:
+    """A job for the runner's tests: ("mark", path) writes ``path``, sleeps a second and returns it;
+    ("die", path) waits (up to a minute) for ``path`` to exist, then kills its process."""
+    kind, path = job
+    if kind == "mark":
+        with open(path, "w") as marker:
+            marker.write("started")
+        time.sleep(1.0)
+        return path
+    deadline = time.monotonic() + 60.0
+    while not os.path.exists(path) and time.monotonic() < deadline:
+        time.sleep(0.01)
+    os._exit(3)

@@ -11,7 +11,7 @@ import threading
 import time
 
 import pytest
-from helpers import result_that_will_not_travel, sleep_or_die
+from helpers import die_when_marked, result_that_will_not_travel, sleep_or_die
 
 from agents.cli.main import main
 from scaleout import Backend, FileBundle, JobsFailedError, run_jobs
@@ -121,6 +121,18 @@ def test_a_file_bundle_of_one_file_materialises_as_that_file(tmp_path):
         FileBundle.of(tmp_path / "absent.pt")
 
 
+def test_a_materialised_copy_removed_from_under_its_process_is_written_again(tmp_path):
+    import shutil
+
+    model = tmp_path / "model.pt"
+    model.write_bytes(b"tensor bytes, again")
+    bundle = FileBundle.of(model)
+    first = bundle.materialise()
+    shutil.rmtree(first.parent)  # a clean-up of the temporary folder, say
+    again = bundle.materialise()
+    assert again.read_bytes() == b"tensor bytes, again" and again != first
+
+
 def test_installing_a_folder_bundle_replaces_the_old_folder_whole(tmp_path):
     target = tmp_path / "out" / "seed0"
     FileBundle((("a.txt", b"first"), ("b.txt", b"first")), is_folder=True).install(target)
@@ -167,6 +179,18 @@ def test_a_job_that_kills_its_local_worker_fails_alone_and_the_others_finish():
     assert [failure.index for failure in caught.value.failures] == [0]
     assert caught.value.failures[0].error.endswith("(its worker died 3 times)")
     assert sorted(calls) == [1, 2, 3, 4, 5]  # each once, though their pools broke under them
+
+
+def test_only_the_job_whose_worker_died_counts_a_rerun_not_the_one_running_beside_it(tmp_path):
+    marker = str(tmp_path / "started")
+    calls: list[int] = []
+    with pytest.raises(JobsFailedError) as caught:
+        # The first job kills its worker once the second has started on the other one.
+        run_jobs(die_when_marked, [("die", marker), ("mark", marker)], lambda index, _: calls.append(index),
+                 backend=Backend(workers=2, max_retries=0), progress=False)  # fmt: skip
+    assert [failure.index for failure in caught.value.failures] == [0]
+    assert caught.value.failures[0].error.endswith("(its worker died 1 time)")
+    assert calls == [1]  # stopped with the pool, run again, uncounted
 
 
 def test_the_jobs_of_a_killed_local_worker_run_again_on_a_new_pool():
@@ -231,23 +255,44 @@ def test_a_result_that_will_not_travel_back_fails_its_own_job_and_the_pool_goes_
     assert unpicklable.error.startswith("its result would not pickle: TypeError: cannot pickle")
 
 
-def test_a_process_removes_the_bundle_copies_of_dead_processes_before_its_first(tmp_path, monkeypatch):
-    import subprocess
+def test_a_process_removes_the_bundle_copies_no_process_holds_before_its_first(tmp_path, monkeypatch):
+    import fcntl
     import tempfile
 
     from scaleout import bundles
 
     monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
     monkeypatch.setattr(bundles, "_MATERIALISED", {})
-    finished = subprocess.Popen([sys.executable, "-c", "pass"])
-    finished.wait()  # reaped: its process id names no process now
-    dead = tmp_path / f"glovebox_bundle_{finished.pid}_abc"
-    alive = tmp_path / f"glovebox_bundle_{os.getppid()}_abc"
-    unrelated = tmp_path / "glovebox_bundle_notapid"
-    for folder in (dead, alive, unrelated):
+    folders = {
+        name: tmp_path / name
+        for name in ("glovebox_bundle_123_orphan", "glovebox_bundle_124_held", "glovebox_bundle_125_new",
+                     "glovebox_bundle_notapid_x", "glovebox_bundle_99999999999999999999_x")
+    }  # fmt: skip
+    for folder in folders.values():
         (folder / "inner").mkdir(parents=True)
-    (tmp_path / "model.pt").write_bytes(b"weights")
-    copy = FileBundle.of(tmp_path / "model.pt").materialise()
-    assert not dead.exists() and alive.exists() and unrelated.exists()
+        (folder / "inner" / "model.pt").write_bytes(b"old")
+    for name in folders:
+        if name != "glovebox_bundle_125_new":  # changed a minute ago or more
+            os.utime(folders[name], (time.time() - 120.0,) * 2)
+    held = os.open(folders["glovebox_bundle_124_held"], os.O_RDONLY)
+    fcntl.flock(held, fcntl.LOCK_EX)  # as the process using it holds it
+    try:
+        (tmp_path / "model.pt").write_bytes(b"weights")
+        copy = FileBundle.of(tmp_path / "model.pt").materialise()
+    finally:
+        os.close(held)
+    # Removed: the orphan, and the out-of-range id's (the lock decides, not the id).
+    assert sorted(name for name, folder in folders.items() if folder.exists()) == [
+        "glovebox_bundle_124_held",  # its process runs
+        "glovebox_bundle_125_new",  # too fresh to tell: its writer may not have locked it yet
+        "glovebox_bundle_notapid_x",  # not a copy's name
+    ]
     assert copy.read_bytes() == b"weights"
     assert copy.parent.parent == tmp_path and copy.parent.name.startswith(f"glovebox_bundle_{os.getpid()}_")
+    # The new copy's folder is held: another process's clean-up leaves it.
+    probe = os.open(copy.parent, os.O_RDONLY)
+    try:
+        with pytest.raises(BlockingIOError):
+            fcntl.flock(probe, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    finally:
+        os.close(probe)
