@@ -17,42 +17,68 @@ from pathlib import Path
 
 try:
     import fcntl
-except ImportError:  # not on Windows: copies a killed worker left stay in its temporary folder
+except ImportError:  # not on Windows: the copies a killed worker left stay in the temporary folder
     fcntl = None  # type: ignore[assignment]
 
-#: Folders a worker process has materialised, by digest: each bundle is written once per process.
+#: The copies this process has materialised, by digest: each bundle is written once per process.
 _MATERIALISED: dict[str, Path] = {}
-#: A materialised copy's folder name in the temporary folder: this, the writer's process id, "_".
+#: A process's folder of copies in the temporary folder is named this, its process id, "_", a suffix.
 _COPY_PREFIX = "glovebox_bundle_"
-#: A copy's folder with no owner this much older than its last change is removed [s]; the age
-#: covers the instant between a folder's creation and its owner's lock on it.
+#: A folder of copies whose process holds no lock on it this much after its last change is
+#: removed [s]; the age covers the instant between a folder's creation and its lock.
 _ORPHAN_AGE_S = 60.0
-#: The open folders whose locks say that this process still uses its copies (held until it exits).
-_OWNED: list[int] = []
+#: This process's folder of copies and the open descriptor whose lock on it says the process runs.
+_PROCESS_FOLDER: Path | None = None
+_PROCESS_LOCK: int | None = None
 
 
-def _own(folder: Path) -> None:
-    """Lock ``folder`` for this process's lifetime: the kernel drops the lock however it ends."""
+def _process_folder() -> Path:
+    """The folder of this process's copies, made and locked at its first copy (or again, if it went)."""
+    global _PROCESS_FOLDER, _PROCESS_LOCK
+    if _PROCESS_FOLDER is not None and _PROCESS_FOLDER.is_dir():
+        return _PROCESS_FOLDER
+    if _PROCESS_FOLDER is None:
+        _remove_orphaned_copies()
+    if _PROCESS_LOCK is not None:
+        os.close(_PROCESS_LOCK)
+        _PROCESS_LOCK = None
+    folder = Path(tempfile.mkdtemp(prefix=f"{_COPY_PREFIX}{os.getpid()}_"))
+    atexit.register(shutil.rmtree, folder, ignore_errors=True)
+    _PROCESS_FOLDER = folder
+    _PROCESS_LOCK = _lock(folder)
+    return folder
+
+
+def _lock(folder: Path) -> int | None:
+    """An open descriptor that holds ``folder``'s lock for this process's lifetime.
+
+    The kernel drops the lock however the process ends. None where the file system takes no
+    locks: the clean-ups cannot take one there either, so they leave every folder.
+    """
     if fcntl is None:
-        return
+        return None
     descriptor = os.open(folder, os.O_RDONLY | os.O_DIRECTORY)
-    fcntl.flock(descriptor, fcntl.LOCK_EX)
-    _OWNED.append(descriptor)
+    try:
+        fcntl.flock(descriptor, fcntl.LOCK_EX)
+    except OSError:
+        os.close(descriptor)
+        return None
+    return descriptor
 
 
 def _remove_orphaned_copies() -> None:
-    """Remove the copies in this machine's temporary folder whose process ended without removing them.
+    """Remove the folders of copies, in this machine's temporary folder, that no running process holds.
 
-    A copy is an orphan when no process holds its folder's lock: the kernel drops a process's
+    A folder is an orphan when no process holds its lock: the kernel drops a process's
     locks when it ends, however it ends, and a lock holds across containers that share the folder
-    on one machine, where process ids do not. Other users' copies cannot be opened, and stay.
+    on one machine, where process ids do not. Other users' folders cannot be opened, and stay.
     """
     if fcntl is None:
         return
     now = time.time()
     for folder in Path(tempfile.gettempdir()).glob(f"{_COPY_PREFIX}*_*"):
         if re.fullmatch(rf"{_COPY_PREFIX}[0-9]+_.*", folder.name) is None:
-            continue  # not a copy this module wrote
+            continue  # not a folder this module wrote
         try:
             if now - folder.lstat().st_mtime < _ORPHAN_AGE_S or not folder.is_dir() or folder.is_symlink():
                 continue
@@ -116,20 +142,18 @@ class FileBundle:
     def materialise(self) -> Path:
         """A copy on this process's local disk (a temporary folder removed when the process exits).
 
-        A worker killed outside Python's exit (SIGKILL, a terminated pool) cannot remove its
-        copies: each process holds a lock on its copies' folders, and removes the unlocked ones
-        that others left before it writes its first.
+        The copies live in one folder per process, which the process holds a lock on while it
+        runs. A worker killed outside Python's exit (SIGKILL, a terminated pool) cannot remove its
+        folder: each process removes those that no process holds before it writes its first copy.
         """
         key = self.digest
+        copy = _MATERIALISED.get(key)
         # A copy that went (a clean-up of the temporary folder in a long-lived worker) is written again.
-        if key not in _MATERIALISED or not _MATERIALISED[key].exists():
-            if not _MATERIALISED:
-                _remove_orphaned_copies()
-            folder = Path(tempfile.mkdtemp(prefix=f"{_COPY_PREFIX}{os.getpid()}_"))
-            _own(folder)
-            atexit.register(shutil.rmtree, folder, ignore_errors=True)
-            _MATERIALISED[key] = self.write_to(folder)
-        return _MATERIALISED[key]
+        if copy is None or not copy.exists():
+            folder = _process_folder() / key[:16]
+            folder.mkdir(exist_ok=True)
+            copy = _MATERIALISED[key] = self.write_to(folder)
+        return copy
 
     def install(self, target: Path) -> None:
         """Write a folder bundle as ``target`` atomically: complete, or not there at all.

@@ -362,7 +362,7 @@ def _run_pool(
     except BaseException:
         # Ctrl-C, or the driver's own error: stop the workers now rather than after their jobs.
         if pool is not None:
-            for process in list(getattr(pool, "_processes", {}).values()):
+            for process in list((getattr(pool, "_processes", None) or {}).values()):
                 process.terminate()
             pool.shutdown(wait=False, cancel_futures=True)
         raise
@@ -371,11 +371,12 @@ def _run_pool(
     if lost.unfinished:
         lost.started = {index for _, index in announced}
         running = dict(announced)  # each worker's last job
-        # The pool stops its other workers with SIGTERM; a worker that exited otherwise died of itself.
+        # The pool stops its other workers with SIGTERM; a worker that exited otherwise (even with
+        # status 0) died of itself. One that died between jobs names a finished job: no killer.
         lost.killers = {
             running[pid]
             for pid, process in workers.items()
-            if pid in running and process.exitcode not in (None, 0, -signal.SIGTERM)
+            if pid in running and process.exitcode not in (None, -signal.SIGTERM)
         }
 
 

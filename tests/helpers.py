@@ -101,13 +101,16 @@ def result_that_will_not_travel(value: float) -> object:
 
 
 def die_when_marked(job: tuple[str, str]) -> str:
-    """A job for the runner's tests: ("mark", path) writes ``path``, sleeps a second and returns it;
-    ("die", path) waits (up to a minute) for ``path`` to exist, then kills its process."""
+    """A job for the runner's tests: ("die", path) waits (up to a minute) for ``path`` to exist,
+    then kills its process; ("mark", path) writes ``path`` and, where it did not exist yet, sleeps
+    half a minute (long enough for the other job to kill its worker), then returns ``path``."""
     kind, path = job
     if kind == "mark":
+        first = not os.path.exists(path)
         with open(path, "w") as marker:
             marker.write("started")
-        time.sleep(1.0)
+        if first:
+            time.sleep(30.0)
         return path
     deadline = time.monotonic() + 60.0
     while not os.path.exists(path) and time.monotonic() < deadline:

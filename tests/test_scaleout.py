@@ -128,7 +128,7 @@ def test_a_materialised_copy_removed_from_under_its_process_is_written_again(tmp
     model.write_bytes(b"tensor bytes, again")
     bundle = FileBundle.of(model)
     first = bundle.materialise()
-    shutil.rmtree(first.parent)  # a clean-up of the temporary folder, say
+    shutil.rmtree(first.parent.parent)  # a clean-up of the temporary folder took the process's copies
     again = bundle.materialise()
     assert again.read_bytes() == b"tensor bytes, again" and again != first
 
@@ -262,7 +262,9 @@ def test_a_process_removes_the_bundle_copies_no_process_holds_before_its_first(t
     from scaleout import bundles
 
     monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
-    monkeypatch.setattr(bundles, "_MATERIALISED", {})
+    monkeypatch.setattr(bundles, "_MATERIALISED", {})  # as in a process with no copies yet
+    monkeypatch.setattr(bundles, "_PROCESS_FOLDER", None)
+    monkeypatch.setattr(bundles, "_PROCESS_LOCK", None)
     folders = {
         name: tmp_path / name
         for name in ("glovebox_bundle_123_orphan", "glovebox_bundle_124_held", "glovebox_bundle_125_new",
@@ -288,11 +290,15 @@ def test_a_process_removes_the_bundle_copies_no_process_holds_before_its_first(t
         "glovebox_bundle_notapid_x",  # not a copy's name
     ]
     assert copy.read_bytes() == b"weights"
-    assert copy.parent.parent == tmp_path and copy.parent.name.startswith(f"glovebox_bundle_{os.getpid()}_")
-    # The new copy's folder is held: another process's clean-up leaves it.
-    probe = os.open(copy.parent, os.O_RDONLY)
+    own = copy.parent.parent  # this process's folder of copies
+    assert own.parent == tmp_path and own.name.startswith(f"glovebox_bundle_{os.getpid()}_")
+    # It is held: another process's clean-up leaves it.
+    probe = os.open(own, os.O_RDONLY)
     try:
         with pytest.raises(BlockingIOError):
             fcntl.flock(probe, fcntl.LOCK_EX | fcntl.LOCK_NB)
     finally:
         os.close(probe)
+    # A second bundle goes into the same folder, under the same lock.
+    (tmp_path / "arbiter.json").write_text("{}")
+    assert FileBundle.of(tmp_path / "arbiter.json").materialise().parent.parent == own
