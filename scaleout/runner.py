@@ -28,6 +28,7 @@ import os
 import pickle
 import signal
 import sys
+import tempfile
 import traceback
 import uuid
 from collections.abc import Callable, Iterator, Sequence
@@ -170,10 +171,20 @@ def _worker_setup(setup: Callable[..., None] | None, *setup_args: Any) -> None:
         _SETUP_FAILURE = (f"worker setup: {type(error).__name__}: {error}", _where(error))
 
 
-def _pool_worker_setup(started: Any, setup: Callable[..., None] | None, *setup_args: Any) -> None:
-    """A local pool worker's first call: keep the queue it announces its jobs on, then set up."""
-    global _STARTED
+def _pool_worker_setup(started: Any, setup_file: str) -> None:
+    """A local pool worker's first call: keep the queue it announces its jobs on, then set up.
+
+    ``setup_file`` holds ``(setup, setup_args)``, pickled.
+    """
+    global _STARTED, _SETUP_FAILURE
     _STARTED = started
+    try:
+        with open(setup_file, "rb") as stream:
+            setup, setup_args = pickle.load(stream)
+    except Exception as error:
+        _worker_setup(None)
+        _SETUP_FAILURE = (f"worker setup: reading it: {type(error).__name__}: {error}", _where(error))
+        return
     _worker_setup(setup, *setup_args)
 
 
@@ -337,14 +348,23 @@ def _run_pool(
     started = context.SimpleQueue()  # each worker puts (its process id, a job's index) on it as the job starts
     announced: list[tuple[int, int]] = []
     pool: ProcessPoolExecutor | None = None
+    # The setup travels in a file of this machine, not in the pool's start-up arguments: starting a
+    # worker waits until it has read those, and its imports on the way, one worker after another.
+    handle, setup_file = tempfile.mkstemp(prefix="glovebox_setup_", suffix=".pickle")
     try:
+        with os.fdopen(handle, "wb") as stream:
+            pickle.dump((setup, setup_args), stream, protocol=pickle.HIGHEST_PROTOCOL)
         initializer: Callable[..., None] = _pool_worker_setup  # typeshed knows initializers of no arguments only
-        pool = ProcessPoolExecutor(
-            min(backend.workers, len(items)), context, initializer, (started, setup, *setup_args)
-        )
+        pool = ProcessPoolExecutor(min(backend.workers, len(items)), context, initializer, (started, setup_file))
         futures = {pool.submit(_call_pickled, fn, item): item[0] for item in items}
         # Its processes by id, all spawned by now (one per submission up to the pool's size).
         workers = dict(getattr(pool, "_processes", {}))
+        # A submission wakes the pool's watcher before it spawns its worker, so the watcher may
+        # wait without the last worker among those it watches, and miss its death until another
+        # job ends: wake it once more, now that all are there.
+        wakeup = getattr(pool, "_executor_manager_thread_wakeup", None)
+        if wakeup is not None:
+            wakeup.wakeup()
         for future in as_completed(futures):
             while not started.empty():  # keep the pipe drained; the indices matter after a break
                 announced.append(started.get())
@@ -368,6 +388,7 @@ def _run_pool(
         raise
     finally:
         started.close()
+        os.unlink(setup_file)  # every worker has read it: the pool has stopped them all
     if lost.unfinished:
         lost.started = {index for _, index in announced}
         running = dict(announced)  # each worker's last job

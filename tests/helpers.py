@@ -102,16 +102,16 @@ def result_that_will_not_travel(value: float) -> object:
 
 def die_when_marked(job: tuple[str, str]) -> str:
     """A job for the runner's tests: ("die", path) waits (up to a minute) for ``path`` to exist,
-    then kills its process; ("mark", path) writes ``path`` and, where it did not exist yet, sleeps
-    half a minute (long enough for the other job to kill its worker), then returns ``path``."""
+    then kills its process; ("mark", path) writes ``path`` and returns "rerun" if it was there
+    already, else sleeps half a minute (for the other job to kill its worker) and returns "first"."""
     kind, path = job
     if kind == "mark":
-        first = not os.path.exists(path)
+        if os.path.exists(path):
+            return "rerun"
         with open(path, "w") as marker:
             marker.write("started")
-        if first:
-            time.sleep(30.0)
-        return path
+        time.sleep(30.0)
+        return "first"
     deadline = time.monotonic() + 60.0
     while not os.path.exists(path) and time.monotonic() < deadline:
         time.sleep(0.01)

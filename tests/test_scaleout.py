@@ -183,14 +183,15 @@ def test_a_job_that_kills_its_local_worker_fails_alone_and_the_others_finish():
 
 def test_only_the_job_whose_worker_died_counts_a_rerun_not_the_one_running_beside_it(tmp_path):
     marker = str(tmp_path / "started")
-    calls: list[int] = []
+    results: dict[int, str] = {}
     with pytest.raises(JobsFailedError) as caught:
         # The first job kills its worker once the second has started on the other one.
-        run_jobs(die_when_marked, [("die", marker), ("mark", marker)], lambda index, _: calls.append(index),
+        run_jobs(die_when_marked, [("die", marker), ("mark", marker)], results.__setitem__,
                  backend=Backend(workers=2, max_retries=0), progress=False)  # fmt: skip
     assert [failure.index for failure in caught.value.failures] == [0]
     assert caught.value.failures[0].error.endswith("(its worker died 1 time)")
-    assert calls == [1]  # stopped with the pool, run again, uncounted
+    # The death was seen at once: the second job was stopped with the pool, ran again, uncounted.
+    assert results == {1: "rerun"}
 
 
 def test_the_jobs_of_a_killed_local_worker_run_again_on_a_new_pool():
