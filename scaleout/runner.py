@@ -36,6 +36,7 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from multiprocessing import get_context
+from pathlib import Path
 from typing import Any, TypeVar
 
 from tqdm import tqdm
@@ -388,7 +389,7 @@ def _run_pool(
         raise
     finally:
         started.close()
-        os.unlink(setup_file)  # every worker has read it: the pool has stopped them all
+        Path(setup_file).unlink(missing_ok=True)  # every worker has read it: the pool has stopped them all
     if lost.unfinished:
         lost.started = {index for _, index in announced}
         running = dict(announced)  # each worker's last job

@@ -303,3 +303,18 @@ def test_a_process_removes_the_bundle_copies_no_process_holds_before_its_first(t
     # A second bundle goes into the same folder, under the same lock.
     (tmp_path / "arbiter.json").write_text("{}")
     assert FileBundle.of(tmp_path / "arbiter.json").materialise().parent.parent == own
+
+
+def test_a_local_pool_hands_its_setup_over_in_a_file_it_removes_after(tmp_path, monkeypatch):
+    import tempfile
+
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
+    with pytest.raises(JobsFailedError) as caught:  # the setup ran in each worker: it raised there
+        run_jobs(math.sqrt, [1.0, 4.0, 9.0], lambda *_: None, backend=Backend(workers=2), setup=math.sqrt,
+                 setup_args=(-4.0,), progress=False)  # fmt: skip
+    assert {failure.error for failure in caught.value.failures} == {"worker setup: ValueError: math domain error"}
+    results: dict[int, float] = {}
+    run_jobs(math.sqrt, [1.0, 4.0, 9.0], results.__setitem__, backend=Backend(workers=2), setup=math.sqrt,
+             setup_args=(4.0,), progress=False)  # fmt: skip
+    assert results == {0: 1.0, 1: 2.0, 2: 3.0}
+    assert sorted(path.name for path in tmp_path.iterdir()) == []
