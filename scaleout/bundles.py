@@ -158,8 +158,10 @@ class FileBundle:
     def install(self, target: Path) -> None:
         """Write a folder bundle as ``target`` atomically: complete, or not there at all.
 
-        An existing ``target`` is replaced only once the new one is complete. Staging folders
-        that an install of the same target killed mid-way left beside it are removed first.
+        An existing ``target`` is replaced only once the new one is complete. What an install of
+        the same target killed mid-way left beside it goes first: its staging folders, and the
+        previous folder it had moved aside (put back as ``target`` when ``target`` is missing, so
+        nothing installed before is lost).
         """
         if not self.is_folder:
             raise ValueError("install() takes a folder bundle")
@@ -167,14 +169,16 @@ class FileBundle:
         # What an install of this target killed mid-way left (the driver is the folder's one writer).
         for stale in target.parent.glob(f".{glob.escape(target.name)}.*.tmp"):
             shutil.rmtree(stale, ignore_errors=True)
+        old = target.with_name(f".{target.name}.old")
+        if old.is_dir() and not target.exists():
+            os.replace(old, target)  # killed between its two renames: the last complete install
+        shutil.rmtree(old, ignore_errors=True)
         # mkdir, not mkdtemp: the installed folder gets the umask's permissions, as any other folder.
         staging = target.with_name(f".{target.name}.{uuid.uuid4().hex}.tmp")
         staging.mkdir()
         try:
             self.write_to(staging)
             if target.exists():
-                old = target.with_name(f".{target.name}.old")
-                shutil.rmtree(old, ignore_errors=True)
                 os.replace(target, old)
                 os.replace(staging, target)
                 shutil.rmtree(old, ignore_errors=True)

@@ -206,7 +206,9 @@ def _call(fn: Callable[[Any], Any], item: tuple[int, Any]) -> tuple[int, bool, A
         _STARTED.put((os.getpid(), index))
     try:
         return index, True, fn(job)
-    except Exception as error:
+    except (Exception, SystemExit) as error:
+        # SystemExit too: a job's sys.exit() fails that job, not the command (a pool worker
+        # would hand it to the driver, which would raise it).
         return index, False, (f"{type(error).__name__}: {error}", _where(error))
 
 

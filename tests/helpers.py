@@ -79,6 +79,13 @@ def sleep_or_die(seconds: float) -> float:
     return seconds
 
 
+def exit_if_negative(value: float) -> float:
+    """A job for the runner's tests: ``value``; a negative one calls ``sys.exit`` with it instead."""
+    if value < 0.0:
+        sys.exit(int(value))
+    return value
+
+
 def _refuse_to_load() -> None:
     raise RuntimeError("refused to load")
 

@@ -182,3 +182,15 @@ def test_a_result_that_will_not_travel_back_from_ray_fails_its_own_job_with_a_pl
     assert unloadable.error == "its result would not unpickle here: RuntimeError: refused to load"
     assert (unpicklable.index, unpicklable.where) == (2, "worker")
     assert unpicklable.error.startswith("its result would not pickle: TypeError: cannot pickle")
+
+
+def test_a_job_that_calls_sys_exit_on_ray_fails_alone():
+    from helpers import exit_if_negative
+
+    results: dict[int, float] = {}
+    with pytest.raises(JobsFailedError) as caught:
+        run_jobs(
+            exit_if_negative, [1.0, -2.0, 3.0], results.__setitem__, backend=Backend("ray", workers=2), progress=False
+        )
+    assert results == {0: 1.0, 2: 3.0}
+    assert [(failure.index, failure.error) for failure in caught.value.failures] == [(1, "SystemExit: -2")]

@@ -11,7 +11,7 @@ import threading
 import time
 
 import pytest
-from helpers import die_when_marked, result_that_will_not_travel, sleep_or_die
+from helpers import die_when_marked, exit_if_negative, result_that_will_not_travel, sleep_or_die
 
 from agents.cli.main import main
 from scaleout import Backend, FileBundle, JobsFailedError, run_jobs
@@ -47,6 +47,17 @@ def test_a_failing_job_is_named_and_the_others_still_finish(workers):
     assert [failure.index for failure in failures] == [1, 3]
     assert failures[0].job == "sqrt of -1.0" and failures[0].error == "ValueError: math domain error"
     assert str(caught.value).startswith("2 of 4 jobs failed:\n  sqrt of -1.0: ValueError: math domain error")
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_a_job_that_calls_sys_exit_fails_alone_and_the_command_goes_on(workers):
+    results: dict[int, float] = {}
+    with pytest.raises(JobsFailedError) as caught:
+        run_jobs(
+            exit_if_negative, [1.0, -2.0, 3.0], results.__setitem__, backend=Backend(workers=workers), progress=False
+        )
+    assert results == {0: 1.0, 2: 3.0}
+    assert [(failure.index, failure.error) for failure in caught.value.failures] == [(1, "SystemExit: -2")]
 
 
 def test_one_local_worker_sets_up_once_before_its_first_job():
@@ -149,6 +160,23 @@ def test_installing_a_folder_bundle_clears_what_a_killed_install_of_it_left(tmp_
     FileBundle((("a.txt", b"new"),), is_folder=True).install(target)
     assert sorted(path.name for path in target.parent.iterdir()) == [".seed1.4567cdef.tmp", "seed0"]
     assert (target / "a.txt").read_bytes() == b"new"
+
+
+def test_an_install_killed_between_its_renames_loses_nothing_installed_before(tmp_path):
+    out = tmp_path / "out"
+    target = out / "seed0"
+    FileBundle((("a.txt", b"first"),), is_folder=True).install(target)
+    # Killed after moving the old folder aside, before moving the staged one in.
+    os.replace(target, out / ".seed0.old")
+    (out / ".seed0.89abcdef.tmp").mkdir()
+    with pytest.raises(ValueError, match="lies outside"):  # the next install fails before its swap
+        FileBundle((("../escape.txt", b"x"),), is_folder=True).install(target)
+    assert sorted(path.name for path in out.iterdir()) == ["seed0"]
+    assert (target / "a.txt").read_bytes() == b"first"
+    os.replace(target, out / ".seed0.old")
+    FileBundle((("a.txt", b"second"),), is_folder=True).install(target)
+    assert sorted(path.name for path in out.iterdir()) == ["seed0"]
+    assert (target / "a.txt").read_bytes() == b"second"
 
 
 def test_a_bundle_entry_outside_its_folder_is_refused(tmp_path):
