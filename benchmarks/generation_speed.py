@@ -16,7 +16,11 @@ payload, an arm in motion), so each preset's row also gives, from MuJoCo's own t
 ``mj_step`` (``MjData.timer[mjTIMER_STEP]``) in the timed round: the physics share of the
 wall time, and the **physics ceiling**, the ratio to raw ``mj_step`` the preset would reach if
 everything around its physics cost nothing (raw ``mj_step``'s time per simulated second over
-the episodes' own).
+the episodes' own). A last table splits the episodes' and the raw run's ``mj_step`` into
+MuJoCo's stages (its per-stage timers, :data:`STAGES`), with the mean number of active contacts
+and of constraint-solver iterations: where the episodes' physics costs more than the raw run's.
+Those samples are taken after each env step in the timed rounds, which adds well under a
+microsecond to each 10 ms step.
 
 Usage: python benchmarks/generation_speed.py [--trials 2] [--rounds 3] [--fidelity reference,fast]
        [--variability low,realistic]
@@ -26,6 +30,7 @@ from __future__ import annotations
 
 import argparse
 import time
+from dataclasses import dataclass
 
 import mujoco
 
@@ -37,52 +42,150 @@ from glovebox_env.sim.physics import GloveboxPhysics
 PRESETS = ("data1", "data2", "data3")
 
 
+#: MuJoCo's timers of the parts of ``mj_step``, as the stages table names them. The position
+#: stage's four (kinematics, inertia, collision, constraint set-up), then velocity, actuation, the
+#: constraint solver and the integrator; what ``mj_step`` spends beyond them (accelerations,
+#: sensors, checks) is the table's "rest".
+STAGES: dict[str, tuple[mujoco.mjtTimer, ...]] = {
+    "kinematics": (mujoco.mjtTimer.mjTIMER_POS_KINEMATICS,),
+    "inertia": (mujoco.mjtTimer.mjTIMER_POS_INERTIA,),
+    "collision": (mujoco.mjtTimer.mjTIMER_POS_COLLISION,),
+    "constraint set-up": (mujoco.mjtTimer.mjTIMER_POS_MAKE, mujoco.mjtTimer.mjTIMER_POS_PROJECT),
+    "velocity": (mujoco.mjtTimer.mjTIMER_VELOCITY,),
+    "actuation": (mujoco.mjtTimer.mjTIMER_ACTUATION,),
+    "solver": (mujoco.mjtTimer.mjTIMER_CONSTRAINT,),
+    "integration": (mujoco.mjtTimer.mjTIMER_ADVANCE,),
+}
+_TIMERS = (mujoco.mjtTimer.mjTIMER_STEP, *(timer for timers in STAGES.values() for timer in timers))
+
+
+@dataclass
+class PhysicsProfile:
+    """What MuJoCo measured in a run of ``mj_step`` calls.
+
+    Attributes:
+        steps: ``mj_step`` calls.
+        seconds: MuJoCo's wall time of the calls [s].
+        stage_seconds: of that, each of :data:`STAGES` [s].
+        contacts: mean active contacts, sampled after each env step (or each chunk of bare steps).
+        solver_iterations: mean iterations of the constraint solver at the same samples (the
+            largest over the step's constraint islands).
+    """
+
+    steps: int
+    seconds: float
+    stage_seconds: dict[str, float]
+    contacts: float
+    solver_iterations: float
+
+    def per_step_us(self) -> dict[str, float]:
+        """Microseconds per ``mj_step`` call: "step", each stage, and "rest"."""
+        per_step = {"step": 1e6 * self.seconds / self.steps}
+        per_step.update({stage: 1e6 * seconds / self.steps for stage, seconds in self.stage_seconds.items()})
+        per_step["rest"] = per_step["step"] - sum(per_step[stage] for stage in STAGES)
+        return per_step
+
+
+def _timer_totals(data: mujoco.MjData) -> tuple[int, dict[mujoco.mjtTimer, float]]:
+    """(mj_step calls, each of _TIMERS' running total [s]) in ``data`` (a reset zeroes them)."""
+    return int(data.timer[mujoco.mjtTimer.mjTIMER_STEP].number), {t: float(data.timer[t].duration) for t in _TIMERS}
+
+
+def _solver_iterations(data: mujoco.MjData) -> int:
+    """The constraint solver's iterations in ``data``'s last step, the largest over its islands."""
+    return int(data.solver_niter[: max(int(data.nisland), 1)].max())
+
+
+class _ProfileSamples:
+    """The timers' totals at a start, and contact and solver samples from then on."""
+
+    def __init__(self, data: mujoco.MjData) -> None:
+        self.data = data
+        self.start = _timer_totals(data)
+        self.contacts: list[int] = []
+        self.iterations: list[int] = []
+
+    def sample(self) -> None:
+        self.contacts.append(int(self.data.ncon))
+        self.iterations.append(_solver_iterations(self.data))
+
+
+def _profile(runs: list[_ProfileSamples]) -> PhysicsProfile:
+    """The timers' increase since each run's start, summed, and the runs' mean samples."""
+    steps, seconds = 0, dict.fromkeys(_TIMERS, 0.0)
+    for run in runs:
+        now_steps, now = _timer_totals(run.data)
+        steps += now_steps - run.start[0]
+        for timer in _TIMERS:
+            seconds[timer] += now[timer] - run.start[1][timer]
+    contacts = [count for run in runs for count in run.contacts]
+    iterations = [count for run in runs for count in run.iterations]
+    return PhysicsProfile(
+        steps=steps,
+        seconds=seconds[mujoco.mjtTimer.mjTIMER_STEP],
+        stage_seconds={stage: sum(seconds[timer] for timer in timers) for stage, timers in STAGES.items()},
+        contacts=sum(contacts) / max(len(contacts), 1),
+        solver_iterations=sum(iterations) / max(len(iterations), 1),
+    )
+
+
 class PhysicsTimer(EpisodeHook):
-    """Sums the wall time MuJoCo itself measured in ``mj_step`` over the episodes it watches [s].
+    """What MuJoCo itself measured in ``mj_step`` over the episodes it watches (:class:`PhysicsProfile`).
 
     Counted from each episode's start, after the env's reset: the steps a task's reset takes to
-    settle its scene are not the episode's.
+    settle its scene are not the episode's. Contacts and solver iterations are sampled after each
+    env step, so they describe one physics step in each control step, the last.
     """
 
     def __init__(self) -> None:
-        self.started: list[tuple[mujoco.MjData, float]] = []
+        self.runs: list[_ProfileSamples] = []
 
     def on_start(self, episode: Episode) -> None:
-        data = episode.core.physics.data
-        self.started.append((data, _step_seconds(data)))
+        self.runs.append(_ProfileSamples(episode.core.physics.data))
+
+    def after_step(self, episode: Episode) -> None:
+        self.runs[-1].sample()
 
     @property
-    def seconds(self) -> float:
-        """``mj_step``'s wall time in every watched episode since its start [s]."""
-        return sum(_step_seconds(data) - start for data, start in self.started)
+    def profile(self) -> PhysicsProfile:
+        """The watched episodes' ``mj_step`` calls since their starts."""
+        return _profile(self.runs)
 
 
-def _step_seconds(data: mujoco.MjData) -> float:
-    """MuJoCo's own running total of ``mj_step``'s wall time in ``data`` [s] (a reset zeroes it)."""
-    return float(data.timer[mujoco.mjtTimer.mjTIMER_STEP].duration)
+def raw_real_time_factor(
+    fidelity: Fidelity, *, steps: int = 20000, runs: int = 3, chunk: int = 50
+) -> tuple[float, PhysicsProfile]:
+    """Bare ``mj_step`` from the home keyframe at ``fidelity``'s physics, the fastest of ``runs``.
 
-
-def raw_real_time_factor(fidelity: Fidelity, *, steps: int = 20000, runs: int = 3) -> float:
-    """Simulated s per wall s of bare ``mj_step`` from the home keyframe at ``fidelity``'s physics, fastest of ``runs``."""
+    Returns its simulated s per wall s, and MuJoCo's profile of that run (contacts and solver
+    iterations sampled after each ``chunk`` of steps).
+    """
     timestep_s = fidelity.clocks.physics_timestep_s
     physics = GloveboxPhysics(timestep_s=timestep_s, sleep_resting_bodies=fidelity.sleep_resting_bodies)
-    best_wall = float("inf")
+    model, data = physics.model, physics.data
+    best_wall, best_profile = float("inf"), None
     for _ in range(runs):
         physics.reset_to_home()
         physics.forward()
+        samples = _ProfileSamples(data)
         start = time.perf_counter()
-        mujoco.mj_step(physics.model, physics.data, steps)
-        best_wall = min(best_wall, time.perf_counter() - start)
-    return steps * timestep_s / best_wall
+        for _ in range(steps // chunk):
+            mujoco.mj_step(model, data, chunk)
+            samples.sample()
+        wall = time.perf_counter() - start
+        if wall < best_wall:
+            best_wall, best_profile = wall, _profile([samples])
+    assert best_profile is not None
+    return (steps // chunk) * chunk * timestep_s / best_wall, best_profile
 
 
 def preset_real_time_factor(
     preset: str, *, trials: int, fidelity: str, rounds: int, variability: str = "low"
-) -> tuple[int, float, float, float]:
-    """(trials, simulated s, wall s, mj_step's s) of the fastest round of whole trials of ``preset``."""
+) -> tuple[int, float, float, PhysicsProfile]:
+    """(trials, simulated s, wall s, MuJoCo's profile of their mj_step calls) of the fastest round of ``preset``."""
     specs = trial_specs(preset, trials=trials, seed=0, fidelity=fidelity, variability=variability)[: max(trials, 2)]
     run_trial(trial_specs(preset, trials=1, seed=1, fidelity=fidelity, variability=variability)[0])  # warm-up
-    simulated, best_wall, best_physics = 0.0, float("inf"), 0.0
+    simulated, best_wall, best_profile = 0.0, float("inf"), None
     for _ in range(rounds):
         simulated = 0.0
         timer = PhysicsTimer()
@@ -92,8 +195,9 @@ def preset_real_time_factor(
                 simulated += float(recorded.manifest["duration_s"])
         wall = time.perf_counter() - start
         if wall < best_wall:
-            best_wall, best_physics = wall, timer.seconds
-    return len(specs), simulated, best_wall, best_physics
+            best_wall, best_profile = wall, timer.profile
+    assert best_profile is not None
+    return len(specs), simulated, best_wall, best_profile
 
 
 def main() -> None:
@@ -107,6 +211,7 @@ def main() -> None:
     levels = args.variability.split(",")
     table: dict[tuple[str, str], list[str]] = {}
     ceilings: dict[tuple[str, str], list[str]] = {}
+    stages: list[tuple[str, PhysicsProfile]] = []
     for fidelity in fidelities:
         settings = fidelity_named(fidelity)
         print(
@@ -121,11 +226,16 @@ def main() -> None:
                     ceilings[fidelity, level].append(ceilings[fidelity, levels[0]][0])
                     continue
                 # Just before the preset: a shared machine's speed drifts within a run.
-                raw = raw_real_time_factor(settings)
+                raw, raw_profile = raw_real_time_factor(settings)
                 raws.append(raw)
-                count, simulated, wall, physics = preset_real_time_factor(
+                count, simulated, wall, profile = preset_real_time_factor(
                     preset, trials=args.trials, fidelity=fidelity, rounds=args.rounds, variability=level
                 )
+                physics = profile.seconds
+                stages += [
+                    (f"{fidelity} | raw, before {preset}", raw_profile),
+                    (f"{fidelity} | {preset}, {level}", profile),
+                ]
                 rate = simulated / wall
                 ceiling = simulated / physics / raw
                 print(
@@ -149,6 +259,14 @@ def main() -> None:
     print("|---" * (len(PRESETS) + 2) + "|")
     for (fidelity, level), cells in ceilings.items():
         print(f"| {fidelity} | {level} | " + " | ".join(cells) + " |")
+    columns = ["step", *STAGES, "rest"]
+    print("\nMuJoCo's own timers, us per mj_step, and the mean contacts and solver iterations:")
+    print("| fidelity | run | " + " | ".join(columns) + " | contacts | solver iterations |")
+    print("|---" * (len(columns) + 4) + "|")
+    for label, profile in stages:
+        per_step = profile.per_step_us()
+        row = " | ".join(f"{per_step[column]:.1f}" for column in columns)
+        print(f"| {label} | {row} | {profile.contacts:.1f} | {profile.solver_iterations:.2f} |")
 
 
 if __name__ == "__main__":
