@@ -19,8 +19,8 @@ everything around its physics cost nothing (raw ``mj_step``'s time per simulated
 the episodes' own). A last table splits the episodes' and the raw run's ``mj_step`` into
 MuJoCo's stages (its per-stage timers, :data:`STAGES`), with the mean number of active contacts
 and of constraint-solver iterations: where the episodes' physics costs more than the raw run's.
-Those samples are taken after each env step in the timed rounds, which adds well under a
-microsecond to each 10 ms step.
+Those samples are taken after each env step in the timed rounds, which adds about a microsecond
+to each 10 ms step (under 0.5 % of one at ``fast``).
 
 Usage: python benchmarks/generation_speed.py [--trials 2] [--rounds 3] [--fidelity reference,fast]
        [--variability low,realistic]
@@ -91,11 +91,6 @@ def _timer_totals(data: mujoco.MjData) -> tuple[int, dict[mujoco.mjtTimer, float
     return int(data.timer[mujoco.mjtTimer.mjTIMER_STEP].number), {t: float(data.timer[t].duration) for t in _TIMERS}
 
 
-def _solver_iterations(data: mujoco.MjData) -> int:
-    """The constraint solver's iterations in ``data``'s last step, the largest over its islands."""
-    return int(data.solver_niter[: max(int(data.nisland), 1)].max())
-
-
 class _ProfileSamples:
     """The timers' totals at a start, and contact and solver samples from then on."""
 
@@ -104,10 +99,13 @@ class _ProfileSamples:
         self.start = _timer_totals(data)
         self.contacts: list[int] = []
         self.iterations: list[int] = []
+        self._solver_niter = data.solver_niter  # one view, read at each sample
 
     def sample(self) -> None:
-        self.contacts.append(int(self.data.ncon))
-        self.iterations.append(_solver_iterations(self.data))
+        """The active contacts and the solver's iterations (the largest over its islands) of the last step."""
+        data = self.data
+        self.contacts.append(data.ncon)
+        self.iterations.append(max(self._solver_niter[: max(data.nisland, 1)].tolist()))
 
 
 def _profile(runs: list[_ProfileSamples]) -> PhysicsProfile:
