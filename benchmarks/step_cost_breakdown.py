@@ -11,8 +11,10 @@ bare ``mj_step`` calls on the same model from the episode's start state. The tim
 add a few microseconds per step.
 
 A second table isolates the loop: ``TeleopLoop.run`` with the hand still, against bare
-``mj_step(model, data, n)`` (n physics steps per control step) from a copy of the same state,
-best of 7 rounds of 500 steps each; the difference is what the loop costs beyond its physics.
+``mj_step(model, data, n)`` (n physics steps per control step) from the same state, best of 7
+rounds of 500 steps each; the difference is what the loop costs beyond its physics. It splits the
+loop too (:func:`loop_overhead`): its compiled call alone, that call with no ticks (its fixed
+cost), the ticks' own work with the physics off, and the rest of the call, its physics.
 
 Usage: python benchmarks/step_cost_breakdown.py [--tasks post_in,grid_survey] [--fidelity reference,fast]
 """
@@ -94,8 +96,26 @@ def breakdown(task: str, fidelity: str, *, seeds: int = 3) -> tuple[float, dict[
     return steps * 0.01 / wall, parts
 
 
-def loop_overhead(fidelity: str, *, rounds: int = 7, steps: int = 500) -> tuple[float, float]:
-    """(TeleopLoop.run, bare mj_step for the same control step) in microseconds, best of ``rounds``."""
+#: The loop's parts in the second table, in its column order.
+LOOP_PARTS = (
+    "TeleopLoop.run",
+    "compiled call",
+    "call with no ticks",
+    "ticks' own work",
+    "ticks' physics",
+    "bare mj_step",
+)
+
+
+def loop_overhead(fidelity: str, *, rounds: int = 7, steps: int = 500) -> dict[str, float]:
+    """The haptic loop's parts per control step, microseconds, each the best of ``rounds``.
+
+    With the hand still: ``TeleopLoop.run``; its compiled call alone, with the arguments the
+    loop passes (the Python around it is the difference); that call with no ticks (unboxing its
+    arguments, the once-per-step Jacobian work, boxing the returned state); the ticks' own work
+    with no physics steps; what remains of the call, its physics; and bare ``mj_step`` for the
+    same number of physics steps. Each part starts from the same saved state.
+    """
     env = gym.make("Glovebox-v0", task="post_in", **fidelity_named(fidelity).env_kwargs())
     env.reset(seed=0)
     core = env.unwrapped
@@ -106,24 +126,49 @@ def loop_overhead(fidelity: str, *, rounds: int = 7, steps: int = 500) -> tuple[
         gripper_closure=0.0,
         deadman_engaged=True,
     )
+    teleop = core.teleop
     for _ in range(50):
-        core.teleop.run(still)
+        teleop.run(still)
     model, data = core.physics.model, core.physics.data
     n_physics = core.clocks.physics_steps_per_control_step
-    best_loop = best_bare = float("inf")
+    # The compiled call as TeleopLoop.run makes it (the loop's internals: bound by the warm-up
+    # steps above, its arguments as the next step would pass them).
+    run_ticks = teleop._run_ticks
+    assert run_ticks is not None
+    arguments = teleop._kernel_arguments()
+    idle = (*arguments[:2], 0, *arguments[3:])  # no ticks
+    no_physics = (*arguments[:5], arguments[5]._replace(physics_steps_per_tick=0), *arguments[6:])
+    head, tail = arguments[:3], arguments[4:]
+    state = [arguments[3]]
+
+    def compiled_call() -> None:
+        # Each call from the state the last one returned, as the loop does.
+        state[0] = run_ticks(*head, state[0], *tail)
+
+    parts: list[tuple[str, Callable[[], Any]]] = [
+        ("TeleopLoop.run", lambda: teleop.run(still)),
+        ("compiled call", compiled_call),
+        ("call with no ticks", lambda: run_ticks(*idle)),
+        ("ticks, no physics", lambda: run_ticks(*no_physics)),
+        ("bare mj_step", lambda: mujoco.mj_step(model, data, n_physics)),
+    ]
+    best = {name: float("inf") for name, _ in parts}
+    saved = mujoco.MjData(model)
+    mujoco.mj_copyData(saved, model, data)
     for _ in range(rounds):
-        bare_data = mujoco.MjData(model)
-        mujoco.mj_copyData(bare_data, model, data)
-        start = time.perf_counter()
-        for _ in range(steps):
-            core.teleop.run(still)
-        best_loop = min(best_loop, (time.perf_counter() - start) / steps)
-        start = time.perf_counter()
-        for _ in range(steps):
-            mujoco.mj_step(model, bare_data, n_physics)
-        best_bare = min(best_bare, (time.perf_counter() - start) / steps)
+        for name, part in parts:
+            mujoco.mj_copyData(data, model, saved)
+            state[0] = arguments[3]
+            start = time.perf_counter()
+            for _ in range(steps):
+                part()
+            best[name] = min(best[name], (time.perf_counter() - start) / steps)
+    mujoco.mj_copyData(data, model, saved)
     env.close()
-    return best_loop * 1e6, best_bare * 1e6
+    us = {name: seconds * 1e6 for name, seconds in best.items()}
+    us["ticks' own work"] = us.pop("ticks, no physics") - us["call with no ticks"]
+    us["ticks' physics"] = us["compiled call"] - us["call with no ticks"] - us["ticks' own work"]
+    return {part: us[part] for part in LOOP_PARTS}
 
 
 def main() -> None:
@@ -145,11 +190,12 @@ def main() -> None:
                 for key in ("haptic loop with physics", "episode mj_step", "operator", "rest of env.step", "total")
             )
             print(f"| {fidelity} | {task} | {factor:.1f}x | {cells} | {parts['bare mj_step']:.0f} |")
-    print("\n| fidelity | TeleopLoop.run us | bare mj_step us | loop beyond its physics us |")
-    print("|---|---|---|---|")
+    print("\n| fidelity | " + " us | ".join(LOOP_PARTS) + " us | loop beyond its physics us |")
+    print("|---" * (len(LOOP_PARTS) + 2) + "|")
     for fidelity in args.fidelity.split(","):
-        loop_us, bare_us = loop_overhead(fidelity)
-        print(f"| {fidelity} | {loop_us:.1f} | {bare_us:.1f} | {loop_us - bare_us:.1f} |")
+        loop = loop_overhead(fidelity)
+        cells = " | ".join(f"{loop[part]:.1f}" for part in LOOP_PARTS)
+        print(f"| {fidelity} | {cells} | {loop['TeleopLoop.run'] - loop['bare mj_step']:.1f} |")
 
 
 if __name__ == "__main__":

@@ -12,7 +12,7 @@ their own attributes, and run the same tick arithmetic when called on their own.
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -218,7 +218,15 @@ class TeleopLoop:
             # With the hand off the handle the gripper keeps its last command.
             self._gripper_closure = operator.gripper_closure
         self.handle.begin_step(velocity_m_s=operator.velocity_m_s, rate_rad_s=operator.rate_rad_s)
-        arguments = (
+        arguments = self._kernel_arguments()
+        if self._run_ticks is None:
+            self._run_ticks = bind_run_ticks(*arguments)
+        self._last_tick_state = self._run_ticks(*arguments)
+        self._take_tick_state(self._last_tick_state)
+
+    def _kernel_arguments(self) -> tuple[Any, ...]:
+        """The arguments of :func:`~glovebox_env.haptics.haptic_kernel.run_ticks` for this step, once the buttons and hand are set."""
+        return (
             self.physics.model._address,
             self.physics.data._address,
             self.clocks.haptic_ticks_per_control_step,
@@ -230,10 +238,6 @@ class TeleopLoop:
             self._joint_limit_arrays,
             self._delay.buffer,
         )
-        if self._run_ticks is None:
-            self._run_ticks = bind_run_ticks(*arguments)
-        self._last_tick_state = self._run_ticks(*arguments)
-        self._take_tick_state(self._last_tick_state)
 
     def _step_input(self) -> StepInput:
         handle = self.handle
