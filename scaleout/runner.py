@@ -49,6 +49,8 @@ DEFAULT_MAX_RETRIES = 3
 _IN_FLIGHT_PER_CPU = 2
 #: Finished jobs between looks at the cluster's size.
 _RESIZE_EVERY = 32
+#: How long a stopped run waits for its cancelled jobs on a cluster to end [s].
+_CANCEL_WAIT_S = 10.0
 
 J = TypeVar("J")
 R = TypeVar("R")
@@ -499,8 +501,14 @@ def _run_ray(
             submit(target)
             yield outcome
     except BaseException:
-        for ref in pending:
-            ray.cancel(ref, force=True)
+        if not started:
+            # On a cluster this driver joined, its jobs would run on: stop them, and let their
+            # cancellations land before the driver disconnects (a reply arriving while Ray's
+            # client shuts down can crash it). A local instance goes whole with its shutdown.
+            for ref in pending:
+                ray.cancel(ref, force=True)
+            if pending:
+                ray.wait(list(pending), num_returns=len(pending), timeout=_CANCEL_WAIT_S)
         raise
     finally:
         if started:

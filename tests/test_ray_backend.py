@@ -151,7 +151,7 @@ def test_ctrl_c_on_ray_leaves_only_complete_files_and_a_rerun_finishes(local_gen
     assert child.poll() is None, f"the run ended before it could be interrupted: {child.stderr.read()}"
     child.send_signal(signal.SIGINT)
     _, errors = child.communicate(timeout=60)
-    assert child.returncode == 130 and "glovebox: interrupted; what was written is complete" in errors
+    assert child.returncode == 130 and "glovebox: interrupted; what was written is complete" in errors, errors[-4000:]
     written = read_manifest(tmp_path)
     assert 1 <= len(written) < TRIALS
     assert sorted(path.name for path in tmp_path.iterdir()) == sorted(["manifest.csv", *(r["file"] for r in written)])
@@ -194,3 +194,20 @@ def test_a_job_that_calls_sys_exit_on_ray_fails_alone():
         )
     assert results == {0: 1.0, 2: 3.0}
     assert [(failure.index, failure.error) for failure in caught.value.failures] == [(1, "SystemExit: -2")]
+
+
+def test_a_run_stopped_on_a_cluster_it_joined_cancels_its_jobs_before_it_returns():
+    from helpers import sleep_or_die
+
+    def stop(index: int, _: float) -> None:
+        raise KeyboardInterrupt  # Ctrl-C as the first result arrives
+
+    started = time.monotonic()
+    with pytest.raises(KeyboardInterrupt):
+        # One quick job, then jobs that would hold both CPUs for a minute.
+        run_jobs(sleep_or_die, [0.1] + [60.0] * 5, stop, backend=Backend("ray", workers=2), progress=False)
+    assert time.monotonic() - started < 40.0  # the long jobs were cancelled, not waited for
+    deadline = time.monotonic() + 20.0
+    while ray.available_resources().get("CPU", 0.0) < 2.0 and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert ray.available_resources().get("CPU", 0.0) == 2.0  # the cluster is free for the next run
