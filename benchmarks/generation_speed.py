@@ -16,7 +16,10 @@ payload, an arm in motion), so each preset's row also gives, from MuJoCo's own t
 ``mj_step`` (``MjData.timer[mjTIMER_STEP]``) in the timed round: the physics share of the
 wall time, and the **physics ceiling**, the ratio to raw ``mj_step`` the preset would reach if
 everything around its physics cost nothing (raw ``mj_step``'s time per simulated second over
-the episodes' own). A last table splits the episodes' and the raw run's ``mj_step`` into
+the episodes' own). Beside it, the time inside the haptic loop (``TeleopLoop.run``: the compiled
+ticks with their physics and the Python that hands them their inputs) gives the **loop
+ceiling**, the ratio the preset would reach if everything outside that loop (the env's
+bookkeeping, the operator, the recorder) cost nothing. A last table splits the episodes' and the raw run's ``mj_step`` into
 MuJoCo's stages (its per-stage timers, :data:`STAGES`), with the mean number of active contacts
 and of constraint-solver iterations: where the episodes' physics costs more than the raw run's.
 Those samples are taken after each env step in the timed rounds, which adds about a microsecond
@@ -30,6 +33,8 @@ from __future__ import annotations
 
 import argparse
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 
 import mujoco
@@ -37,6 +42,7 @@ import mujoco
 from glovebox_env.datasets.generation import run_trial, trial_specs
 from glovebox_env.episode import Episode, EpisodeHook
 from glovebox_env.fidelity import Fidelity, fidelity_named
+from glovebox_env.haptics.teleop import OperatorInput, TeleopLoop
 from glovebox_env.sim.physics import GloveboxPhysics
 
 PRESETS = ("data1", "data2", "data3")
@@ -150,6 +156,27 @@ class PhysicsTimer(EpisodeHook):
         return _profile(self.runs)
 
 
+@contextmanager
+def haptic_loop_seconds() -> Iterator[list[float]]:
+    """Within the block, the wall time of every ``TeleopLoop.run`` call adds up in the yielded ``[seconds]``.
+
+    Two clock reads per env step, well under a microsecond of one.
+    """
+    total = [0.0]
+    original = TeleopLoop.run
+
+    def timed(self: TeleopLoop, operator: OperatorInput) -> None:
+        start = time.perf_counter()
+        original(self, operator)
+        total[0] += time.perf_counter() - start
+
+    TeleopLoop.run = timed  # type: ignore[method-assign]
+    try:
+        yield total
+    finally:
+        TeleopLoop.run = original  # type: ignore[method-assign]
+
+
 def raw_real_time_factor(
     fidelity: Fidelity, *, steps: int = 20000, runs: int = 3, chunk: int = 50
 ) -> tuple[float, PhysicsProfile]:
@@ -177,25 +204,45 @@ def raw_real_time_factor(
     return (steps // chunk) * chunk * timestep_s / best_wall, best_profile
 
 
+@dataclass
+class PresetRun:
+    """The fastest round of a preset's trials.
+
+    Attributes:
+        trials: trials in the round.
+        simulated_s: their simulated time [s].
+        wall_s: the round's wall time [s].
+        haptic_loop_s: of that, inside ``TeleopLoop.run`` [s] (:func:`haptic_loop_seconds`).
+        physics: MuJoCo's profile of the trials' ``mj_step`` calls (inside the haptic loop).
+    """
+
+    trials: int
+    simulated_s: float
+    wall_s: float
+    haptic_loop_s: float
+    physics: PhysicsProfile
+
+
 def preset_real_time_factor(
     preset: str, *, trials: int, fidelity: str, rounds: int, variability: str = "low"
-) -> tuple[int, float, float, PhysicsProfile]:
-    """(trials, simulated s, wall s, MuJoCo's profile of their mj_step calls) of the fastest round of ``preset``."""
+) -> PresetRun:
+    """The fastest of ``rounds`` rounds of ``preset``'s first ``trials`` trials (at least two)."""
     specs = trial_specs(preset, trials=trials, seed=0, fidelity=fidelity, variability=variability)[: max(trials, 2)]
     run_trial(trial_specs(preset, trials=1, seed=1, fidelity=fidelity, variability=variability)[0])  # warm-up
-    simulated, best_wall, best_profile = 0.0, float("inf"), None
+    best: PresetRun | None = None
     for _ in range(rounds):
         simulated = 0.0
         timer = PhysicsTimer()
-        start = time.perf_counter()
-        for spec in specs:
-            for recorded in run_trial(spec, hooks=[timer]):
-                simulated += float(recorded.manifest["duration_s"])
-        wall = time.perf_counter() - start
-        if wall < best_wall:
-            best_wall, best_profile = wall, timer.profile
-    assert best_profile is not None
-    return len(specs), simulated, best_wall, best_profile
+        with haptic_loop_seconds() as loop_s:
+            start = time.perf_counter()
+            for spec in specs:
+                for recorded in run_trial(spec, hooks=[timer]):
+                    simulated += float(recorded.manifest["duration_s"])
+            wall = time.perf_counter() - start
+        if best is None or wall < best.wall_s:
+            best = PresetRun(len(specs), simulated, wall, loop_s[0], timer.profile)
+    assert best is not None
+    return best
 
 
 def main() -> None:
@@ -226,24 +273,29 @@ def main() -> None:
                 # Just before the preset: a shared machine's speed drifts within a run.
                 raw, raw_profile = raw_real_time_factor(settings)
                 raws.append(raw)
-                count, simulated, wall, profile = preset_real_time_factor(
+                run = preset_real_time_factor(
                     preset, trials=args.trials, fidelity=fidelity, rounds=args.rounds, variability=level
                 )
-                physics = profile.seconds
+                count, simulated, wall, profile = run.trials, run.simulated_s, run.wall_s, run.physics
+                physics, loop = profile.seconds, run.haptic_loop_s
                 stages += [
                     (f"{fidelity} | raw, before {preset}", raw_profile),
                     (f"{fidelity} | {preset}, {level}", profile),
                 ]
                 rate = simulated / wall
                 ceiling = simulated / physics / raw
+                loop_ceiling = simulated / loop / raw
                 print(
                     f"{fidelity}, {level}: {preset}: raw mj_step {raw:.1f}x; {count} trials, {simulated:.0f} s "
                     f"simulated in {wall:.1f} s wall: {rate:.1f}x real time per core, {rate / raw:.2f} of raw "
                     f"mj_step; mj_step {physics:.1f} s ({physics / wall:.0%} of the wall time), physics ceiling "
-                    f"{ceiling:.2f} of raw mj_step"
+                    f"{ceiling:.2f} of raw mj_step; haptic loop {loop:.1f} s ({loop / wall:.0%}), loop ceiling "
+                    f"{loop_ceiling:.2f}"
                 )
                 table[fidelity, level].append(f"{rate:.1f}x ({rate / raw:.2f})")
-                ceilings[fidelity, level].append(f"{physics / wall:.0%} / {ceiling:.2f}")
+                ceilings[fidelity, level].append(
+                    f"{physics / wall:.0%} / {ceiling:.2f} / {loop / wall:.0%} / {loop_ceiling:.2f}"
+                )
             table[fidelity, level].insert(0, f"{min(raws):.1f}-{max(raws):.1f}x")
     print("\n| fidelity | variability | raw mj_step | " + " | ".join(PRESETS) + " (ratio to raw) |")
     print("|---" * (len(PRESETS) + 3) + "|")
@@ -252,7 +304,7 @@ def main() -> None:
     print(
         "\n| fidelity | variability | "
         + " | ".join(PRESETS)
-        + " (mj_step's share of the wall time / physics ceiling) |"
+        + " (mj_step's share of the wall time / physics ceiling / haptic loop's share / loop ceiling) |"
     )
     print("|---" * (len(PRESETS) + 2) + "|")
     for (fidelity, level), cells in ceilings.items():
