@@ -237,7 +237,9 @@ def preset_real_time_factor(
             start = time.perf_counter()
             for spec in specs:
                 for recorded in run_trial(spec, hooks=[timer]):
-                    simulated += float(recorded.manifest["duration_s"])
+                    duration_s = recorded.manifest["duration_s"]
+                    assert isinstance(duration_s, float)
+                    simulated += duration_s
             wall = time.perf_counter() - start
         if best is None or wall < best.wall_s:
             best = PresetRun(len(specs), simulated, wall, loop_s[0], timer.profile)
