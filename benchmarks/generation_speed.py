@@ -19,10 +19,10 @@ everything around its physics cost nothing (raw ``mj_step``'s time per simulated
 the episodes' own). Beside it, the time inside the haptic loop (``TeleopLoop.run``: the compiled
 ticks with their physics and the Python that hands them their inputs) gives the **loop
 ceiling**, the ratio the preset would reach if everything outside that loop (the env's
-bookkeeping, the operator, the recorder) cost nothing. A last table splits the episodes' and the raw run's ``mj_step`` into
-MuJoCo's stages (its per-stage timers, :data:`STAGES`), with the mean number of active contacts
-and of constraint-solver iterations: where the episodes' physics costs more than the raw run's.
-Those samples are taken after each env step in the timed rounds, which adds about a microsecond
+bookkeeping, the operator, the recorder) cost nothing. A last table splits the episodes' and
+the raw run's ``mj_step`` into MuJoCo's stages (its per-stage timers, :data:`STAGES`), with the
+mean number of active contacts and of constraint-solver iterations: where the episodes' physics
+costs more than the raw run's. Those samples are taken after each env step in the timed rounds, which adds about a microsecond
 to each 10 ms step (under 0.5 % of one at ``fast``).
 
 Usage: python benchmarks/generation_speed.py [--trials 2] [--rounds 3] [--fidelity reference,fast]
